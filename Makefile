@@ -1,0 +1,39 @@
+# nnsample: `make reproduce` regenerates every figure and table; `make test` runs the test suite.
+# Both create .venv when it is missing and install the package into it (from scratch).
+PY ?= python3
+VENV := .venv
+BIN := $(VENV)/bin
+STAMP := $(VENV)/.installed
+export TI_SKIP_VERSION_CHECK := ON
+export MPLBACKEND := Agg
+
+.PHONY: venv test reproduce lab lint bench clean-venv
+
+venv: $(STAMP)
+
+$(STAMP): pyproject.toml
+	test -x $(BIN)/python || $(PY) -m venv $(VENV)
+	$(BIN)/python -m pip install --quiet --upgrade pip
+	$(BIN)/python -m pip install --quiet -e ".[dev]"
+	$(BIN)/python -m ipykernel install --sys-prefix --name python3 >/dev/null
+	touch $(STAMP)
+
+test: $(STAMP)
+	$(BIN)/ruff check nnsample tests notebooks
+	$(BIN)/python -m pytest -q tests
+	$(BIN)/python -m nnsample.notebooks_check
+
+reproduce: $(STAMP)
+	$(BIN)/python -m nnsample reproduce
+
+bench: $(STAMP)
+	$(BIN)/python -m nnsample bench all --out data/bench
+
+lab: $(STAMP)
+	$(BIN)/jupyter lab notebooks/
+
+lint: $(STAMP)
+	$(BIN)/ruff check nnsample tests notebooks
+
+clean-venv:
+	rm -rf $(VENV)

@@ -1,0 +1,112 @@
+"""Call-free float32 math for the Taichi kernels (work on scalars and on lane vectors alike).
+
+Taichi lowers ``ti.sin``/``ti.tanh`` on the CPU to libm calls, which cannot be vectorised across
+lanes and dominate a naive kernel.  These polynomial/rational forms are accurate to a few float32
+ulps on the ranges used and contain only arithmetic, selects and one division:
+
+* ``tanh_fast``: the 13/6 rational minimax approximation on [-7.905, 7.905] (as used by Eigen),
+  clamped outside (tanh is +-1 to float32 precision there);
+* ``sincos_fast``: Cody-Waite reduction by pi/2 and the cephes minimax polynomials on
+  [-pi/4, pi/4], quadrant by select;
+* ``tan_small``: sin/cos polynomials without reduction, valid for |x| <= pi/4 (the steering angle
+  is at most 40 deg = 0.698 rad).
+"""
+
+
+import math
+
+import numpy as np
+import taichi as ti
+
+TANH_CLAMP = 7.90531110763549805
+_A = (
+    4.89352455891786e-03,
+    6.37261928875436e-04,
+    1.48572235717979e-05,
+    5.12229709037114e-08,
+    -8.60467152213735e-11,
+    2.00018790482477e-13,
+    -2.76076847742355e-16,
+)
+_B = (4.89352518554385e-03, 2.26843463243900e-03, 1.18534705686654e-04, 1.19825839466702e-06)
+_S = (-1.6666654611e-1, 8.3321608736e-3, -1.9515295891e-4)
+_C = (4.166664568298827e-2, -1.388731625493765e-3, 2.443315711809948e-5)
+PIO2_HI = 1.5703125
+PIO2_LO = 4.837512969970703125e-4
+PIO2_LO2 = 7.54978995489188216e-8
+TWO_OVER_PI = 2.0 / math.pi
+
+
+@ti.func
+def tanh_fast(x):
+    x = ti.min(ti.max(x, -TANH_CLAMP), TANH_CLAMP)
+    x2 = x * x
+    p = _A[6]
+    p = p * x2 + _A[5]
+    p = p * x2 + _A[4]
+    p = p * x2 + _A[3]
+    p = p * x2 + _A[2]
+    p = p * x2 + _A[1]
+    p = p * x2 + _A[0]
+    q = _B[3]
+    q = q * x2 + _B[2]
+    q = q * x2 + _B[1]
+    q = q * x2 + _B[0]
+    return x * p / q
+
+
+@ti.func
+def _sin_poly(r, r2):
+    return r + r * r2 * (_S[0] + r2 * (_S[1] + r2 * _S[2]))
+
+
+@ti.func
+def _cos_poly(r2):
+    return 1.0 - 0.5 * r2 + r2 * r2 * (_C[0] + r2 * (_C[1] + r2 * _C[2]))
+
+
+@ti.func
+def sincos_fast(x):
+    k = ti.round(x * TWO_OVER_PI)
+    r = ((x - k * PIO2_HI) - k * PIO2_LO) - k * PIO2_LO2
+    r2 = r * r
+    sr = _sin_poly(r, r2)
+    cr = _cos_poly(r2)
+    q = ti.cast(k, ti.i32) & 3
+    s = ti.select(q == 0, sr, ti.select(q == 1, cr, ti.select(q == 2, -sr, -cr)))
+    c = ti.select(q == 0, cr, ti.select(q == 1, -sr, ti.select(q == 2, -cr, sr)))
+    return s, c
+
+
+@ti.func
+def tan_small(x):
+    x2 = x * x
+    return _sin_poly(x, x2) / _cos_poly(x2)
+
+
+@ti.func
+def wrap_pi(d):
+    """Wrap to (-pi, pi]."""
+    return d - (2.0 * math.pi) * ti.ceil((d - math.pi) * (0.5 / math.pi))
+
+
+# NumPy mirrors (float64), used by the tests to bound the approximation error.
+def tanh_fast_np(x: np.ndarray) -> np.ndarray:
+    x = np.clip(np.asarray(x, dtype=np.float64), -TANH_CLAMP, TANH_CLAMP)
+    x2 = x * x
+    p = np.polyval(_A[::-1], x2)
+    q = np.polyval(_B[::-1], x2)
+    return x * p / q
+
+
+def sincos_fast_np(x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    x = np.asarray(x, dtype=np.float64)
+    k = np.round(x * TWO_OVER_PI)
+    r = ((x - k * PIO2_HI) - k * PIO2_LO) - k * PIO2_LO2
+    r2 = r * r
+    sr = r + r * r2 * (_S[0] + r2 * (_S[1] + r2 * _S[2]))
+    cr = 1.0 - 0.5 * r2 + r2 * r2 * (_C[0] + r2 * (_C[1] + r2 * _C[2]))
+    q = k.astype(np.int64) & 3
+    s = np.choose(q, [sr, cr, -sr, -cr])
+    c = np.choose(q, [cr, -sr, -cr, sr])
+    return s, c

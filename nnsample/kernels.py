@@ -1,0 +1,305 @@
+"""Taichi kernels: candidate generation, the lane-batched rollout and the commit of the winner.
+
+One kernel source for the CPU and CUDA backends.  The outermost loop runs over *groups* of
+``lanes`` candidates (Taichi parallelises only that loop); inside a group the per-candidate state
+is a ``ti.Vector`` of lanes, so every operation is written once and unrolled per lane with no
+calls (see :mod:`nnsample.fastmath`), ``sin/cos(phi)`` is computed once per step and shared by the
+model, the features and the collision check, and nothing is written to global memory inside the
+time loop (except in the ``record`` variant that the tests use to compare whole trajectories).
+
+Layouts: candidates ``cand[p, i]`` (parameter-major, so the lanes of a group are contiguous),
+obstacles ``obsv[j] = (x, y, vx, vy)`` computed on the device from ``(x, y, heading, speed)``.
+The winner is found with an atomic min over packed int64 keys (:func:`nnsample.rollout.pack_key`),
+which is exact and independent of scheduling.
+"""
+
+
+import math
+
+import taichi as ti
+
+from . import network
+from .fastmath import sincos_fast, tan_small, tanh_fast, wrap_pi
+from .rollout import COLLIDED, COLLIDED_BASE, FREE, INDEX_BITS, PRUNE_MARGIN_ABS, PRUNE_MARGIN_REL
+from .rollout import PRUNED, REACHED
+from .rng import C1, C2, C3, C4, C5
+
+# prm layout (float32)
+P_Z0, P_AP, P_GOAL, P_TS, P_L, P_KR, P_DMAX, P_RATE, P_UVMIN, P_UVMAX = 0, 4, 5, 9, 10, 11, 12, 13, 14, 15
+P_TOL, P_INORM, P_SMIN, P_SMAX, P_SECB, P_TDMAX, N_PRM = 16, 20, 24, 25, 26, 27, 28
+
+
+@ti.func
+def _rotl(x, r: ti.template()):
+    return (x << ti.u32(r)) | (x >> ti.u32(32 - r))
+
+
+@ti.func
+def _mix(h, k):
+    k = k * ti.u32(C1)
+    k = _rotl(k, 15)
+    k = k * ti.u32(C2)
+    h = h ^ k
+    h = _rotl(h, 13)
+    return h * ti.u32(5) + ti.u32(C3)
+
+
+@ti.func
+def _fmix(h):
+    h = h ^ (h >> ti.u32(16))
+    h = h * ti.u32(C4)
+    h = h ^ (h >> ti.u32(13))
+    h = h * ti.u32(C5)
+    h = h ^ (h >> ti.u32(16))
+    return h
+
+
+@ti.func
+def _uniform(key, cand, param, stream):
+    h = _fmix(_mix(_mix(_mix(key, ti.cast(cand, ti.u32)), ti.cast(param, ti.u32)), ti.u32(stream)))
+    return ti.cast((h >> ti.u32(8)) + ti.u32(1), ti.f32) * (2.0**-24)
+
+
+@ti.func
+def _normal(key, cand, param):
+    u1 = _uniform(key, cand, param, 0)
+    u2 = _uniform(key, cand, param, 1)
+    return ti.sqrt(-2.0 * ti.log(u1)) * ti.cos(2.0 * math.pi * u2)
+
+
+def build(layers: tuple[int, ...], lanes: int, hp: tuple[tuple[float, float, float], ...],
+          record: bool = False) -> dict:
+    """Compile-time specialised kernels for one network shape, lane count and chassis."""
+    P = network.n_params(layers)
+    slices = network.layer_slices(layers)
+    W = max(layers)
+    L = int(lanes)
+    HP = tuple(tuple(float(v) for v in row) for row in hp)
+    NL = len(slices)
+
+    @ti.kernel
+    def setup_obstacles(obs: ti.types.ndarray(dtype=ti.f32, ndim=2),
+                        obsv: ti.types.ndarray(dtype=ti.f32, ndim=2), m: ti.i32):
+        for j in range(m):
+            obsv[j, 0] = obs[j, 0]
+            obsv[j, 1] = obs[j, 1]
+            obsv[j, 2] = obs[j, 3] * ti.cos(obs[j, 2])
+            obsv[j, 3] = obs[j, 3] * ti.sin(obs[j, 2])
+
+    @ti.kernel
+    def generate(cand: ti.types.ndarray(dtype=ti.f32, ndim=2),
+                 theta_inc: ti.types.ndarray(dtype=ti.f32, ndim=1),
+                 prm: ti.types.ndarray(dtype=ti.f32, ndim=1), key: ti.u32, n: ti.i32):
+        lo = ti.log(prm[P_SMIN])
+        hi = ti.log(prm[P_SMAX])
+        for i in range(n):
+            if i == 0:
+                for p in range(P):
+                    cand[p, 0] = theta_inc[p]
+            else:
+                u = _uniform(key, i, P, 0)
+                sig = ti.exp(lo + u * (hi - lo))
+                for p in range(P):
+                    cand[p, i] = theta_inc[p] + sig * _normal(key, i, p)
+
+    @ti.kernel
+    def commit(cand: ti.types.ndarray(dtype=ti.f32, ndim=2),
+               theta_inc: ti.types.ndarray(dtype=ti.f32, ndim=1), idx: ti.i32):
+        for p in range(P):
+            theta_inc[p] = cand[p, idx]
+
+    @ti.kernel
+    def rollout(cand: ti.types.ndarray(dtype=ti.f32, ndim=2),
+                prm: ti.types.ndarray(dtype=ti.f32, ndim=1),
+                obsv: ti.types.ndarray(dtype=ti.f32, ndim=2), n_obs: ti.i32,
+                first: ti.i32, count: ti.i32, horizon: ti.i32, bound: ti.i32,
+                status: ti.types.ndarray(dtype=ti.i32, ndim=1),
+                value: ti.types.ndarray(dtype=ti.f32, ndim=1),
+                steps: ti.types.ndarray(dtype=ti.i32, ndim=1),
+                best: ti.types.ndarray(dtype=ti.i64, ndim=1),
+                traj: ti.types.ndarray(dtype=ti.f32, ndim=3),
+                ctrl: ti.types.ndarray(dtype=ti.f32, ndim=3)):
+        ts = prm[P_TS]
+        wb = prm[P_L]
+        kr = prm[P_KR]
+        dmax = prm[P_DMAX]
+        rate = prm[P_RATE]
+        uvmin = prm[P_UVMIN]
+        uvh = 0.5 * (prm[P_UVMAX] - prm[P_UVMIN])
+        xg = prm[P_GOAL + 0]
+        yg = prm[P_GOAL + 1]
+        pg = prm[P_GOAL + 2]
+        vg = prm[P_GOAL + 3]
+        exi = prm[P_TOL + 0]
+        eeta = prm[P_TOL + 1]
+        ephi = prm[P_TOL + 2]
+        ev = prm[P_TOL + 3]
+        ixi = prm[P_INORM + 0]
+        ieta = prm[P_INORM + 1]
+        iphi = prm[P_INORM + 2]
+        iv = prm[P_INORM + 3]
+        secb = prm[P_SECB]
+        tdmax = prm[P_TDMAX]
+        amax = ti.max(-uvmin, prm[P_UVMAX])
+        grow = 1.0 + PRUNE_MARGIN_REL
+        rtol = ti.sqrt(exi * exi + eeta * eeta)
+        bounded = bound < horizon
+        last = ti.min(bound, horizon)
+        # collision of the start pose (common to every candidate)
+        x0 = prm[P_Z0 + 0]
+        y0 = prm[P_Z0 + 1]
+        s0, c0 = sincos_fast(prm[P_Z0 + 2])
+        hit0 = 0
+        for j in range(n_obs):
+            dx = obsv[j, 0] - x0
+            dy = obsv[j, 1] - y0
+            lx = c0 * dx + s0 * dy
+            ly = -s0 * dx + c0 * dy
+            inside = 1
+            for k in ti.static(range(len(HP))):
+                inside &= ti.select(HP[k][0] * lx + HP[k][1] * ly < HP[k][2], 1, 0)
+            hit0 |= inside
+        n_groups = (count + L - 1) // L
+        for g in range(n_groups):
+            base = first + g * L
+            end = first + count
+            idx = ti.Vector([ti.min(base + l, end - 1) for l in ti.static(range(L))])
+            valid = ti.Vector([ti.select(base + l < end, 1, 0) for l in ti.static(range(L))])
+            x = ti.Vector([prm[P_Z0 + 0] for _ in ti.static(range(L))])
+            y = ti.Vector([prm[P_Z0 + 1] for _ in ti.static(range(L))])
+            ph = ti.Vector([prm[P_Z0 + 2] for _ in ti.static(range(L))])
+            v = ti.Vector([prm[P_Z0 + 3] for _ in ti.static(range(L))])
+            ap = ti.Vector([prm[P_AP] for _ in ti.static(range(L))])
+            st = ti.Vector([ti.select(bounded, PRUNED, FREE) for _ in ti.static(range(L))])
+            val = ti.Vector([1e30 for _ in ti.static(range(L))])
+            nstep = ti.Vector([0 for _ in ti.static(range(L))])
+            active = valid
+            if hit0:
+                st = ti.Vector([COLLIDED for _ in ti.static(range(L))])
+                val = ti.Vector([0.0 for _ in ti.static(range(L))])
+                active = ti.Vector([0 for _ in ti.static(range(L))])
+            s, c = sincos_fast(ph)
+            dxg = xg - x
+            dyg = yg - y
+            f0 = (c * dxg + s * dyg) * ixi
+            f1 = (-s * dxg + c * dyg) * ieta
+            f2 = wrap_pi(pg - ph) * iphi
+            f3 = (vg - v) * iv
+            if ti.static(record):
+                for l in ti.static(range(L)):
+                    if valid[l]:
+                        traj[idx[l], 0, 0] = x[l]
+                        traj[idx[l], 0, 1] = y[l]
+                        traj[idx[l], 0, 2] = ph[l]
+                        traj[idx[l], 0, 3] = v[l]
+            for h in range(last):
+                if active.sum() == 0:
+                    break
+                # --- the MLP, one lane vector per unit ---
+                act = ti.Matrix.zero(ti.f32, W, L)
+                for l in ti.static(range(L)):
+                    act[0, l] = f0[l]
+                    act[1, l] = f1[l]
+                    act[2, l] = f2[l]
+                    act[3, l] = f3[l]
+                    act[4, l] = ap[l]
+                for li in ti.static(range(NL)):
+                    nxt = ti.Matrix.zero(ti.f32, W, L)
+                    for o in ti.static(range(slices[li][3])):
+                        for l in ti.static(range(L)):
+                            acc = cand[slices[li][1] + o, idx[l]]
+                            for k in ti.static(range(slices[li][2])):
+                                acc += cand[slices[li][0] + o * slices[li][2] + k, idx[l]] * act[k, l]
+                            nxt[o, l] = tanh_fast(acc)
+                    act = nxt
+                o0 = ti.Vector([act[0, l] for l in ti.static(range(L))])
+                a1 = ti.Vector([act[1, l] for l in ti.static(range(L))])
+                a0 = ti.min(ti.max(o0, ap - rate), ap + rate)
+                td = tan_small(dmax * a0)
+                tb = kr * td
+                uv = uvmin + (a1 + 1.0) * uvh
+                tv = ts * v
+                x += tv * (c - tb * s)
+                y += tv * (s + tb * c)
+                ph += tv * td / wb
+                v += ts * uv
+                ap = a0
+                s, c = sincos_fast(ph)
+                dxg = xg - x
+                dyg = yg - y
+                xi = c * dxg + s * dyg
+                eta = -s * dxg + c * dyg
+                dph = wrap_pi(pg - ph)
+                dv = vg - v
+                f0 = xi * ixi
+                f1 = eta * ieta
+                f2 = dph * iphi
+                f3 = dv * iv
+                reach = ti.Vector([0 for _ in ti.static(range(L))])
+                for l in ti.static(range(L)):
+                    reach[l] = ti.select(
+                        (ti.abs(xi[l]) <= exi) & (ti.abs(eta[l]) <= eeta)
+                        & (ti.abs(dph[l]) <= ephi) & (ti.abs(dv[l]) <= ev), 1, 0)
+                dist = f0 * f0 + f1 * f1 + f2 * f2 + f3 * f3
+                hit = ti.Vector([0 for _ in ti.static(range(L))])
+                tt = ts * ti.cast(h + 1, ti.f32)
+                for j in range(n_obs):
+                    ox = obsv[j, 0] + tt * obsv[j, 2]
+                    oy = obsv[j, 1] + tt * obsv[j, 3]
+                    dx = ox - x
+                    dy = oy - y
+                    lx = c * dx + s * dy
+                    ly = -s * dx + c * dy
+                    inside = ti.Vector([1 for _ in ti.static(range(L))])
+                    for k in ti.static(range(len(HP))):
+                        for l in ti.static(range(L)):
+                            inside[l] &= ti.select(HP[k][0] * lx[l] + HP[k][1] * ly[l] < HP[k][2], 1, 0)
+                    hit |= inside
+                for l in ti.static(range(L)):
+                    if ti.static(record):
+                        if active[l]:
+                            traj[idx[l], h + 1, 0] = x[l]
+                            traj[idx[l], h + 1, 1] = y[l]
+                            traj[idx[l], h + 1, 2] = ph[l]
+                            traj[idx[l], h + 1, 3] = v[l]
+                            ctrl[idx[l], h, 0] = a0[l]
+                            ctrl[idx[l], h, 1] = a1[l]
+                    act_l = active[l]
+                    nstep[l] += act_l
+                    new_hit = act_l & hit[l]
+                    new_reach = act_l & (1 - hit[l]) & reach[l]
+                    cont = act_l & (1 - hit[l]) & (1 - reach[l])
+                    st[l] = ti.select(new_hit == 1, COLLIDED, ti.select(new_reach == 1, REACHED, st[l]))
+                    val[l] = ti.select(new_hit | new_reach == 1, ti.cast(h + 1, ti.f32),
+                                       ti.select(cont == 1, ti.min(val[l], dist[l]), val[l]))
+                    active[l] = cont
+                if bounded:
+                    m = ti.cast(last - (h + 1), ti.f32)
+                    sv = m * ti.abs(v) + amax * ts * m * (m - 1.0) * 0.5
+                    cover = ts * secb * sv * grow + PRUNE_MARGIN_ABS + rtol
+                    turn = ts * tdmax / wb * sv * grow + PRUNE_MARGIN_ABS + ephi
+                    dvmax = m * ts * amax * grow + PRUNE_MARGIN_ABS + ev
+                    for l in ti.static(range(L)):
+                        dead = ((dxg[l] * dxg[l] + dyg[l] * dyg[l] > cover[l] * cover[l])
+                                | (ti.abs(dph[l]) > turn[l]) | (ti.abs(dv[l]) > dvmax))
+                        active[l] &= ti.select(dead, 0, 1)
+            for l in ti.static(range(L)):
+                if valid[l]:
+                    i = idx[l]
+                    sl = st[l]
+                    vl = ti.select(sl == PRUNED, 0.0, val[l])
+                    status[i] = sl
+                    value[i] = vl
+                    steps[i] = nstep[l]
+                    vcode = ti.i64(0)
+                    if sl == REACHED:
+                        vcode = ti.cast(vl, ti.i64)
+                    elif sl == FREE:
+                        vcode = ti.cast(ti.bit_cast(vl, ti.i32), ti.i64)
+                    elif sl == COLLIDED:
+                        vcode = ti.i64(COLLIDED_BASE) - ti.cast(vl, ti.i64)
+                    key = (ti.cast(sl, ti.i64) << 60) | (vcode << INDEX_BITS) | ti.cast(i, ti.i64)
+                    ti.atomic_min(best[0], key)
+
+    return {"setup_obstacles": setup_obstacles, "generate": generate, "commit": commit,
+            "rollout": rollout, "n_params": P}

@@ -1,0 +1,162 @@
+"""Missions and scenarios: what a user builds in a notebook cell.
+
+``Mission(start=[x, y, phi, v], waypoints=[[x, y, phi, v], ...])`` is step 1 of Algorithm 1.
+``Scenario`` adds the obstacle points (4-D: x, y, heading, speed at t = 0, moving at constant
+velocity -- the ground truth that both the planner's perception and the verifier use), optional
+road bounds (segments perceived as points near the vehicle, see :class:`RoadPerception`), the
+vehicle and a time limit after which a run ends with ``success = False``.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from .collision import collides, halfplanes
+from .model import VehicleParams
+from .validation import check_array, check_positive, check_positive_int
+
+
+def _frozen(a: np.ndarray) -> np.ndarray:
+    a = np.array(a, dtype=float)
+    a.flags.writeable = False
+    return a
+
+
+@dataclass(frozen=True, eq=False)
+class Mission:
+    """Start state and the waypoints ``zeta = [x, y, phi, v]`` tracked in order."""
+
+    start: np.ndarray
+    waypoints: np.ndarray
+
+    def __post_init__(self) -> None:
+        start = check_array("Mission.start", self.start, (4,))
+        try:
+            wps = np.asarray(self.waypoints, dtype=float)
+        except (TypeError, ValueError):
+            raise ValueError(f"Mission.waypoints must be numeric, got {self.waypoints!r}") from None
+        if wps.size == 0:
+            raise ValueError(f"Mission.waypoints must hold at least one waypoint, got {self.waypoints!r}")
+        if wps.ndim == 1:
+            wps = wps[None]
+        wps = check_array("Mission.waypoints", wps, (None, 4))
+        object.__setattr__(self, "start", _frozen(start))
+        object.__setattr__(self, "waypoints", _frozen(wps))
+
+
+@dataclass(frozen=True)
+class RoadPerception:
+    """How road bounds are perceived as obstacle points (the paper does not say).
+
+    For each bound segment the vehicle perceives ``points_per_bound`` static points spaced
+    ``spacing`` metres apart, starting ``behind`` metres behind the vehicle's projection on the
+    segment (clipped to the segment).  ``spacing < 2 m`` (the chassis width) so the car cannot slip
+    between two points.
+    """
+
+    points_per_bound: int = 8
+    spacing: float = 1.9
+    behind: float = 3.8
+
+    def __post_init__(self) -> None:
+        check_positive_int("RoadPerception.points_per_bound", self.points_per_bound)
+        check_positive("RoadPerception.spacing", self.spacing)
+        if not math.isfinite(self.behind):
+            raise ValueError(f"RoadPerception.behind must be finite, got {self.behind!r}")
+
+
+@dataclass(frozen=True, eq=False)
+class Scenario:
+    name: str
+    mission: Mission
+    obstacle_points: np.ndarray | None = None
+    road_bounds: np.ndarray | None = None  # (K, 4): x0, y0, x1, y1 per segment
+    vehicle: VehicleParams = field(default_factory=VehicleParams)
+    time_limit_s: float = 60.0
+    perception: RoadPerception = field(default_factory=RoadPerception)
+    hidden_points: np.ndarray | None = None  # real points the planner is not given (verifier only)
+    layers: tuple[int, ...] | None = None  # the network this experiment prescribes (None: config's)
+    description: str = ""
+
+    def __post_init__(self) -> None:
+        if not isinstance(self.name, str) or not self.name:
+            raise ValueError(f"Scenario.name must be a non-empty string, got {self.name!r}")
+        if not isinstance(self.mission, Mission):
+            raise ValueError(f"Scenario.mission must be a Mission, got {self.mission!r}")
+        pts = np.zeros((0, 4)) if self.obstacle_points is None else self.obstacle_points
+        pts = check_array("Scenario.obstacle_points", np.asarray(pts, float).reshape(-1, 4)
+                          if np.asarray(pts).size else np.zeros((0, 4)), (None, 4))
+        object.__setattr__(self, "obstacle_points", _frozen(pts))
+        hid = np.zeros((0, 4)) if self.hidden_points is None else self.hidden_points
+        hid = check_array("Scenario.hidden_points", np.asarray(hid, float).reshape(-1, 4)
+                          if np.asarray(hid).size else np.zeros((0, 4)), (None, 4))
+        object.__setattr__(self, "hidden_points", _frozen(hid))
+        rb = None
+        if self.road_bounds is not None:
+            rb = check_array("Scenario.road_bounds", self.road_bounds, (None, 4))
+            lengths = np.hypot(rb[:, 2] - rb[:, 0], rb[:, 3] - rb[:, 1])
+            if np.any(lengths <= 0):
+                raise ValueError(f"Scenario.road_bounds has a zero-length segment: {rb.tolist()}")
+            rb = _frozen(rb)
+        object.__setattr__(self, "road_bounds", rb)
+        check_positive("Scenario.time_limit_s", self.time_limit_s)
+        if not isinstance(self.vehicle, VehicleParams):
+            raise ValueError(f"Scenario.vehicle must be a VehicleParams, got {self.vehicle!r}")
+        hp = halfplanes(self.vehicle.chassis)
+        static = pts[pts[:, 3] == 0.0][:, :2]
+        poses = np.vstack([self.mission.start[None], self.mission.waypoints])
+        for k, pose in enumerate(poses):
+            where = "Mission.start" if k == 0 else f"Mission.waypoints[{k - 1}]"
+            if len(static) and collides(pose, static, hp).any():
+                j = int(np.argmax(collides(pose, static, hp)))
+                raise ValueError(
+                    f"{where} = {pose.tolist()} puts the chassis on obstacle point "
+                    f"{static[j].tolist()}"
+                )
+
+    @property
+    def n_obstacle_points(self) -> int:
+        """Points the planner perceives per step (moving/static points plus road-bound points)."""
+        nb = 0 if self.road_bounds is None else len(self.road_bounds)
+        return len(self.obstacle_points) + nb * self.perception.points_per_bound
+
+    def points_at(self, t: float, hidden: bool = False) -> np.ndarray:
+        """The scenario's 4-D points at time ``t`` (constant-velocity ground truth); with
+        ``hidden=True`` also the points the planner is not given."""
+        p = np.array(self.obstacle_points)
+        if hidden:
+            p = np.vstack([p, self.hidden_points]).reshape(-1, 4)
+        if len(p):
+            p[:, 0] += t * p[:, 3] * np.cos(p[:, 2])
+            p[:, 1] += t * p[:, 3] * np.sin(p[:, 2])
+        return p
+
+    def road_points(self, z: np.ndarray) -> np.ndarray:
+        """Road-bound points perceived from state ``z`` (static, 4-D)."""
+        if self.road_bounds is None:
+            return np.zeros((0, 4))
+        rp = self.perception
+        out = []
+        for x0, y0, x1, y1 in self.road_bounds:
+            e = np.array([x1 - x0, y1 - y0])
+            length = float(np.hypot(*e))
+            u = e / length
+            s0 = float((np.asarray(z[:2]) - [x0, y0]) @ u) - rp.behind
+            s0 = min(max(s0, 0.0), max(length - rp.spacing * (rp.points_per_bound - 1), 0.0))
+            s = np.minimum(s0 + rp.spacing * np.arange(rp.points_per_bound), length)
+            heading = math.atan2(u[1], u[0])
+            for si in s:
+                out.append([x0 + si * u[0], y0 + si * u[1], heading, 0.0])
+        return np.asarray(out)
+
+    def perceive(self, z: np.ndarray, t: float) -> np.ndarray:
+        """``m_t^ext``: every obstacle point the planner gets at time ``t`` in state ``z``."""
+        return np.vstack([self.points_at(t), self.road_points(z)]).reshape(-1, 4)
+
+    def with_(self, **kw) -> Scenario:
+        from dataclasses import replace
+
+        return replace(self, **kw)

@@ -1,0 +1,55 @@
+"""The MLP controller X(s, theta) of the paper: layer sizes [5, ..., 2], tanh on every layer.
+
+Flat parameter layout (documented, used by every kernel): for each layer ``l`` mapping ``n_in``
+to ``n_out`` units, first the weight matrix ``W_l`` row-major (``n_out`` rows of ``n_in``), then
+the bias ``b_l`` (``n_out``).  ``|theta| = 18, 82, 192`` for NN-[5,2,2], [5,10,2], [5,10,10,2].
+tanh on the output layer keeps a in [-1, 1]^2 (the paper does not name its activations).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+
+import numpy as np
+
+
+def validate_layers(layers: Sequence[int]) -> tuple[int, ...]:
+    try:
+        layers = tuple(int(x) for x in layers)
+    except (TypeError, ValueError):
+        raise ValueError(f"layers must be a sequence of integers, got {layers!r}") from None
+    if len(layers) < 2 or layers[0] != 5 or layers[-1] != 2 or min(layers) <= 0:
+        raise ValueError(
+            f"layers must look like [5, ..., 2] with positive sizes (5 features in, 2 controls "
+            f"out), got {list(layers)!r}"
+        )
+    return layers
+
+
+def n_params(layers: Sequence[int]) -> int:
+    layers = validate_layers(layers)
+    return sum(i * o + o for i, o in zip(layers[:-1], layers[1:]))
+
+
+def layer_slices(layers: Sequence[int]) -> list[tuple[int, int, int, int]]:
+    """(weight offset, bias offset, n_in, n_out) for each layer."""
+    out, off = [], 0
+    for i, o in zip(layers[:-1], layers[1:]):
+        out.append((off, off + i * o, i, o))
+        off += i * o + o
+    return out
+
+
+def forward(s: np.ndarray, theta: np.ndarray, layers: Sequence[int]) -> np.ndarray:
+    """X(s, theta): ``s[..., 5]`` features, ``theta[..., n_params]`` -> ``a[..., 2]``.
+
+    Leading dimensions of ``s`` and ``theta`` broadcast (one theta per candidate).
+    """
+    layers = validate_layers(layers)
+    h = np.asarray(s)
+    theta = np.asarray(theta)
+    for woff, boff, ni, no in layer_slices(layers):
+        w = theta[..., woff : woff + ni * no].reshape(theta.shape[:-1] + (no, ni))
+        b = theta[..., boff : boff + no]
+        h = np.tanh(np.einsum("...oi,...i->...o", w, h) + b)
+    return h

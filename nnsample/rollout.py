@@ -1,0 +1,194 @@
+"""NumPy twin of the rollout kernel: the readable specification of one TSHC batch.
+
+For every candidate theta, starting from the measured state ``z_t`` and the last applied steering
+``a_{t-1}[0]``, simulate ``h = 0 .. H-1``::
+
+    s_h      = features(z_h, goal, a_{h-1}[0])             eq. (2)
+    o        = X(s_h, theta)                               tanh MLP
+    a_h[0]   = clip(o[0], a_{h-1}[0] - r, a_{h-1}[0] + r)   steering-rate limit, r = 0.05
+    a_h[1]   = o[1]
+    z_{h+1}  = f(z_h, a_h)                                 forward Euler
+    check z_{h+1}: collision with the points extrapolated to h+1  -> stop, COLLIDED at h+1
+                   goal within all four tolerances               -> stop, REACHED at h+1
+                   keep min_h sum_k (dev_k / D_k)^2              (the distance of FREE rollouts)
+
+The start pose (h = 0) is checked for collision too: if it collides, every candidate does.
+
+Ranking (lexicographic, the paper's sparse-reward principle): REACHED < FREE < COLLIDED; among
+REACHED the earlier step wins, among FREE the smaller distance, among COLLIDED the later
+collision; ties go to the lower candidate index (the incumbent is index 0).  The key packs this
+into one int64 so that ``argmin`` (or an atomic min on the device) selects the winner exactly:
+``status << 60 | value << 24 | index``.
+
+Exact early termination (``bound``): when the incumbent reached at step k*, no candidate can beat
+it unless it reaches at a step < k*, so candidates run at most ``bound = k* - 1`` steps and stop
+as PRUNED (ranked last) as soon as they can no longer reach the goal in the steps left: the
+position, speed and heading that can still be covered are bounded conservatively from
+``|v| + j u_max T_s`` (see :func:`cannot_reach`).  PRUNED candidates lose to the incumbent by
+construction, so the winner is the same as without early termination.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from . import network
+from .collision import collides, extrapolate, halfplanes
+from .features import Normalisation, Tolerances, deviations, wrap_angle
+from .model import VehicleParams, rate_limit_steering, step
+
+REACHED, FREE, COLLIDED, PRUNED = 0, 1, 2, 3
+STATUS_NAMES = {REACHED: "reached", FREE: "free", COLLIDED: "collided", PRUNED: "pruned"}
+INDEX_BITS = 24
+COLLIDED_BASE = 1 << 20
+PRUNE_MARGIN_REL = 1e-3
+PRUNE_MARGIN_ABS = 1e-3
+
+
+def pack_key(status: np.ndarray, value: np.ndarray, index: np.ndarray) -> np.ndarray:
+    """int64 ranking key: smaller is better; exact lexicographic order with index tie-break."""
+    status = np.asarray(status, dtype=np.int64)
+    value = np.asarray(value)
+    vcode = np.zeros(np.broadcast(status, value).shape, dtype=np.int64)
+    steps = np.asarray(np.rint(value), dtype=np.int64) if value.dtype.kind == "f" else value
+    fbits = np.asarray(value, dtype=np.float32).view(np.int32).astype(np.int64)
+    vcode = np.where(status == REACHED, steps, vcode)
+    vcode = np.where(status == FREE, fbits, vcode)
+    vcode = np.where(status == COLLIDED, COLLIDED_BASE - steps, vcode)
+    return (status << 60) | (vcode << INDEX_BITS) | np.asarray(index, dtype=np.int64)
+
+
+def unpack_key(key: int) -> tuple[int, int]:
+    """(status, candidate index) of a packed key."""
+    key = int(key)
+    return key >> 60, key & ((1 << INDEX_BITS) - 1)
+
+
+def cannot_reach(
+    dxy2: np.ndarray, dev: np.ndarray, v: np.ndarray, m: np.ndarray, vp: VehicleParams,
+    tol: Tolerances, ts: float,
+) -> np.ndarray:
+    """Conservative test: the goal cannot be reached within ``m`` more steps.
+
+    Over ``m`` steps the speed changes by at most ``m T u_max`` (``u_max = max|u_v|``), the CoG
+    moves at most ``T sec(beta_max) S`` and the heading turns at most ``T tan(delta_max) / L S``,
+    with ``S = m|v| + u_max T m (m - 1) / 2``.  Margins (relative 1e-3, absolute 1e-3) cover
+    float32 rounding, so the test never prunes a candidate that would have reached.
+    """
+    amax = max(abs(vp.uv_min), vp.uv_max)
+    s = m * np.abs(v) + amax * ts * m * (m - 1) / 2.0
+    grow = 1.0 + PRUNE_MARGIN_REL
+    r_tol = np.hypot(tol.xi, tol.eta)
+    cover = ts * vp.max_sec_beta * s * grow + PRUNE_MARGIN_ABS + r_tol
+    turn = ts * np.tan(vp.delta_max) / vp.wheelbase * s * grow + PRUNE_MARGIN_ABS + tol.phi
+    dvmax = m * ts * amax * grow + PRUNE_MARGIN_ABS + tol.v
+    return (dxy2 > cover * cover) | (np.abs(dev[..., 2]) > turn) | (np.abs(dev[..., 3]) > dvmax)
+
+
+@dataclass
+class RolloutResult:
+    status: np.ndarray  # (n,) int
+    value: np.ndarray  # (n,) step (REACHED/COLLIDED) or min distance (FREE)
+    steps: np.ndarray  # (n,) steps simulated
+    key: np.ndarray  # (n,) int64 ranking keys
+    traj: np.ndarray | None = None  # (n, H+1, 4) states; NaN after the rollout stopped
+    ctrl: np.ndarray | None = None  # (n, H, 2) controls; NaN after the rollout stopped
+
+
+def rollout_numpy(
+    theta: np.ndarray,
+    z0: np.ndarray,
+    a0_prev: float,
+    goal: np.ndarray,
+    obstacles: np.ndarray,
+    layers: tuple[int, ...],
+    horizon: int,
+    vp: VehicleParams,
+    ts: float,
+    tol: Tolerances,
+    norm: Normalisation,
+    bound: int | None = None,
+    first_index: int = 0,
+    record: bool = False,
+) -> RolloutResult:
+    """Roll out every row of ``theta`` (n x |theta|); see the module docstring."""
+    theta = np.asarray(theta, dtype=np.float64)
+    n = theta.shape[0]
+    obstacles = np.asarray(obstacles, dtype=float).reshape(-1, 4)
+    hp = halfplanes(vp.chassis)
+    rate = vp.rate_limit(ts)
+    goal = np.asarray(goal, dtype=float)
+    z = np.tile(np.asarray(z0, dtype=float), (n, 1))
+    ap = np.full(n, float(a0_prev))
+    status = np.full(n, FREE if bound is None else PRUNED)
+    value = np.full(n, np.inf)
+    steps = np.zeros(n, dtype=np.int64)
+    active = np.ones(n, dtype=bool)
+    last = horizon if bound is None else min(bound, horizon)
+    traj = ctrl = None
+    if record:
+        traj = np.full((n, horizon + 1, 4), np.nan)
+        ctrl = np.full((n, horizon, 2), np.nan)
+        traj[:, 0] = z
+    if len(obstacles):
+        hit0 = collides(z[0], extrapolate(obstacles, 0, ts), hp).any()
+        if hit0:
+            status[:] = COLLIDED
+            value[:] = 0
+            active[:] = False
+    dev = deviations(z, goal)
+    scale = np.array([1 / norm.xi, 1 / norm.eta, 1 / norm.phi, 1 / norm.v])
+    for h in range(last):
+        if not active.any():
+            break
+        s = np.concatenate([dev * scale, ap[:, None]], axis=1)
+        o = network.forward(s, theta, layers)
+        a0 = rate_limit_steering(o[:, 0], ap, rate)
+        a = np.stack([a0, o[:, 1]], 1)
+        znew = step(z, a, vp, ts)
+        idx = np.nonzero(active)[0]
+        z[idx] = znew[idx]
+        ap[idx] = a0[idx]
+        steps[idx] += 1
+        if record:
+            traj[idx, h + 1] = z[idx]
+            ctrl[idx, h] = a[idx]
+        dev = deviations(z, goal)
+        if len(obstacles):
+            pts = extrapolate(obstacles, h + 1, ts)
+            hit = collides(z, pts[None], hp).any(axis=1)
+        else:
+            hit = np.zeros(n, dtype=bool)
+        reach = (
+            (np.abs(dev[:, 0]) <= tol.xi)
+            & (np.abs(dev[:, 1]) <= tol.eta)
+            & (np.abs(dev[:, 2]) <= tol.phi)
+            & (np.abs(dev[:, 3]) <= tol.v)
+        )
+        d = np.sum((dev * scale) ** 2, axis=1)
+        new_hit = active & hit
+        status[new_hit] = COLLIDED
+        value[new_hit] = h + 1
+        new_reach = active & ~hit & reach
+        status[new_reach] = REACHED
+        value[new_reach] = h + 1
+        cont = active & ~hit & ~reach
+        value[cont] = np.minimum(np.where(np.isfinite(value[cont]), value[cont], np.inf), d[cont])
+        active = cont
+        if bound is not None:
+            m = last - (h + 1)
+            dxy2 = (goal[0] - z[:, 0]) ** 2 + (goal[1] - z[:, 1]) ** 2
+            dead = active & cannot_reach(dxy2, dev, z[:, 3], m, vp, tol, ts)
+            status[dead] = PRUNED
+            active &= ~dead
+    if bound is not None:
+        status[active] = PRUNED
+    value = np.where(status == PRUNED, 0.0, value)
+    keys = pack_key(status, value, first_index + np.arange(n))
+    return RolloutResult(status, value, steps, keys, traj, ctrl)
+
+
+def wrap_for_kernel(d: np.ndarray) -> np.ndarray:  # re-exported for tests of the kernel's wrap
+    return wrap_angle(d)

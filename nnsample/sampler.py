@@ -1,0 +1,370 @@
+"""TSHC online sampling (Sect. "Step 5: Determining control action") on the Taichi kernels or the
+NumPy twin.
+
+Per control step, for ``restart = 1 .. N_restarts`` and ``iteration = 1 .. N_iter_max``: draw
+``n`` candidates around the incumbent (candidate 0 is the unperturbed incumbent, candidate ``i`` is
+``theta + sigma_i eps_i`` with ``eps_i ~ N(0, I)`` and ``sigma_i`` log-uniform in
+``[sigma_min, sigma_max]``), roll them all out, and make the best (lexicographic key, see
+:mod:`nnsample.rollout`) the incumbent.  Restart 1 starts from ``theta*_{t-1}``; restart ``i``
+starts from the result of restart ``i - 1`` (``restart_init="chain"``, the default reading of the
+paper's ``theta(i) = theta(i - 1)``) or again from ``theta*_{t-1}`` (``"independent"``, the best of
+the independent batches wins).
+
+Early termination (``early_exit=True``) evaluates the incumbent first; when it reaches the goal at
+step k*, the batch runs at most k* - 1 steps and prunes candidates that can no longer reach it.
+The selected theta is identical with and without it (tested).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field, replace
+
+import numpy as np
+
+from . import network, rng
+from .collision import halfplanes
+from .features import Normalisation, Tolerances
+from .model import VehicleParams
+from .rollout import COLLIDED, INDEX_BITS, REACHED, rollout_numpy
+from .validation import check_array, check_positive, check_positive_int
+
+_KERNELS: dict = {}
+INT64_MAX = np.iinfo(np.int64).max
+
+
+@dataclass(frozen=True)
+class PlannerConfig:
+    """Hyperparameters; the defaults are the paper's (Table of hyperparameters)."""
+
+    n: int = 20480
+    horizon: int = 200
+    n_restarts: int = 15
+    n_iter_max: int = 1
+    layers: tuple[int, ...] = (5, 2, 2)
+    ts: float = 0.1
+    sigma_min: float = 0.01
+    sigma_max: float = 1.0
+    tolerances: Tolerances = field(default_factory=Tolerances)
+    normalisation: Normalisation = field(default_factory=Normalisation)
+    restart_init: str = "chain"
+    warm_start: str = "last_reached"
+    early_exit: bool = True
+    lanes: int = 8
+    backend: str = "taichi"
+
+    def __post_init__(self) -> None:
+        for name in ("n", "horizon", "n_restarts", "n_iter_max", "lanes"):
+            check_positive_int(f"PlannerConfig.{name}", getattr(self, name))
+        if self.n >= 1 << INDEX_BITS:
+            raise ValueError(f"PlannerConfig.n must be < {1 << INDEX_BITS}, got {self.n!r}")
+        if self.lanes > 32:
+            raise ValueError(f"PlannerConfig.lanes must be <= 32, got {self.lanes!r}")
+        object.__setattr__(self, "layers", network.validate_layers(self.layers))
+        check_positive("PlannerConfig.ts", self.ts)
+        check_positive("PlannerConfig.sigma_min", self.sigma_min)
+        check_positive("PlannerConfig.sigma_max", self.sigma_max)
+        if self.sigma_min > self.sigma_max:
+            raise ValueError(
+                f"PlannerConfig.sigma_min must be <= sigma_max, got sigma_min={self.sigma_min!r}, "
+                f"sigma_max={self.sigma_max!r}"
+            )
+        if self.restart_init not in ("chain", "independent"):
+            raise ValueError(
+                f"PlannerConfig.restart_init must be 'chain' or 'independent', got "
+                f"{self.restart_init!r}"
+            )
+        if self.warm_start not in ("last_reached", "last_best"):
+            raise ValueError(
+                f"PlannerConfig.warm_start must be 'last_reached' or 'last_best', got "
+                f"{self.warm_start!r}"
+            )
+        if self.backend not in ("taichi", "numpy"):
+            raise ValueError(f"PlannerConfig.backend must be 'taichi' or 'numpy', got {self.backend!r}")
+        if not isinstance(self.tolerances, Tolerances):
+            raise ValueError(f"PlannerConfig.tolerances must be a Tolerances, got {self.tolerances!r}")
+        if not isinstance(self.normalisation, Normalisation):
+            raise ValueError(
+                f"PlannerConfig.normalisation must be a Normalisation, got {self.normalisation!r}"
+            )
+
+    @property
+    def n_params(self) -> int:
+        return network.n_params(self.layers)
+
+    @property
+    def nominal_work(self) -> int:
+        """Rollout-steps per control step without early termination: n N_restarts N_iter H."""
+        return self.n * self.n_restarts * self.n_iter_max * self.horizon
+
+    def with_(self, **kw) -> PlannerConfig:
+        return replace(self, **kw)
+
+
+@dataclass
+class PlanResult:
+    theta: np.ndarray  # theta* (float32)
+    status: int  # status of theta*'s rollout: REACHED / FREE / COLLIDED
+    value: float  # reach step, min distance or collision step
+    work: int  # rollout-steps simulated
+    keys: list[int]  # winning key of every batch
+
+    @property
+    def reached(self) -> bool:
+        return self.status == REACHED
+
+    @property
+    def collision_free(self) -> bool:
+        return self.status != COLLIDED
+
+
+def _decode(key: int) -> tuple[int, int, int]:
+    key = int(key)
+    return key >> 60, (key >> INDEX_BITS) & ((1 << 36) - 1), key & ((1 << INDEX_BITS) - 1)
+
+
+def _value_of(status: int, vcode: int) -> float:
+    if status == REACHED:
+        return float(vcode)
+    if status == COLLIDED:
+        from .rollout import COLLIDED_BASE
+
+        return float(COLLIDED_BASE - vcode)
+    return float(np.array([vcode], dtype=np.int64).astype(np.int32).view(np.float32)[0])
+
+
+class Planner:
+    """TSHC for one vehicle and config; ``plan`` is step 5 of Algorithm 1."""
+
+    def __init__(self, config: PlannerConfig, vehicle: VehicleParams | None = None) -> None:
+        if not isinstance(config, PlannerConfig):
+            raise ValueError(f"config must be a PlannerConfig, got {config!r}")
+        self.config = config
+        self.vehicle = vehicle or VehicleParams()
+        self.hp = halfplanes(self.vehicle.chassis)
+        self.P = config.n_params
+        self._obs_cap = 0
+        if config.backend == "taichi":
+            self._setup_taichi()
+
+    # ----------------------------------------------------------------- taichi buffers
+    def _setup_taichi(self) -> None:
+        import taichi as ti
+
+        from . import kernels
+        from .runtime import ensure_init
+
+        self.runtime = ensure_init()
+        cfg = self.config
+        k = (cfg.layers, cfg.lanes, tuple(map(tuple, self.hp)), False)
+        if k not in _KERNELS:
+            _KERNELS[k] = kernels.build(cfg.layers, cfg.lanes, self.hp, record=False)
+        self.k = _KERNELS[k]
+        n, P = cfg.n, self.P
+        self.cand = ti.ndarray(ti.f32, shape=(P, n))
+        self.theta_inc = ti.ndarray(ti.f32, shape=(P,))
+        self.status = ti.ndarray(ti.i32, shape=(n,))
+        self.value = ti.ndarray(ti.f32, shape=(n,))
+        self.steps = ti.ndarray(ti.i32, shape=(n,))
+        self.best = ti.ndarray(ti.i64, shape=(1,))
+        self._best_init = np.array([INT64_MAX], dtype=np.int64)
+        self.dummy3 = ti.ndarray(ti.f32, shape=(1, 1, 4))
+        self.dummy2 = ti.ndarray(ti.f32, shape=(1, 1, 2))
+        self._gen = self.runtime.generation
+        self._set_obstacle_capacity(1)
+
+    def _set_obstacle_capacity(self, m: int) -> None:
+        import taichi as ti
+
+        if m > self._obs_cap:
+            self.obsv = ti.ndarray(ti.f32, shape=(m, 4))
+            self._obs_cap = m
+
+    def prm(self, z: np.ndarray, a0_prev: float, goal: np.ndarray) -> np.ndarray:
+        from . import kernels as K
+
+        cfg, vp = self.config, self.vehicle
+        tol, nm = cfg.tolerances, cfg.normalisation
+        p = np.zeros(K.N_PRM, dtype=np.float32)
+        p[K.P_Z0 : K.P_Z0 + 4] = z
+        p[K.P_AP] = a0_prev
+        p[K.P_GOAL : K.P_GOAL + 4] = goal
+        p[K.P_TS] = cfg.ts
+        p[K.P_L] = vp.wheelbase
+        p[K.P_KR] = vp.lr / vp.wheelbase
+        p[K.P_DMAX] = vp.delta_max
+        p[K.P_RATE] = vp.rate_limit(cfg.ts)
+        p[K.P_UVMIN] = vp.uv_min
+        p[K.P_UVMAX] = vp.uv_max
+        p[K.P_TOL : K.P_TOL + 4] = (tol.xi, tol.eta, tol.phi, tol.v)
+        p[K.P_INORM : K.P_INORM + 4] = (1 / nm.xi, 1 / nm.eta, 1 / nm.phi, 1 / nm.v)
+        p[K.P_SMIN] = cfg.sigma_min
+        p[K.P_SMAX] = cfg.sigma_max
+        p[K.P_SECB] = vp.max_sec_beta
+        p[K.P_TDMAX] = math.tan(vp.delta_max)
+        return p
+
+    # ----------------------------------------------------------------- planning
+    def plan(self, z: np.ndarray, a0_prev: float, goal: np.ndarray, obstacles: np.ndarray,
+             theta_ws: np.ndarray, seed: int, step: int) -> PlanResult:
+        """Run TSHC from state ``z`` towards ``goal``; ``theta_ws`` is theta*_{t-1}."""
+        z = check_array("state z", z, (4,))
+        goal = check_array("goal", goal, (4,))
+        obstacles = check_array("obstacle points", np.asarray(obstacles, float).reshape(-1, 4),
+                                (None, 4))
+        theta_ws = check_array("theta warm start", theta_ws, (self.P,))
+        a0_prev = float(check_array("a0_prev", a0_prev, ()))
+        if self.config.backend == "numpy":
+            return self._plan_numpy(z, a0_prev, goal, obstacles, theta_ws, seed, step)
+        return self._plan_taichi(z, a0_prev, goal, obstacles, theta_ws, seed, step)
+
+    def _better(self, a: tuple, b: tuple | None) -> bool:
+        return b is None or a < b
+
+    def _plan_taichi(self, z, a0_prev, goal, obstacles, theta_ws, seed, step) -> PlanResult:
+        from .runtime import current
+
+        info = current()
+        if info is None or info.generation != self._gen:
+            raise RuntimeError(
+                "the Taichi runtime was reset after this Planner was built; build a new Planner"
+            )
+        cfg, k = self.config, self.k
+        n, H = cfg.n, cfg.horizon
+        prm = self.prm(z, a0_prev, goal)
+        m = len(obstacles)
+        self._set_obstacle_capacity(max(m, 1))
+        if m:
+            k["setup_obstacles"](obstacles.astype(np.float32), self.obsv, m)
+        theta_ws32 = theta_ws.astype(np.float32)
+        self.theta_inc.from_numpy(theta_ws32)
+        work = 0
+        keys: list[int] = []
+        overall = None  # (status, vcode, restart) and theta for independent restarts
+        for r in range(cfg.n_restarts):
+            if cfg.restart_init == "independent" and r > 0:
+                self.theta_inc.from_numpy(theta_ws32)
+            for it in range(cfg.n_iter_max):
+                key = rng.step_key(seed, step, r, it)
+                k["generate"](self.cand, self.theta_inc, prm, np.uint32(key), n)
+                self.best.from_numpy(self._best_init)
+                k["rollout"](self.cand, prm, self.obsv, m, 0, 1, H, H, self.status, self.value,
+                             self.steps, self.best, self.dummy3, self.dummy2)
+                k0 = int(self.best.to_numpy()[0])
+                s0, v0, _ = _decode(k0)
+                bound = H
+                if cfg.early_exit and s0 == REACHED:
+                    bound = v0 - 1
+                work += int(self.steps.to_numpy()[0])
+                if n > 1 and (bound > 0 or not cfg.early_exit):
+                    k["rollout"](self.cand, prm, self.obsv, m, 1, n - 1, H, bound, self.status,
+                                 self.value, self.steps, self.best, self.dummy3, self.dummy2)
+                    work += int(self.steps.to_numpy()[1:].sum())
+                kb = int(self.best.to_numpy()[0])
+                keys.append(kb)
+                sb, vb, ib = _decode(kb)
+                if ib != 0:
+                    k["commit"](self.cand, self.theta_inc, ib)
+            if cfg.restart_init == "independent":
+                cand_key = (sb, vb, r)
+                if self._better(cand_key, overall[0] if overall else None):
+                    overall = (cand_key, self.theta_inc.to_numpy().copy())
+        if cfg.restart_init == "independent":
+            (sb, vb, _), theta = overall
+        else:
+            theta = self.theta_inc.to_numpy().copy()
+        return PlanResult(theta, sb, _value_of(sb, vb), work, keys)
+
+    def _plan_numpy(self, z, a0_prev, goal, obstacles, theta_ws, seed, step) -> PlanResult:
+        cfg = self.config
+        n, H = cfg.n, cfg.horizon
+        common = dict(z0=z, a0_prev=a0_prev, goal=goal, obstacles=obstacles, layers=cfg.layers,
+                      horizon=H, vp=self.vehicle, ts=cfg.ts, tol=cfg.tolerances,
+                      norm=cfg.normalisation)
+        theta_inc = theta_ws.astype(np.float32)
+        work = 0
+        keys: list[int] = []
+        overall = None
+        for r in range(cfg.n_restarts):
+            if cfg.restart_init == "independent" and r > 0:
+                theta_inc = theta_ws.astype(np.float32)
+            for it in range(cfg.n_iter_max):
+                key = rng.step_key(seed, step, r, it)
+                cand = rng.candidates(key, theta_inc, n, cfg.sigma_min, cfg.sigma_max)
+                inc = rollout_numpy(cand[:1], **common)
+                k0 = int(inc.key[0])
+                work += int(inc.steps[0])
+                s0, v0, _ = _decode(k0)
+                bound = v0 - 1 if (cfg.early_exit and s0 == REACHED) else None
+                kb = k0
+                if n > 1 and (bound is None or bound > 0):
+                    res = rollout_numpy(cand[1:], bound=bound, first_index=1, **common)
+                    work += int(res.steps.sum())
+                    kb = min(kb, int(res.key.min()))
+                keys.append(kb)
+                sb, vb, ib = _decode(kb)
+                theta_inc = cand[ib].copy()
+            if cfg.restart_init == "independent":
+                cand_key = (sb, vb, r)
+                if self._better(cand_key, overall[0] if overall else None):
+                    overall = (cand_key, theta_inc.copy())
+        if cfg.restart_init == "independent":
+            (sb, vb, _), theta_inc = overall
+        return PlanResult(theta_inc, sb, _value_of(sb, vb), work, keys)
+
+
+def rollout_taichi(theta: np.ndarray, z0: np.ndarray, a0_prev: float, goal: np.ndarray,
+                   obstacles: np.ndarray, config: PlannerConfig, vehicle: VehicleParams | None = None,
+                   bound: int | None = None, first_index: int = 0, record: bool = False):
+    """The Taichi rollout of given candidates ``theta`` (n x |theta|): the twin of
+    :func:`nnsample.rollout.rollout_numpy`, for tests and benchmarks."""
+    import taichi as ti
+
+    from . import kernels
+    from .rollout import RolloutResult, pack_key
+    from .runtime import ensure_init
+
+    ensure_init()
+    vp = vehicle or VehicleParams()
+    hp = halfplanes(vp.chassis)
+    kk = (config.layers, config.lanes, tuple(map(tuple, hp)), record)
+    if kk not in _KERNELS:
+        _KERNELS[kk] = kernels.build(config.layers, config.lanes, hp, record=record)
+    k = _KERNELS[kk]
+    theta = np.asarray(theta, dtype=np.float32)
+    n, P = theta.shape
+    H = config.horizon
+    total = first_index + n
+    cand = ti.ndarray(ti.f32, shape=(P, total))
+    full = np.zeros((P, total), dtype=np.float32)
+    full[:, first_index:] = theta.T
+    cand.from_numpy(full)
+    obstacles = np.asarray(obstacles, dtype=np.float32).reshape(-1, 4)
+    m = len(obstacles)
+    obsv = ti.ndarray(ti.f32, shape=(max(m, 1), 4))
+    if m:
+        k["setup_obstacles"](obstacles, obsv, m)
+    status = ti.ndarray(ti.i32, shape=(total,))
+    value = ti.ndarray(ti.f32, shape=(total,))
+    steps = ti.ndarray(ti.i32, shape=(total,))
+    best = ti.ndarray(ti.i64, shape=(1,))
+    best.from_numpy(np.array([INT64_MAX], dtype=np.int64))
+    traj = ti.ndarray(ti.f32, shape=(total, H + 1, 4) if record else (1, 1, 4))
+    ctrl = ti.ndarray(ti.f32, shape=(total, H, 2) if record else (1, 1, 2))
+    if record:
+        traj.from_numpy(np.full((total, H + 1, 4), np.nan, dtype=np.float32))
+        ctrl.from_numpy(np.full((total, H, 2), np.nan, dtype=np.float32))
+    planner = Planner.__new__(Planner)
+    planner.config, planner.vehicle = config, vp
+    prm = Planner.prm(planner, np.asarray(z0, float), float(a0_prev), np.asarray(goal, float))
+    b = H if bound is None else int(bound)
+    k["rollout"](cand, prm, obsv, m, first_index, n, H, b, status, value, steps, best, traj, ctrl)
+    sl = slice(first_index, total)
+    st, va = status.to_numpy()[sl], value.to_numpy()[sl]
+    res = RolloutResult(st, va, steps.to_numpy()[sl],
+                        pack_key(st, va, np.arange(first_index, total)))
+    res.best = int(best.to_numpy()[0])
+    if record:
+        res.traj = traj.to_numpy()[sl].astype(np.float64)
+        res.ctrl = ctrl.to_numpy()[sl].astype(np.float64)
+    return res

@@ -1,0 +1,146 @@
+"""The paper's experiments as named scenarios (FACTS.md), and a registry for new ones.
+
+``get(name)`` returns a frozen :class:`~nnsample.mission.Scenario`; ``names()`` lists them.
+Choices where the paper is silent are stated in each docstring (and in the experiment notebooks):
+
+* waypoint speeds of experiments 4 and 5 are 0 (the natural reading);
+* experiment 3: the oncoming vehicle is a 3.8 m x 2 m car centred at x = 40 m, y = 0, heading pi,
+  20 km/h.  (a) perceives 4 points on it -- the centre of its front edge and three points 1.9 m
+  apart along the side the EV passes (y = +1 m) -- and 8 points on each road bound; (b) perceives
+  10 points on each road bound only, and tracks an auxiliary setpoint [30, 3.5, 0, 50 km/h] in
+  the left lane (centre y = 3.5 m, lane width 3.5 m), placed where the two vehicles meet (they
+  close at 70 km/h from 40 m apart: t = 2.06 s, x = 28.6 m) before the goal [50, 0, 0, 50 km/h].
+  Road-bound points are spaced 1.9 m (< the 2 m chassis width) from 3.8 m behind the vehicle
+  (:class:`~nnsample.mission.RoadPerception`).
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+from pathlib import Path
+
+import numpy as np
+
+from .mission import Mission, RoadPerception, Scenario
+
+KMH = 1 / 3.6
+_REGISTRY: dict[str, Callable[[], Scenario]] = {}
+DATA_PAPER = Path(__file__).resolve().parent / "paper_data"
+
+
+def register(name: str) -> Callable:
+    def deco(fn: Callable[[], Scenario]) -> Callable[[], Scenario]:
+        _REGISTRY[name] = fn
+        return fn
+
+    return deco
+
+
+def names() -> list[str]:
+    return list(_REGISTRY)
+
+
+def get(name: str) -> Scenario:
+    if name not in _REGISTRY:
+        raise ValueError(f"unknown scenario {name!r}; known: {', '.join(_REGISTRY)}")
+    return _REGISTRY[name]()
+
+
+@register("exp1")
+def exp1() -> Scenario:
+    """Experiment 1: turn in place, [0, 0, 0, 0] -> [0, 0, pi, 0], no obstacles."""
+    return Scenario("exp1", Mission([0, 0, 0, 0], [[0, 0, math.pi, 0]]), time_limit_s=60.0,
+                    description="turn in place; the paper: 3-point turn in 9 of 10 seeds")
+
+
+def _exp2(name: str, layers: tuple[int, ...], goal_x: float = 50.0) -> Scenario:
+    v = 50 * KMH
+    return Scenario(name, Mission([0, 0, 0, v], [[goal_x, 0, 0, v]]), layers=layers,
+                    time_limit_s=20.0,
+                    description=f"straight at 50 km/h to x = {goal_x:g} m, NN-{list(layers)}")
+
+
+@register("exp2-nn522")
+def exp2_nn522() -> Scenario:
+    """Experiment 2, NN-[5,2,2]: [0, 0, 0, 50 km/h] -> [50, 0, 0, 50 km/h]."""
+    return _exp2("exp2-nn522", (5, 2, 2))
+
+
+@register("exp2-nn5102")
+def exp2_nn5102() -> Scenario:
+    """Experiment 2, NN-[5,10,2]."""
+    return _exp2("exp2-nn5102", (5, 10, 2))
+
+
+@register("exp2-nn510102")
+def exp2_nn510102() -> Scenario:
+    """Experiment 2, NN-[5,10,10,2]."""
+    return _exp2("exp2-nn510102", (5, 10, 10, 2))
+
+
+@register("exp2-nn522-25m")
+def exp2_nn522_25m() -> Scenario:
+    """Experiment 2, the dagger row of Table II: NN-[5,2,2] with the goal at x = 25 m."""
+    return _exp2("exp2-nn522-25m", (5, 2, 2), goal_x=25.0)
+
+
+ROAD_BOUNDS = np.array([[-10.0, -1.75, 60.0, -1.75], [-10.0, 5.25, 60.0, 5.25]])
+
+
+def oncoming_vehicle_points() -> np.ndarray:
+    """The 4 perceived points of experiment 3's oncoming car (x, y, heading, speed at t = 0)."""
+    v = 20 * KMH
+    xy = [(38.1, 0.0), (38.1, 1.0), (40.0, 1.0), (41.9, 1.0)]
+    return np.array([[x, y, math.pi, v] for x, y in xy])
+
+
+@register("exp3-explicit")
+def exp3_explicit() -> Scenario:
+    """Experiment 3(a): 4 points on the oncoming car + 16 on the road bounds (8 per bound)."""
+    v = 50 * KMH
+    return Scenario("exp3-explicit", Mission([0, 0, 0, v], [[50, 0, 0, v]]),
+                    obstacle_points=oncoming_vehicle_points(), road_bounds=ROAD_BOUNDS,
+                    perception=RoadPerception(points_per_bound=8), time_limit_s=20.0,
+                    description="oncoming car avoided through its 4 perceived points")
+
+
+@register("exp3-auxiliary")
+def exp3_auxiliary() -> Scenario:
+    """Experiment 3(b): 20 road-bound points (10 per bound) and an auxiliary setpoint
+    [30, 3.5, 0, 50 km/h] in the left lane; the oncoming car is not perceived (hidden points,
+    checked by the verifier)."""
+    v = 50 * KMH
+    return Scenario("exp3-auxiliary", Mission([0, 0, 0, v], [[30, 3.5, 0, v], [50, 0, 0, v]]),
+                    hidden_points=oncoming_vehicle_points(), road_bounds=ROAD_BOUNDS,
+                    perception=RoadPerception(points_per_bound=10), time_limit_s=20.0,
+                    description="oncoming car avoided through an auxiliary setpoint")
+
+
+@register("exp4")
+def exp4() -> Scenario:
+    """Experiment 4: four waypoints around a 10 m square, speeds 0 (not given by the paper)."""
+    wps = [[10, 0, math.pi / 2, 0], [10, 10, math.pi, 0], [0, 10, -math.pi / 2, 0], [0, 0, 0, 0]]
+    return Scenario("exp4", Mission([0, 0, 0, 0], wps), time_limit_s=120.0,
+                    description="waypoint tracking with forward and reverse driving")
+
+
+def exp5_points() -> np.ndarray:
+    xy = np.loadtxt(DATA_PAPER / "exp5_obstacle_points.csv", delimiter=",", skiprows=1)
+    return np.column_stack([xy, np.zeros(len(xy)), np.zeros(len(xy))])
+
+
+@register("exp5-3wp")
+def exp5_3wp() -> Scenario:
+    """Experiment 5, 3 waypoints: (5, 2, 0), auxiliary (0, 0, pi/2), (0, -5, pi/2); speeds 0."""
+    wps = [[5, 2, 0, 0], [0, 0, math.pi / 2, 0], [0, -5, math.pi / 2, 0]]
+    return Scenario("exp5-3wp", Mission([0, 2, 0, 0], wps), obstacle_points=exp5_points(),
+                    time_limit_s=60.0, description="reverse parking with 3 waypoints")
+
+
+@register("exp5-2wp")
+def exp5_2wp() -> Scenario:
+    """Experiment 5, 2 waypoints: auxiliary (0, 0, pi/2), (0, -5, pi/2); speeds 0."""
+    wps = [[0, 0, math.pi / 2, 0], [0, -5, math.pi / 2, 0]]
+    return Scenario("exp5-2wp", Mission([0, 2, 0, 0], wps), obstacle_points=exp5_points(),
+                    time_limit_s=60.0, description="reverse parking with 2 waypoints")
