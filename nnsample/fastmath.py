@@ -84,6 +84,29 @@ def tan_small(x):
     return _sin_poly(x, x2) / _cos_poly(x2)
 
 
+_LOG = (7.0376836292e-2, -1.1514610310e-1, 1.1676998740e-1, -1.2420140846e-1, 1.4249322787e-1,
+        -1.6668057665e-1, 2.0000714765e-1, -2.4999993993e-1, 3.3333331174e-1)
+SQRTHF = 0.707106781186547524
+LN2 = 0.693147180559945309
+
+
+@ti.func
+def log_fast(x):
+    """Natural log of a positive normal float32 (cephes logf, call-free)."""
+    bits = ti.bit_cast(x, ti.i32)
+    e = ((bits >> 23) & 0xFF) - 126
+    m = ti.bit_cast((bits & 0x007FFFFF) | 0x3F000000, ti.f32)  # [0.5, 1)
+    small = m < SQRTHF
+    e = ti.select(small, e - 1, e)
+    f = ti.select(small, m + m - 1.0, m - 1.0)
+    z = f * f
+    y = _LOG[0]
+    for i in ti.static(range(1, 9)):
+        y = y * f + _LOG[i]
+    y = y * f * z - 0.5 * z
+    return f + y + ti.cast(e, ti.f32) * LN2
+
+
 @ti.func
 def wrap_pi(d):
     """Wrap to (-pi, pi]."""
@@ -97,6 +120,18 @@ def tanh_fast_np(x: np.ndarray) -> np.ndarray:
     p = np.polyval(_A[::-1], x2)
     q = np.polyval(_B[::-1], x2)
     return x * p / q
+
+
+def log_fast_np(x: np.ndarray) -> np.ndarray:
+    x = np.asarray(x, dtype=np.float32)
+    m, e = np.frexp(x.astype(np.float64))
+    small = m < SQRTHF
+    e = np.where(small, e - 1, e)
+    f = np.where(small, 2 * m - 1, m - 1)
+    z = f * f
+    y = np.polyval(_LOG, f)
+    y = y * f * z - 0.5 * z
+    return f + y + e * LN2
 
 
 def sincos_fast_np(x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:

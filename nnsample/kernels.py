@@ -11,6 +11,11 @@ Layouts: candidates ``cand[p, i]`` (parameter-major, so the lanes of a group are
 obstacles ``obsv[j] = (x, y, vx, vy)`` computed on the device from ``(x, y, heading, speed)``.
 The winner is found with an atomic min over packed int64 keys (:func:`nnsample.rollout.pack_key`),
 which is exact and independent of scheduling.
+
+A group stops as soon as all its lanes are done (goal, collision, bound or prune).  (A variant
+that refills finished lanes with the next candidate measured 1.7x slower per step on this CPU, so
+lanes are not refilled.)  Candidates are drawn on the device from the counter-based RNG by
+``generate``, which first commits the previous batch's winner into the incumbent.
 """
 
 
@@ -19,7 +24,7 @@ import math
 import taichi as ti
 
 from . import network
-from .fastmath import sincos_fast, tan_small, tanh_fast, wrap_pi
+from .fastmath import log_fast, sincos_fast, tan_small, tanh_fast, wrap_pi
 from .rollout import COLLIDED, COLLIDED_BASE, FREE, INDEX_BITS, PRUNE_MARGIN_ABS, PRUNE_MARGIN_REL
 from .rollout import PRUNED, REACHED
 from .rng import C1, C2, C3, C4, C5
@@ -61,16 +66,19 @@ def _uniform(key, cand, param, stream):
 
 
 @ti.func
-def _normal(key, cand, param):
-    u1 = _uniform(key, cand, param, 0)
-    u2 = _uniform(key, cand, param, 1)
-    return ti.sqrt(-2.0 * ti.log(u1)) * ti.cos(2.0 * math.pi * u2)
+def _normal_pair(key, cand, q):
+    u1 = _uniform(key, cand, q, 0)
+    u2 = _uniform(key, cand, q, 1)
+    r = ti.sqrt(-2.0 * log_fast(u1))
+    s, c = sincos_fast(2.0 * math.pi * u2)
+    return r * c, r * s
 
 
 def build(layers: tuple[int, ...], lanes: int, hp: tuple[tuple[float, float, float], ...],
           record: bool = False) -> dict:
     """Compile-time specialised kernels for one network shape, lane count and chassis."""
     P = network.n_params(layers)
+    KEY_MAX = (1 << 63) - 1
     slices = network.layer_slices(layers)
     W = max(layers)
     L = int(lanes)
@@ -86,21 +94,31 @@ def build(layers: tuple[int, ...], lanes: int, hp: tuple[tuple[float, float, flo
             obsv[j, 2] = obs[j, 3] * ti.cos(obs[j, 2])
             obsv[j, 3] = obs[j, 3] * ti.sin(obs[j, 2])
 
+    NPAIR = (P + 1) // 2
+
     @ti.kernel
     def generate(cand: ti.types.ndarray(dtype=ti.f32, ndim=2),
                  theta_inc: ti.types.ndarray(dtype=ti.f32, ndim=1),
-                 prm: ti.types.ndarray(dtype=ti.f32, ndim=1), key: ti.u32, n: ti.i32):
-        lo = ti.log(prm[P_SMIN])
-        hi = ti.log(prm[P_SMAX])
+                 prm: ti.types.ndarray(dtype=ti.f32, ndim=1), key: ti.u32, n: ti.i32,
+                 commit_idx: ti.i32):
+        # first commit the previous batch's winner (an earlier task of this launch)
+        if commit_idx >= 0:
+            for p in range(P):
+                theta_inc[p] = cand[p, commit_idx]
         for i in range(n):
+            lo = ti.log(prm[P_SMIN])
+            hi = ti.log(prm[P_SMAX])
             if i == 0:
                 for p in range(P):
                     cand[p, 0] = theta_inc[p]
             else:
-                u = _uniform(key, i, P, 0)
+                u = _uniform(key, i, P, 2)
                 sig = ti.exp(lo + u * (hi - lo))
-                for p in range(P):
-                    cand[p, i] = theta_inc[p] + sig * _normal(key, i, p)
+                for q in range(NPAIR):
+                    n0, n1 = _normal_pair(key, i, q)
+                    cand[2 * q, i] = theta_inc[2 * q] + sig * n0
+                    if 2 * q + 1 < P:
+                        cand[2 * q + 1, i] = theta_inc[2 * q + 1] + sig * n1
 
     @ti.kernel
     def commit(cand: ti.types.ndarray(dtype=ti.f32, ndim=2),
@@ -116,51 +134,54 @@ def build(layers: tuple[int, ...], lanes: int, hp: tuple[tuple[float, float, flo
                 status: ti.types.ndarray(dtype=ti.i32, ndim=1),
                 value: ti.types.ndarray(dtype=ti.f32, ndim=1),
                 steps: ti.types.ndarray(dtype=ti.i32, ndim=1),
-                best: ti.types.ndarray(dtype=ti.i64, ndim=1),
+                acc: ti.types.ndarray(dtype=ti.i64, ndim=1), reset: ti.i32,
                 traj: ti.types.ndarray(dtype=ti.f32, ndim=3),
                 ctrl: ti.types.ndarray(dtype=ti.f32, ndim=3)):
-        ts = prm[P_TS]
-        wb = prm[P_L]
-        kr = prm[P_KR]
-        dmax = prm[P_DMAX]
-        rate = prm[P_RATE]
-        uvmin = prm[P_UVMIN]
-        uvh = 0.5 * (prm[P_UVMAX] - prm[P_UVMIN])
-        xg = prm[P_GOAL + 0]
-        yg = prm[P_GOAL + 1]
-        pg = prm[P_GOAL + 2]
-        vg = prm[P_GOAL + 3]
-        exi = prm[P_TOL + 0]
-        eeta = prm[P_TOL + 1]
-        ephi = prm[P_TOL + 2]
-        ev = prm[P_TOL + 3]
-        ixi = prm[P_INORM + 0]
-        ieta = prm[P_INORM + 1]
-        iphi = prm[P_INORM + 2]
-        iv = prm[P_INORM + 3]
-        secb = prm[P_SECB]
-        tdmax = prm[P_TDMAX]
-        amax = ti.max(-uvmin, prm[P_UVMAX])
-        grow = 1.0 + PRUNE_MARGIN_REL
-        rtol = ti.sqrt(exi * exi + eeta * eeta)
-        bounded = bound < horizon
-        last = ti.min(bound, horizon)
-        # collision of the start pose (common to every candidate)
-        x0 = prm[P_Z0 + 0]
-        y0 = prm[P_Z0 + 1]
-        s0, c0 = sincos_fast(prm[P_Z0 + 2])
-        hit0 = 0
-        for j in range(n_obs):
-            dx = obsv[j, 0] - x0
-            dy = obsv[j, 1] - y0
-            lx = c0 * dx + s0 * dy
-            ly = -s0 * dx + c0 * dy
-            inside = 1
-            for k in ti.static(range(len(HP))):
-                inside &= ti.select(HP[k][0] * lx + HP[k][1] * ly < HP[k][2], 1, 0)
-            hit0 |= inside
+        if reset:
+            acc[0] = ti.i64(KEY_MAX)
+            acc[1] = ti.i64(0)
         n_groups = (count + L - 1) // L
         for g in range(n_groups):
+            ts = prm[P_TS]
+            wb = prm[P_L]
+            kr = prm[P_KR]
+            dmax = prm[P_DMAX]
+            rate = prm[P_RATE]
+            uvmin = prm[P_UVMIN]
+            uvh = 0.5 * (prm[P_UVMAX] - prm[P_UVMIN])
+            xg = prm[P_GOAL + 0]
+            yg = prm[P_GOAL + 1]
+            pg = prm[P_GOAL + 2]
+            vg = prm[P_GOAL + 3]
+            exi = prm[P_TOL + 0]
+            eeta = prm[P_TOL + 1]
+            ephi = prm[P_TOL + 2]
+            ev = prm[P_TOL + 3]
+            ixi = prm[P_INORM + 0]
+            ieta = prm[P_INORM + 1]
+            iphi = prm[P_INORM + 2]
+            iv = prm[P_INORM + 3]
+            secb = prm[P_SECB]
+            tdmax = prm[P_TDMAX]
+            amax = ti.max(-uvmin, prm[P_UVMAX])
+            grow = 1.0 + PRUNE_MARGIN_REL
+            rtol = ti.sqrt(exi * exi + eeta * eeta)
+            bounded = bound < horizon
+            last = ti.min(bound, horizon)
+            # collision of the start pose (common to every candidate)
+            x0 = prm[P_Z0 + 0]
+            y0 = prm[P_Z0 + 1]
+            s0, c0 = sincos_fast(prm[P_Z0 + 2])
+            hit0 = 0
+            for j in range(n_obs):
+                dx = obsv[j, 0] - x0
+                dy = obsv[j, 1] - y0
+                lx = c0 * dx + s0 * dy
+                ly = -s0 * dx + c0 * dy
+                inside = 1
+                for k in ti.static(range(len(HP))):
+                    inside &= ti.select(HP[k][0] * lx + HP[k][1] * ly < HP[k][2], 1, 0)
+                hit0 |= inside
             base = first + g * L
             end = first + count
             idx = ti.Vector([ti.min(base + l, end - 1) for l in ti.static(range(L))])
@@ -207,10 +228,10 @@ def build(layers: tuple[int, ...], lanes: int, hp: tuple[tuple[float, float, flo
                     nxt = ti.Matrix.zero(ti.f32, W, L)
                     for o in ti.static(range(slices[li][3])):
                         for l in ti.static(range(L)):
-                            acc = cand[slices[li][1] + o, idx[l]]
+                            a_ = cand[slices[li][1] + o, idx[l]]
                             for k in ti.static(range(slices[li][2])):
-                                acc += cand[slices[li][0] + o * slices[li][2] + k, idx[l]] * act[k, l]
-                            nxt[o, l] = tanh_fast(acc)
+                                a_ += cand[slices[li][0] + o * slices[li][2] + k, idx[l]] * act[k, l]
+                            nxt[o, l] = tanh_fast(a_)
                     act = nxt
                 o0 = ti.Vector([act[0, l] for l in ti.static(range(L))])
                 a1 = ti.Vector([act[1, l] for l in ti.static(range(L))])
@@ -299,7 +320,8 @@ def build(layers: tuple[int, ...], lanes: int, hp: tuple[tuple[float, float, flo
                     elif sl == COLLIDED:
                         vcode = ti.i64(COLLIDED_BASE) - ti.cast(vl, ti.i64)
                     key = (ti.cast(sl, ti.i64) << 60) | (vcode << INDEX_BITS) | ti.cast(i, ti.i64)
-                    ti.atomic_min(best[0], key)
+                    ti.atomic_min(acc[0], key)
+                    ti.atomic_add(acc[1], ti.cast(nstep[l], ti.i64))
 
     return {"setup_obstacles": setup_obstacles, "generate": generate, "commit": commit,
             "rollout": rollout, "n_params": P}

@@ -6,9 +6,11 @@ candidate, parameter and stream with the same MurmurHash3 mixing rounds.  Nothin
 thread that evaluates a candidate, so 1 or 2 CPU threads and CUDA draw the same candidates.
 
 * ``uniform`` in (0, 1]: ``((h >> 8) + 1) * 2^-24`` of the hash ``h``;
-* ``normal``: Box-Muller, ``sqrt(-2 ln u1) cos(2 pi u2)`` with streams 0 and 1;
+* ``normal`` for parameter ``p``: Box-Muller on the pair ``q = p // 2`` (uniforms of streams 0 and
+  1 of ``(candidate, q)``), ``sqrt(-2 ln u1) cos(2 pi u2)`` for even ``p`` and ``... sin(...)``
+  for odd ``p`` -- both outputs used, so one log per two parameters;
 * the per-candidate perturbation scale ``sigma`` (the paper: "randomly") is log-uniform in
-  ``[sigma_min, sigma_max]``, drawn from parameter index ``n_theta`` (stream 0).
+  ``[sigma_min, sigma_max]``, drawn from parameter word ``n_theta``, stream 2.
 """
 
 from __future__ import annotations
@@ -70,13 +72,16 @@ def uniform(key: int, cand, param, stream) -> np.ndarray:
 
 
 def normal(key: int, cand, param) -> np.ndarray:
-    u1 = uniform(key, cand, param, 0).astype(np.float64)
-    u2 = uniform(key, cand, param, 1).astype(np.float64)
-    return np.sqrt(-2.0 * np.log(u1)) * np.cos(2.0 * np.pi * u2)
+    param = np.asarray(param).astype(np.uint64)
+    q = param >> np.uint64(1)
+    u1 = uniform(key, cand, q, 0).astype(np.float64)
+    u2 = uniform(key, cand, q, 1).astype(np.float64)
+    r = np.sqrt(-2.0 * np.log(u1))
+    return np.where(param & np.uint64(1), r * np.sin(2.0 * np.pi * u2), r * np.cos(2.0 * np.pi * u2))
 
 
 def sigma(key: int, cand, n_theta: int, sigma_min: float, sigma_max: float) -> np.ndarray:
-    u = uniform(key, cand, n_theta, 0).astype(np.float64)
+    u = uniform(key, cand, n_theta, 2).astype(np.float64)
     lo, hi = np.log(sigma_min), np.log(sigma_max)
     return np.exp(lo + u * (hi - lo))
 

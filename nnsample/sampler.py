@@ -166,8 +166,7 @@ class Planner:
         self.status = ti.ndarray(ti.i32, shape=(n,))
         self.value = ti.ndarray(ti.f32, shape=(n,))
         self.steps = ti.ndarray(ti.i32, shape=(n,))
-        self.best = ti.ndarray(ti.i64, shape=(1,))
-        self._best_init = np.array([INT64_MAX], dtype=np.int64)
+        self.acc = np.zeros(2, dtype=np.int64)  # [best key, rollout-steps]; numpy: zero-copy on CPU
         self.dummy3 = ti.ndarray(ti.f32, shape=(1, 1, 4))
         self.dummy2 = ti.ndarray(ti.f32, shape=(1, 1, 2))
         self._gen = self.runtime.generation
@@ -238,40 +237,44 @@ class Planner:
             k["setup_obstacles"](obstacles.astype(np.float32), self.obsv, m)
         theta_ws32 = theta_ws.astype(np.float32)
         self.theta_inc.from_numpy(theta_ws32)
+        acc = self.acc
         work = 0
         keys: list[int] = []
-        overall = None  # (status, vcode, restart) and theta for independent restarts
+        overall = None  # best (status, vcode, restart) and its theta, for independent restarts
+        commit_idx = -1
+        roll, gen = k["rollout"], k["generate"]
+        tail = (self.status, self.value, self.steps, acc)
         for r in range(cfg.n_restarts):
             if cfg.restart_init == "independent" and r > 0:
                 self.theta_inc.from_numpy(theta_ws32)
+                commit_idx = -1
             for it in range(cfg.n_iter_max):
-                key = rng.step_key(seed, step, r, it)
-                k["generate"](self.cand, self.theta_inc, prm, np.uint32(key), n)
-                self.best.from_numpy(self._best_init)
-                k["rollout"](self.cand, prm, self.obsv, m, 0, 1, H, H, self.status, self.value,
-                             self.steps, self.best, self.dummy3, self.dummy2)
-                k0 = int(self.best.to_numpy()[0])
-                s0, v0, _ = _decode(k0)
-                bound = H
-                if cfg.early_exit and s0 == REACHED:
-                    bound = v0 - 1
-                work += int(self.steps.to_numpy()[0])
-                if n > 1 and (bound > 0 or not cfg.early_exit):
-                    k["rollout"](self.cand, prm, self.obsv, m, 1, n - 1, H, bound, self.status,
-                                 self.value, self.steps, self.best, self.dummy3, self.dummy2)
-                    work += int(self.steps.to_numpy()[1:].sum())
-                kb = int(self.best.to_numpy()[0])
+                key = np.uint32(rng.step_key(seed, step, r, it))
+                gen(self.cand, self.theta_inc, prm, key, n, commit_idx)
+                # the incumbent first: its result bounds the batch (resets the accumulators)
+                roll(self.cand, prm, self.obsv, m, 0, 1, H, H, *tail, 1, self.dummy3, self.dummy2)
+                s0, v0, _ = _decode(int(acc[0]))
+                bound = v0 - 1 if (cfg.early_exit and s0 == REACHED) else H
+                if n > 1 and bound > 0:
+                    roll(self.cand, prm, self.obsv, m, 1, n - 1, H, bound, *tail, 0, self.dummy3,
+                         self.dummy2)
+                kb = int(acc[0])
+                work += int(acc[1])
                 keys.append(kb)
                 sb, vb, ib = _decode(kb)
-                if ib != 0:
-                    k["commit"](self.cand, self.theta_inc, ib)
+                commit_idx = ib if ib != 0 else -1
             if cfg.restart_init == "independent":
+                if commit_idx >= 0:
+                    k["commit"](self.cand, self.theta_inc, commit_idx)
+                    commit_idx = -1
                 cand_key = (sb, vb, r)
                 if self._better(cand_key, overall[0] if overall else None):
                     overall = (cand_key, self.theta_inc.to_numpy().copy())
         if cfg.restart_init == "independent":
             (sb, vb, _), theta = overall
         else:
+            if commit_idx >= 0:
+                k["commit"](self.cand, self.theta_inc, commit_idx)
             theta = self.theta_inc.to_numpy().copy()
         return PlanResult(theta, sb, _value_of(sb, vb), work, keys)
 
@@ -316,8 +319,8 @@ class Planner:
 def rollout_taichi(theta: np.ndarray, z0: np.ndarray, a0_prev: float, goal: np.ndarray,
                    obstacles: np.ndarray, config: PlannerConfig, vehicle: VehicleParams | None = None,
                    bound: int | None = None, first_index: int = 0, record: bool = False):
-    """The Taichi rollout of given candidates ``theta`` (n x |theta|): the twin of
-    :func:`nnsample.rollout.rollout_numpy`, for tests and benchmarks."""
+    """The Taichi rollout of given candidates ``theta`` (n x |theta|, indices ``first_index`` on):
+    the twin of :func:`nnsample.rollout.rollout_numpy`, for tests and benchmarks."""
     import taichi as ti
 
     from . import kernels
@@ -347,8 +350,7 @@ def rollout_taichi(theta: np.ndarray, z0: np.ndarray, a0_prev: float, goal: np.n
     status = ti.ndarray(ti.i32, shape=(total,))
     value = ti.ndarray(ti.f32, shape=(total,))
     steps = ti.ndarray(ti.i32, shape=(total,))
-    best = ti.ndarray(ti.i64, shape=(1,))
-    best.from_numpy(np.array([INT64_MAX], dtype=np.int64))
+    acc = np.zeros(2, dtype=np.int64)
     traj = ti.ndarray(ti.f32, shape=(total, H + 1, 4) if record else (1, 1, 4))
     ctrl = ti.ndarray(ti.f32, shape=(total, H, 2) if record else (1, 1, 2))
     if record:
@@ -358,12 +360,13 @@ def rollout_taichi(theta: np.ndarray, z0: np.ndarray, a0_prev: float, goal: np.n
     planner.config, planner.vehicle = config, vp
     prm = Planner.prm(planner, np.asarray(z0, float), float(a0_prev), np.asarray(goal, float))
     b = H if bound is None else int(bound)
-    k["rollout"](cand, prm, obsv, m, first_index, n, H, b, status, value, steps, best, traj, ctrl)
+    k["rollout"](cand, prm, obsv, m, first_index, n, H, b, status, value, steps, acc, 1, traj, ctrl)
     sl = slice(first_index, total)
     st, va = status.to_numpy()[sl], value.to_numpy()[sl]
     res = RolloutResult(st, va, steps.to_numpy()[sl],
                         pack_key(st, va, np.arange(first_index, total)))
-    res.best = int(best.to_numpy()[0])
+    res.best = int(acc[0])
+    res.work = int(acc[1])
     if record:
         res.traj = traj.to_numpy()[sl].astype(np.float64)
         res.ctrl = ctrl.to_numpy()[sl].astype(np.float64)

@@ -1,0 +1,103 @@
+"""Command line: ``python -m nnsample {run,reproduce,bench,replay,list} ...``.
+
+Errors in the input (unknown scenario, ``--seeds 0``, an unwritable ``--out``, CUDA where there is
+none) end with exit code 2 and one line on stderr.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import sys
+from pathlib import Path
+
+os.environ.setdefault("TI_SKIP_VERSION_CHECK", "ON")
+
+
+def _positive_int(s: str) -> int:
+    try:
+        v = int(s)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"must be a positive integer, got {s!r}") from None
+    if v <= 0:
+        raise argparse.ArgumentTypeError(f"must be a positive integer, got {s!r}")
+    return v
+
+
+class _Parser(argparse.ArgumentParser):
+    def error(self, message: str) -> None:  # one line, exit 2
+        sys.stderr.write(f"nnsample: error: {message}\n")
+        sys.exit(2)
+
+
+def build_parser() -> argparse.ArgumentParser:
+    p = _Parser(prog="python -m nnsample", description=__doc__)
+    sub = p.add_subparsers(dest="cmd", required=True, parser_class=_Parser)
+    r = sub.add_parser("run", help="run an experiment (or 'all') over seeds")
+    r.add_argument("name")
+    r.add_argument("--seeds", type=_positive_int, default=10)
+    r.add_argument("--quick", action="store_true")
+    r.add_argument("--arch", choices=["cpu", "cuda"])
+    r.add_argument("--threads", type=_positive_int)
+    r.add_argument("--out", type=Path)
+    r.add_argument("--force", action="store_true")
+    r.add_argument("--planner", choices=["nn", "mppi"], default="nn")
+    sub.add_parser("list", help="list the scenarios")
+    rp = sub.add_parser("reproduce", help="every experiment at the paper's hyperparameters, then "
+                        "the notebooks")
+    rp.add_argument("--seeds", type=_positive_int, default=10)
+    rp.add_argument("--skip-runs", action="store_true")
+    from . import bench
+
+    bench.add_parser(sub)
+    try:
+        from . import cli_rrt
+
+        cli_rrt.add_parser(sub)
+    except ImportError:
+        pass
+    return p
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = build_parser().parse_args(argv)
+    try:
+        if args.cmd == "list":
+            from . import scenarios
+
+            for name in scenarios.names():
+                print(f"{name:18s} {scenarios.get(name).description}")
+            return 0
+        if args.cmd == "run":
+            from . import runner, scenarios
+
+            names = scenarios.names() if args.name == "all" else [args.name]
+            for name in names:
+                d = runner.run_experiment(name, seeds=args.seeds, quick=args.quick, arch=args.arch,
+                                          out=args.out, force=args.force, planner=args.planner,
+                                          threads=args.threads)
+                print(d)
+            return 0
+        if args.cmd == "reproduce":
+            from . import reproduce
+
+            return reproduce.main(seeds=args.seeds, skip_runs=args.skip_runs)
+        if args.cmd == "bench":
+            from . import bench
+
+            return bench.main(args)
+        if args.cmd == "rrt":
+            from . import cli_rrt
+
+            return cli_rrt.main(args)
+    except (ValueError, RuntimeError) as exc:
+        sys.stderr.write(f"nnsample: error: {exc}\n")
+        return 2
+    except KeyboardInterrupt:
+        sys.stderr.write("nnsample: interrupted; finished seeds are saved, rerun to resume\n")
+        return 130
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,549 @@
+"""MPPI peer of the NN sampler (issue 6), on the maintained library ``pytorch-mppi`` (0.9.1).
+
+The NN sampler draws 18 numbers per candidate (the parameters of NN-[5,2,2]); MPPI samples the
+control sequence itself, 2 x H = 400 numbers per candidate.  This module puts MPPI behind the same
+planning contract and closed loop as :func:`nnsample.closed_loop.simulate`:
+
+* **plant and perception**: the closed loop applies ``a_t`` to :func:`nnsample.model.step` (float64
+  forward Euler at ``T_s``), perceives ``scenario.perceive(z, t)``, switches waypoints with
+  :func:`nnsample.features.reached` and stops at ``scenario.time_limit_s``; the ``.steps`` frame
+  has exactly the columns and the final-row convention of the NN closed loop.
+* **prediction model**: :func:`dynamics_torch` is the same bicycle in batched torch (tested equal
+  to ``model.step``).  MPPI's control is ``u = [rho, a1] in [-1, 1]^2`` with ``rho`` the *steering
+  rate* in units of the limit: ``a0_h = clip(a0_{h-1} + r rho_h, -1, 1)``, ``r = 0.05``, so every
+  sample respects the steering-rate limit and the bounds by construction (the library clamps ``u``
+  to ``[-1, 1]``).  The augmented rollout state is ``[x, y, phi, v, a0, reached, collided, d]``.
+* **obstacles**: the perceived 4-D points are extrapolated at constant velocity over the horizon
+  once per control step (:func:`nnsample.collision.extrapolate`) and checked against the chassis
+  half-planes at every ``h = 1 .. H`` (the strict inequality of eq. (3)).
+* **mission as a cost** (the NN sampler ranks lexicographically; MPPI needs a scalar):
+  running cost ``w_goal d_h (1 - reached_h) + collision_penalty collided_h`` with
+  ``d_h = sum_k (dev_k / D_k)^2`` the squared norm of the normalised EV-aligned deviations of the
+  feature vector (:func:`nnsample.features.goal_distance`); ``reached`` is absorbing (a rollout that
+  reached the active waypoint within the tolerances, collision-free, pays nothing after), and so is
+  ``collided`` (every step after a collision pays the penalty, so earlier collisions cost more).
+  The terminal cost is ``w_terminal d_H (1 - reached_H)``.
+* **what is applied**: MPPI's updated nominal ``U[0]``.  The nominal sequence is rolled out once
+  more (``H`` extra rollout-steps); if it collides, the lowest-cost sampled sequence replaces it
+  when that one is collision-free; when no sample is collision-free the NN loop's fallback is
+  applied (hold the steering, brake to standstill) and the step is flagged, as in the NN loop.
+  ``plan_status`` / ``plan_value`` / ``reached_in_prediction`` describe the applied sequence's
+  rollout (reached: reach step; free: min distance over the horizon; collided: collision step).
+
+Budgets (``budget=``): the NN sampler's nominal work per control step is
+``n N_restarts H = 20480 x 15 x 200`` rollout-steps, i.e. MPPI with ``K = 307200`` samples of
+``H = 200``.  On this 2-core CPU one MPPI control step costs about ``K`` microseconds plus a fixed
+Python/torch overhead (:func:`calibrate` measures it; notebook 13 shows the table), so
+``"equal-steps"`` is the largest ``K`` that the CPU could afford for the full measurement (stated
+in ``run.json``), and ``"equal-time"`` the ``K`` whose control step takes the NN sampler's measured
+``tau_a`` on this machine.  An ``int`` is used as ``K`` directly.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+import platform
+import time
+from dataclasses import asdict, dataclass, field, replace
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pandas as pd
+
+from ..closed_loop import SimResult, fallback_control
+from ..collision import extrapolate, halfplanes
+from ..features import Normalisation, Tolerances, reached, wrap_angle
+from ..mission import Scenario
+from ..model import VehicleParams, rate_limit_steering, step
+from ..validation import check_array
+
+REPO = Path(__file__).resolve().parents[2]
+BUDGETS = ("equal-steps", "equal-time")
+#: NN sampler's nominal rollout-steps per control step (paper: n N_restarts H).
+NN_NOMINAL_K = 20480 * 15
+
+# K for the named budgets.  Chosen from measurements on this machine (2-core AMD EPYC, torch CPU,
+# 1 thread; notebook 13 re-measures and prints them):
+# * equal-time: the NN sampler (paper config, Taichi CPU) took tau_a = 0.18 .. 0.80 s per step over
+#   the first 15 steps of exp1/2/4/5 (median of the scenario means ~0.3 s);
+#   MPPI's K that costs the same wall time per control step (calibrate()).
+# * equal-steps: K x H = 307200 x 200 is ~1 s+ per step with K = 307200 out of reach; the largest K
+#   whose full measurement (5 experiments x 10 seeds) fits the CPU budget.
+BUDGET_K = {"equal-steps": 16384, "equal-time": 4096}
+QUICK_K = 256
+STATUS_REACHED, STATUS_FREE, STATUS_COLLIDED = "reached", "free", "collided"
+
+
+def _torch():
+    try:
+        import torch
+    except ImportError as exc:  # pragma: no cover - optional extra
+        raise ImportError("the MPPI baseline needs the 'mppi' extra: pip install "
+                          "torch==2.13.0 pytorch-mppi==0.9.1") from exc
+    return torch
+
+
+@dataclass(frozen=True)
+class MPPIConfig:
+    """MPPI settings; ``lambda_`` and the noise were chosen by the sweep of notebook 13
+    (experiments 1 and 5 only)."""
+
+    K: int = 4096
+    horizon: int = 200
+    ts: float = 0.1
+    lambda_: float = 1.0
+    sigma_rate: float = 1.0  # std of rho (steering rate, units of the rate limit)
+    sigma_a1: float = 0.5  # std of a[1]
+    w_goal: float = 1.0
+    w_terminal: float = 10.0
+    collision_penalty: float = 1.0e3
+    budget: str = "equal-time"
+    threads: int = 1
+    dtype: str = "float32"
+    tolerances: Tolerances = field(default_factory=Tolerances)
+    normalisation: Normalisation = field(default_factory=Normalisation)
+
+    def __post_init__(self) -> None:
+        for name in ("K", "horizon", "threads"):
+            v = getattr(self, name)
+            if isinstance(v, bool) or not isinstance(v, (int, np.integer)) or int(v) <= 0:
+                raise ValueError(f"MPPIConfig.{name} must be a positive integer, got {v!r}")
+        for name in ("ts", "lambda_", "sigma_rate", "sigma_a1", "collision_penalty"):
+            v = getattr(self, name)
+            if not isinstance(v, (int, float)) or not math.isfinite(v) or v <= 0:
+                raise ValueError(f"MPPIConfig.{name} must be a positive finite number, got {v!r}")
+        for name in ("w_goal", "w_terminal"):
+            v = getattr(self, name)
+            if not isinstance(v, (int, float)) or not math.isfinite(v) or v < 0:
+                raise ValueError(f"MPPIConfig.{name} must be a finite number >= 0, got {v!r}")
+        if self.dtype not in ("float32", "float64"):
+            raise ValueError(f"MPPIConfig.dtype must be 'float32' or 'float64', got {self.dtype!r}")
+
+    def with_(self, **kw) -> MPPIConfig:
+        return replace(self, **kw)
+
+
+def resolve_budget(budget: str | int, quick: bool = False) -> tuple[str, int]:
+    """``(label, K)`` for a budget name or an explicit positive ``K``."""
+    if isinstance(budget, bool):
+        raise ValueError(f"budget must be 'equal-steps', 'equal-time' or a positive int K, got "
+                         f"{budget!r}")
+    if isinstance(budget, (int, np.integer)):
+        if int(budget) <= 0:
+            raise ValueError(f"budget K must be a positive integer, got K={budget!r}")
+        return f"K{int(budget)}", int(budget)
+    if budget not in BUDGETS:
+        raise ValueError(f"budget must be 'equal-steps', 'equal-time' or a positive int K, got "
+                         f"{budget!r}")
+    return budget, QUICK_K if quick else BUDGET_K[budget]
+
+
+# --------------------------------------------------------------------------- torch model
+def dynamics_torch(z, a, vp: VehicleParams, ts: float):
+    """Batched forward-Euler bicycle, the torch twin of :func:`nnsample.model.step`."""
+    torch = _torch()
+    delta = vp.delta_max * a[..., 0]
+    uv = vp.uv_min + 0.5 * (a[..., 1] + 1.0) * (vp.uv_max - vp.uv_min)
+    x, y, phi, v = z[..., 0], z[..., 1], z[..., 2], z[..., 3]
+    td = torch.tan(delta)
+    tb = (vp.lr / vp.wheelbase) * td
+    c, s = torch.cos(phi), torch.sin(phi)
+    tv = ts * v
+    return torch.stack([x + tv * (c - tb * s), y + tv * (s + tb * c),
+                        phi + tv * td / vp.wheelbase, v + ts * uv], -1)
+
+
+def wrap_torch(d):
+    torch = _torch()
+    return d - 2.0 * math.pi * torch.ceil((d - math.pi) / (2.0 * math.pi))
+
+
+class _Model:
+    """Dynamics and costs for one scenario; goal and obstacle track are set per control step."""
+
+    X, Y, PHI, V, A0, REACH, COLL, DIST = range(8)
+    NX = 8
+
+    def __init__(self, cfg: MPPIConfig, vp: VehicleParams) -> None:
+        torch = _torch()
+        self.torch = torch
+        self.cfg, self.vp = cfg, vp
+        self.dt = getattr(torch, cfg.dtype)
+        self.rate = vp.rate_limit(cfg.ts)
+        self.hp = halfplanes(vp.chassis)
+        # axis-aligned rectangle (the paper's chassis): |lx - cx| < hx and |ly - cy| < hy
+        poly = np.asarray(vp.chassis)
+        lo, hi = poly.min(0), poly.max(0)
+        box = np.array([[lo[0], lo[1]], [hi[0], lo[1]], [hi[0], hi[1]], [lo[0], hi[1]]])
+        self.rect = None
+        if len(poly) == 4 and all(np.min(np.abs(box - v).sum(1)) < 1e-12 for v in poly):
+            self.rect = ((lo[0] + hi[0]) / 2, (hi[0] - lo[0]) / 2, (lo[1] + hi[1]) / 2,
+                         (hi[1] - lo[1]) / 2)
+        tol, nm = cfg.tolerances, cfg.normalisation
+        self.tol = torch.tensor([tol.xi, tol.eta, tol.phi, tol.v], dtype=self.dt)
+        self.inv = torch.tensor([1.0 / nm.xi, 1.0 / nm.eta, 1.0 / nm.phi, 1.0 / nm.v],
+                                dtype=self.dt)
+        ts = cfg.ts
+        self.k_uv0 = ts * (vp.uv_min + 0.5 * (vp.uv_max - vp.uv_min))
+        self.k_uv1 = ts * 0.5 * (vp.uv_max - vp.uv_min)
+        self.goal = (0.0, 0.0, 0.0, 0.0)
+        self.track = None  # (H + 1, N, 2) obstacle positions, or None
+        self.track_np = None
+
+    def set_step(self, goal: np.ndarray, points: np.ndarray) -> None:
+        self.goal = tuple(float(g) for g in goal)
+        pts = np.asarray(points, dtype=float).reshape(-1, 4)
+        if len(pts) == 0:
+            self.track = self.track_np = None
+        else:
+            h = np.arange(self.cfg.horizon + 1)
+            self.track_np = extrapolate(pts, h, self.cfg.ts)
+            self.track = self.torch.as_tensor(self.track_np, dtype=self.dt)
+
+    def dev_dist(self, z):
+        """Goal deviations (K, 4) in the frame of z and their normalised squared norm (K)."""
+        torch = self.torch
+        gx, gy, gphi, gv = self.goal
+        c, s = torch.cos(z[:, 2]), torch.sin(z[:, 2])
+        dx, dy = gx - z[:, 0], gy - z[:, 1]
+        dev = torch.stack([c * dx + s * dy, c * dy - s * dx,
+                           wrap_torch(gphi - z[:, 2]), gv - z[:, 3]], 1)
+        return dev, (dev * self.inv).square().sum(1)
+
+    def collides(self, z, h: int):
+        """Any obstacle point strictly inside the chassis at pose z after h steps (K)."""
+        if self.track is None:
+            return None
+        p = self.track[h]  # (N, 2)
+        c, s = self.torch.cos(z[:, 2:3]), self.torch.sin(z[:, 2:3])
+        dx, dy = p[None, :, 0] - z[:, 0:1], p[None, :, 1] - z[:, 1:2]
+        lx, ly = c * dx + s * dy, c * dy - s * dx
+        if self.rect is not None:
+            cx, hx, cy, hy = self.rect
+            return ((lx - cx).abs_() < hx).logical_and_((ly - cy).abs_() < hy).any(1)
+        inside = None
+        for nx, ny, cc in self.hp:
+            term = nx * lx + ny * ly < cc
+            inside = term if inside is None else inside & term
+        return inside.any(1)
+
+    def dynamics(self, state, u, t: int):
+        """MPPI dynamics (step-dependent): u = [rho, a1] -> next augmented state."""
+        torch = self.torch
+        vp, ts = self.vp, self.cfg.ts
+        a0 = (state[:, 4] + self.rate * u[:, 0]).clamp_(-1.0, 1.0)
+        phi, v = state[:, 2], state[:, 3]
+        td = torch.tan(vp.delta_max * a0)
+        tb = (vp.lr / vp.wheelbase) * td
+        c, s = torch.cos(phi), torch.sin(phi)
+        tv = ts * v
+        z = torch.stack([state[:, 0] + tv * (c - tb * s), state[:, 1] + tv * (s + tb * c),
+                         phi + tv * td / vp.wheelbase, v + self.k_uv0 + self.k_uv1 * u[:, 1]], 1)
+        dev, d = self.dev_dist(z)
+        coll = state[:, 6]
+        hit = self.collides(z, t + 1)
+        if hit is not None:
+            coll = torch.maximum(coll, hit.to(self.dt))
+        ok = (dev.abs() <= self.tol).all(1).to(self.dt)
+        reach = torch.maximum(state[:, 5], ok * (1.0 - coll))
+        return torch.cat([z, torch.stack([a0, reach, coll, d], 1)], 1)
+
+    def running_cost(self, state, u, t: int):
+        return self.cfg.w_goal * state[:, 7] * (1.0 - state[:, 5]) + \
+            self.cfg.collision_penalty * state[:, 6]
+
+    def terminal_cost(self, states, actions):
+        last = states[..., -1, :]
+        return self.cfg.w_terminal * last[..., 7] * (1.0 - last[..., 5])
+
+    def initial_state(self, z: np.ndarray, a0_prev: float):
+        _, d = self.dev_dist(self.torch.tensor(np.array(z, dtype=float)[None], dtype=self.dt))
+        return self.torch.tensor([*map(float, z), float(a0_prev), 0.0, 0.0, float(d[0])],
+                                 dtype=self.dt)
+
+    def evaluate(self, z: np.ndarray, a0_prev: float, U) -> tuple[str, float]:
+        """Roll one control sequence U (H, 2) out in float64 on the plant
+        (:func:`nnsample.model.step`): (status, value) as the NN planner reports them."""
+        vp, ts = self.vp, self.cfg.ts
+        tol = self.cfg.tolerances
+        U = np.asarray(U, dtype=float)
+        a0 = float(a0_prev)
+        zz = np.array(z, dtype=float)
+        dmin = math.inf
+        nm = self.cfg.normalisation
+        gx, gy, gphi, gv = self.goal
+        for t in range(U.shape[0]):
+            a0 = min(max(a0 + self.rate * U[t, 0], -1.0), 1.0)
+            zz = step(zz, np.array([a0, min(max(U[t, 1], -1.0), 1.0)]), vp, ts)
+            x, y, phi, v = zz
+            if self.track_np is not None:
+                p = self.track_np[t + 1]
+                c, s = math.cos(phi), math.sin(phi)
+                lx = c * (p[:, 0] - x) + s * (p[:, 1] - y)
+                ly = c * (p[:, 1] - y) - s * (p[:, 0] - x)
+                q = np.stack([lx, ly], 1)
+                if np.any(np.all(q @ self.hp[:, :2].T < self.hp[:, 2], axis=1)):
+                    return STATUS_COLLIDED, float(t + 1)
+            c, s = math.cos(phi), math.sin(phi)
+            dx, dy = gx - x, gy - y
+            dxi, deta = c * dx + s * dy, c * dy - s * dx
+            dphi = float(wrap_angle(gphi - phi))
+            dv = gv - v
+            if abs(dxi) <= tol.xi and abs(deta) <= tol.eta and abs(dphi) <= tol.phi and \
+                    abs(dv) <= tol.v:
+                return STATUS_REACHED, float(t + 1)
+            dmin = min(dmin, (dxi / nm.xi) ** 2 + (deta / nm.eta) ** 2 + (dphi / nm.phi) ** 2
+                       + (dv / nm.v) ** 2)
+        return STATUS_FREE, dmin
+
+
+def _make_mppi(model: _Model, cfg: MPPIConfig, vp: VehicleParams):
+    torch = model.torch
+    from pytorch_mppi import MPPI
+
+    sigma = torch.diag(torch.tensor([cfg.sigma_rate ** 2, cfg.sigma_a1 ** 2], dtype=model.dt))
+    u_init = torch.tensor([0.0, vp.a_idle], dtype=model.dt)
+    return MPPI(model.dynamics, model.running_cost, _Model.NX, sigma, num_samples=cfg.K,
+                horizon=cfg.horizon, device="cpu", terminal_state_cost=model.terminal_cost,
+                lambda_=cfg.lambda_, u_min=torch.tensor([-1.0, -1.0], dtype=model.dt),
+                u_max=torch.tensor([1.0, 1.0], dtype=model.dt), u_init=u_init,
+                U_init=u_init.repeat(cfg.horizon, 1), step_dependent_dynamics=True)
+
+
+# --------------------------------------------------------------------------- closed loop
+def simulate(scenario: Scenario, seed: int = 0, budget: str | int = "equal-time",
+             horizon: int = 200, progress: bool = False, quick: bool = False,
+             **mppi_kw: Any) -> SimResult:
+    """Closed loop of Algorithm 1 with MPPI as step 5; same columns as the NN loop."""
+    if not isinstance(scenario, Scenario):
+        raise ValueError(f"scenario must be a Scenario, got {scenario!r}")
+    if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or seed < 0:
+        raise ValueError(f"seed must be a non-negative integer, got {seed!r}")
+    label, K = resolve_budget(budget, quick=quick)
+    if "K" in mppi_kw:
+        K = mppi_kw.pop("K")
+        label = f"K{K}" if isinstance(K, (int, np.integer)) else label
+    unknown = set(mppi_kw) - {f for f in MPPIConfig.__dataclass_fields__}
+    if unknown:
+        raise ValueError(f"unknown MPPI setting(s) {sorted(unknown)}")
+    cfg = MPPIConfig(K=K, horizon=horizon, budget=label, **mppi_kw)
+    torch = _torch()
+    torch.set_num_threads(cfg.threads)
+    torch.manual_seed(int(seed))
+    vp = scenario.vehicle
+    ts = cfg.ts
+    z = check_array("Mission.start", np.array(scenario.mission.start, dtype=float), (4,))
+    model = _Model(cfg, vp)
+    ctrl = _make_mppi(model, cfg, vp)
+    wps = scenario.mission.waypoints
+    a_prev = np.array([0.0, vp.a_idle])
+    wp = 0
+    rows = []
+    t_max = int(math.ceil(scenario.time_limit_s / ts - 1e-9))
+    success, reason = False, f"time limit {scenario.time_limit_s:g} s reached"
+    bar = None
+    if progress:
+        from tqdm.auto import tqdm
+
+        bar = tqdm(total=t_max, desc=f"mppi {scenario.name} seed {seed}", leave=False)
+    with torch.no_grad():
+        for t in range(t_max):
+            check_array(f"state at t={t}", z, (4,))
+            goal = wps[wp]
+            pts = scenario.perceive(z, t * ts)
+            t0 = time.perf_counter()
+            model.set_step(goal, pts)
+            s0 = model.initial_state(z, a_prev[0])
+            ctrl.command(s0)
+            status, value = model.evaluate(z, a_prev[0], ctrl.U)
+            work = cfg.K * cfg.horizon + cfg.horizon
+            if status == STATUS_COLLIDED:
+                coll = ctrl.states[0, :, -1, _Model.COLL]
+                cost = torch.where(coll > 0, torch.inf, ctrl.cost_total)
+                best = int(torch.argmin(cost))
+                if bool(torch.isfinite(cost[best])):
+                    ctrl.U = ctrl.perturbed_action[best].clone()
+                    status, value = model.evaluate(z, a_prev[0], ctrl.U)
+                    work += cfg.horizon
+            u = ctrl.U[0].to(torch.float64).numpy()
+            tau = time.perf_counter() - t0
+            fallback = status == STATUS_COLLIDED
+            if fallback:
+                a = fallback_control(z, a_prev, vp, ts)
+            else:
+                a0 = float(rate_limit_steering(a_prev[0] + model.rate * float(u[0]), a_prev[0],
+                                               model.rate))
+                a = np.array([a0, float(np.clip(u[1], -1.0, 1.0))])
+            rows.append(dict(t=t * ts, x=z[0], y=z[1], phi=z[2], v=z[3], a0=a[0], a1=a[1],
+                             waypoint=wp, tau_a_s=tau,
+                             reached_in_prediction=status == STATUS_REACHED,
+                             fallback=fallback, plan_status=status, plan_value=value, work=work))
+            z = step(z, a, vp, ts)
+            a_prev = a
+            if bar is not None:
+                bar.update(1)
+            if bool(reached(z, wps[wp], cfg.tolerances)):
+                wp += 1
+                if wp == len(wps):
+                    success, reason = True, "all waypoints reached"
+                    break
+    if bar is not None:
+        bar.close()
+    rows.append(dict(t=len(rows) * ts, x=z[0], y=z[1], phi=z[2], v=z[3], a0=np.nan, a1=np.nan,
+                     waypoint=min(wp, len(wps) - 1), tau_a_s=np.nan, reached_in_prediction=False,
+                     fallback=False, plan_status="", plan_value=np.nan, work=0))
+    return SimResult(scenario, cfg, int(seed), success, reason, pd.DataFrame(rows))
+
+
+# --------------------------------------------------------------------------- measurements
+def calibrate(Ks=(256, 1024, 4096, 16384), scenario: str = "exp5-3wp", steps: int = 3,
+              horizon: int = 200, **mppi_kw: Any) -> pd.DataFrame:
+    """Wall time of one MPPI control step against K on this machine (first step discarded)."""
+    from .. import scenarios
+
+    rows = []
+    for K in Ks:
+        sc = scenarios.get(scenario).with_(time_limit_s=(steps + 1) * 0.1)
+        r = simulate(sc, budget=int(K), horizon=horizon, **mppi_kw)
+        tau = r.steps["tau_a_s"].dropna().to_numpy()[1:]
+        rows.append(dict(K=int(K), tau_a_mean_s=float(tau.mean()), rollout_steps=int(K) * horizon,
+                         ns_per_rollout_step=float(tau.mean() / (int(K) * horizon) * 1e9)))
+    return pd.DataFrame(rows)
+
+
+def _summary_row(res: SimResult) -> dict[str, Any]:
+    try:
+        from .. import metrics
+
+        return metrics.summarize(res)
+    except ImportError:  # pragma: no cover - metrics ships with the package now
+        df = res.steps
+        v = df["v"].to_numpy()
+        tau = df["tau_a_s"].dropna()
+        return dict(seed=res.seed, success=res.success, steps=len(df) - 1,
+                    sim_time_s=float(df["t"].iloc[-1]), tau_a_mean_s=float(tau.mean()),
+                    tau_a_max_s=float(tau.max()), v_min_kmh=v.min() * 3.6,
+                    v_mean_kmh=v.mean() * 3.6, v_max_kmh=v.max() * 3.6,
+                    path_len_m=float(np.sum(np.hypot(np.diff(df.x), np.diff(df.y)))),
+                    y_abs_max_m=float(np.abs(df.y).max()), min_clearance_m=math.nan,
+                    collisions=-1, fallbacks=int(df.fallback.sum()))
+
+
+EXPERIMENTS = ("exp1", "exp2-nn522", "exp4", "exp5-3wp", "exp5-2wp")
+TRAJ_COLUMNS = ["seed", "t", "x", "y", "phi", "v", "a0", "a1", "waypoint"]
+
+
+def run_all(out_dir: str | Path | None = None, seeds: int = 10, budget: str | int = "equal-time",
+            quick: bool = False, experiments=EXPERIMENTS, time_limit_s: float | None = None,
+            progress: bool = False, **mppi_kw: Any) -> Path:
+    """Driver for the committed results: ``out_dir/<budget>/<scenario>/{summary,trajectories}.csv``
+    and ``run.json``.  Returns ``out_dir/<budget>``."""
+    from .. import scenarios
+
+    torch = _torch()
+    label, K = resolve_budget(budget, quick=quick)
+    if isinstance(seeds, bool) or not isinstance(seeds, int) or seeds <= 0:
+        raise ValueError(f"seeds must be a positive integer, got {seeds!r}")
+    root = Path(out_dir) if out_dir is not None else REPO / "data" / "mppi"
+    base = root / label
+    for name in experiments:
+        sc = scenarios.get(name)
+        if time_limit_s is not None:
+            sc = sc.with_(time_limit_s=min(sc.time_limit_s, time_limit_s))
+        d = base / name
+        d.mkdir(parents=True, exist_ok=True)
+        rows, trajs = [], []
+        t_start = time.perf_counter()
+        for k in range(seeds):
+            t0 = time.perf_counter()
+            res = simulate(sc, seed=k, budget=budget, quick=quick, progress=progress, **mppi_kw)
+            row = _summary_row(res)
+            row["wall_s"] = time.perf_counter() - t0
+            rows.append(row)
+            tr = res.steps.copy()
+            tr.insert(0, "seed", k)
+            trajs.append(tr[TRAJ_COLUMNS])
+            pd.DataFrame(rows).to_csv(d / "summary.csv", index=False)
+            pd.concat(trajs, ignore_index=True).to_csv(d / "trajectories.csv", index=False)
+        cfg = asdict(res.config)
+        meta = dict(settings=dict(scenario=name, planner="mppi", budget=label, K=K,
+                                  seeds=len(rows), quick=quick, time_limit_s=sc.time_limit_s,
+                                  config=cfg, nn_nominal_K=NN_NOMINAL_K),
+                    torch_version=torch.__version__, pytorch_mppi_version=_mppi_version(),
+                    threads=torch.get_num_threads(),
+                    machine=dict(node=platform.node(), platform=platform.platform(),
+                                 processor=platform.processor(), cpu_count=os.cpu_count(),
+                                 python=platform.python_version()),
+                    wall_s=time.perf_counter() - t_start)
+        (d / "run.json").write_text(json.dumps(meta, indent=1, default=str) + "\n")
+    return base
+
+
+SWEEP_GRID = dict(lambda_=(0.1, 1.0), sigma_rate=(0.3, 1.0))
+
+
+def sweep(out_csv: str | Path | None = None, experiments=("exp1", "exp5-3wp"), K: int = 256,
+          seed: int = 0, time_limit_s: float = 20.0, grid: dict | None = None) -> pd.DataFrame:
+    """The tuning sweep of notebook 13 (experiments 1 and 5 only): one row per setting and
+    experiment.  :func:`pick` chooses from it."""
+    from itertools import product
+
+    from .. import scenarios
+
+    grid = grid or SWEEP_GRID
+    keys = sorted(grid)
+    rows = []
+    for vals in product(*(grid[k] for k in keys)):
+        kw = dict(zip(keys, vals))
+        for name in experiments:
+            sc = scenarios.get(name)
+            sc = sc.with_(time_limit_s=min(sc.time_limit_s, time_limit_s))
+            res = simulate(sc, seed=seed, budget=int(K), **kw)
+            m = _summary_row(res)
+            rows.append(dict(**kw, scenario=name, K=int(K), success=m["success"],
+                             sim_time_s=m["sim_time_s"], path_len_m=m["path_len_m"],
+                             collisions=m["collisions"], fallbacks=m["fallbacks"],
+                             waypoints_reached=m.get("waypoints_reached", math.nan)))
+    df = pd.DataFrame(rows)
+    if out_csv is not None:
+        Path(out_csv).parent.mkdir(parents=True, exist_ok=True)
+        df.to_csv(out_csv, index=False)
+    return df
+
+
+def pick(df: pd.DataFrame) -> dict[str, float]:
+    """Rule: most experiments solved, then fewest collisions, then most waypoints reached, then
+    the smallest total time to complete."""
+    keys = [k for k in SWEEP_GRID if k in df.columns]
+    g = df.groupby(keys).agg(solved=("success", "sum"), coll=("collisions", "sum"),
+                             wps=("waypoints_reached", "sum"), t=("sim_time_s", "sum"))
+    g = g.reset_index().sort_values(["solved", "coll", "wps", "t"],
+                                    ascending=[False, True, False, True])
+    best = g.iloc[0]
+    return {k: float(best[k]) for k in keys}
+
+
+def _mppi_version() -> str:
+    from importlib.metadata import PackageNotFoundError, version
+
+    try:
+        return version("pytorch-mppi")
+    except PackageNotFoundError:  # pragma: no cover
+        return "unknown"
+
+
+if __name__ == "__main__":  # pragma: no cover - the committed results
+    import argparse
+
+    ap = argparse.ArgumentParser(description="MPPI peer: committed results under data/mppi/")
+    ap.add_argument("--budget", default="equal-time")
+    ap.add_argument("--seeds", type=int, default=10)
+    ap.add_argument("--experiments", nargs="*", default=list(EXPERIMENTS))
+    ap.add_argument("--out", default=None)
+    ap.add_argument("--quick", action="store_true")
+    a = ap.parse_args()
+    b: str | int = int(a.budget) if a.budget.isdigit() else a.budget
+    print(run_all(a.out, a.seeds, b, a.quick, tuple(a.experiments), progress=True))

@@ -1,0 +1,123 @@
+"""Per-run measurements and the paper's aggregates (FACTS.md).
+
+``summarize(result)`` gives one row per seed (the columns of ``summary.csv``); ``aggregate``
+gives the paper's numbers over all seeds: ``v_min / v_mean / v_max`` and ``P_min / P_mean /
+P_max`` over all seeds' closed-loop speeds and path lengths, ``|y|_max`` over all seeds.
+
+Definitions the paper leaves open:
+
+* a *direction reversal* is a sign change of the speed (ignoring |v| < 0.01 m/s); a *3-point
+  turn* is a run with exactly two reversals (forward, reverse, forward or the mirror);
+* *collisions* counts the recorded poses whose chassis strictly contains a true obstacle point
+  (hidden points included) or crosses a road bound; *min clearance* is the smallest
+  chassis-to-point/bound distance over the run (shapely, independent of the planner's code);
+* *smoothness* (jaggedness) is ``sum |Delta a[0]| + |Delta a[1]|`` over the run per metre driven.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Any
+
+import numpy as np
+import pandas as pd
+import shapely
+from shapely.geometry import LineString, Polygon
+
+from .closed_loop import SimResult
+from .model import chassis_world
+
+KMH = 3.6
+REVERSAL_EPS = 0.01
+
+
+def reversals(v: np.ndarray, eps: float = REVERSAL_EPS) -> int:
+    sg = np.sign(np.asarray(v)[np.abs(np.asarray(v)) > eps])
+    return int(np.sum(sg[1:] != sg[:-1])) if len(sg) > 1 else 0
+
+
+def path_length(x: np.ndarray, y: np.ndarray) -> float:
+    return float(np.sum(np.hypot(np.diff(x), np.diff(y))))
+
+
+def jaggedness(a0: np.ndarray, a1: np.ndarray, length: float) -> float:
+    a0, a1 = np.asarray(a0), np.asarray(a1)
+    ok = np.isfinite(a0) & np.isfinite(a1)
+    total = np.sum(np.abs(np.diff(a0[ok]))) + np.sum(np.abs(np.diff(a1[ok])))
+    return float(total / length) if length > 0 else math.nan
+
+
+def clearance_profile(result: SimResult) -> tuple[np.ndarray, np.ndarray]:
+    """Per recorded pose: min distance of the chassis to any true point / road bound, and whether
+    it collides (point strictly inside, or a bound crossing the chassis)."""
+    sc = result.scenario
+    df = result.steps
+    ts = result.config.ts if hasattr(result.config, "ts") else 0.1
+    n = len(df)
+    dist = np.full(n, np.inf)
+    hit = np.zeros(n, dtype=bool)
+    bounds = [] if sc.road_bounds is None else [LineString([(a, b), (c, d)])
+                                                for a, b, c, d in sc.road_bounds]
+    for k, row in enumerate(df.itertuples(index=False)):
+        poly = Polygon(chassis_world(np.array([row.x, row.y, row.phi]), sc.vehicle))
+        pts = sc.points_at(k * ts, hidden=True)
+        if len(pts):
+            geoms = shapely.points(pts[:, :2])
+            d = shapely.distance(poly, geoms)
+            dist[k] = min(dist[k], float(np.min(d)))
+            inside = shapely.contains_properly(poly, geoms)
+            hit[k] |= bool(np.any(inside))
+        for line in bounds:
+            dist[k] = min(dist[k], poly.distance(line))
+            hit[k] |= poly.intersects(line) and not poly.touches(line)
+    return dist, hit
+
+
+def summarize(result: SimResult) -> dict[str, Any]:
+    df = result.steps
+    v = df["v"].to_numpy()
+    plen = path_length(df["x"].to_numpy(), df["y"].to_numpy())
+    dist, hit = clearance_profile(result)
+    tau = df["tau_a_s"].dropna()
+    rev = reversals(v)
+    return dict(
+        seed=result.seed,
+        success=bool(result.success),
+        steps=int(len(df) - 1),
+        sim_time_s=round(float(df["t"].iloc[-1]), 6),
+        tau_a_mean_s=float(tau.mean()) if len(tau) else math.nan,
+        tau_a_median_s=float(tau.median()) if len(tau) else math.nan,
+        tau_a_max_s=float(tau.max()) if len(tau) else math.nan,
+        v_min_kmh=float(v.min() * KMH),
+        v_mean_kmh=float(v.mean() * KMH),
+        v_max_kmh=float(v.max() * KMH),
+        path_len_m=plen,
+        y_abs_max_m=float(np.abs(df["y"]).max()),
+        min_clearance_m=float(dist.min()) if np.isfinite(dist).any() else math.inf,
+        collisions=int(hit.sum()),
+        fallbacks=int(df["fallback"].sum()),
+        reversals=rev,
+        three_point_turn=rev == 2,
+        waypoints_reached=int(df["waypoint"].iloc[-1]) + int(bool(result.success)),
+        reached_in_prediction=float(df["reached_in_prediction"].iloc[:-1].mean()),
+        smoothness_per_m=jaggedness(df["a0"].to_numpy(), df["a1"].to_numpy(), plen),
+        work_mean=float(df["work"].iloc[:-1].mean()),
+        reason=result.reason,
+    )
+
+
+def aggregate(summary: pd.DataFrame, trajectories: pd.DataFrame) -> dict[str, Any]:
+    """The paper's aggregates over all seeds."""
+    v = trajectories["v"].to_numpy() * KMH
+    return dict(
+        seeds=int(len(summary)),
+        solved=int(summary["success"].sum()),
+        collisions=int(summary["collisions"].sum()),
+        tau_a_mean_s=float(summary["tau_a_mean_s"].mean()),
+        v_min_kmh=float(v.min()), v_mean_kmh=float(v.mean()), v_max_kmh=float(v.max()),
+        P_min_m=float(summary["path_len_m"].min()), P_mean_m=float(summary["path_len_m"].mean()),
+        P_max_m=float(summary["path_len_m"].max()),
+        y_abs_max_m=float(summary["y_abs_max_m"].max()),
+        three_point_turns=int(summary["three_point_turn"].sum()),
+        smoothness_per_m=float(summary["smoothness_per_m"].mean()),
+    )

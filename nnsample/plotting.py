@@ -1,0 +1,459 @@
+"""The paper's figures, drawn from our results (and the paper's own curves where it gives them).
+
+Every notebook cell that draws calls one of these functions; every figure is saved with
+:func:`savefig` (PDF and PNG, byte-stable: no timestamps, no software tag, fixed dpi).
+
+* :func:`mission_panel` -- start arrow (green), waypoints as numbered arrows (red), obstacle points,
+  road bounds (the left panels of the paper's figures);
+* :func:`planar_grid` -- one small panel per seed, the chassis every 0.5 s, darker later (blue: the
+  EV; red: moving obstacles, e.g. experiment 3's oncoming car, at the same instants);
+* :func:`overlay` -- all seeds on one axes, the paper's digitised curves beside them;
+* :func:`states_panel` / :func:`controls_panel` -- x, y, phi, v (or a[0], a[1]) of one seed over t,
+  with the paper's seed-0 curve;
+* :func:`experiment_figure` -- the three panels side by side, the paper's layout;
+* :func:`closed_loop_diagram` -- the paper's Fig. 1 as boxes and arrows.
+
+``PAPER`` holds the numbers the paper prints for its five experiments (FACTS.md) and
+:func:`compare` puts ours beside them.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Iterable, Sequence
+from pathlib import Path
+from typing import Any
+
+import matplotlib
+import numpy as np
+import pandas as pd
+from matplotlib.axes import Axes
+from matplotlib.figure import Figure, SubFigure
+from matplotlib.layout_engine import PlaceHolderLayoutEngine
+from matplotlib.patches import FancyArrowPatch, Polygon, Rectangle
+
+from .mission import Scenario
+from .model import chassis_world
+
+KMH = 3.6
+DPI = 150
+EV_CMAP = "Blues"
+OBST_CMAP = "Reds"
+PAPER_STYLE = dict(color="black", ls="--", lw=1.0, label="paper")
+OURS_STYLE = dict(color="tab:blue", lw=1.2, label="ours")
+
+matplotlib.rcParams["svg.hashsalt"] = "nnsample"
+matplotlib.rcParams["pdf.fonttype"] = 42
+matplotlib.rcParams["ps.fonttype"] = 42
+
+#: What the paper prints (FACTS.md, "Experiments"); speeds in km/h, lengths in m, times in s.
+PAPER: dict[str, dict[str, float]] = {
+    "exp1": dict(solved=10, three_point_turns=9, tau_a_mean_s=0.034, v_min_kmh=-29.0,
+                 v_mean_kmh=-1.1, v_max_kmh=26.0, P_min_m=21.6, P_mean_m=26.7, P_max_m=33.4),
+    "exp2-nn522": dict(n_params=18, y_abs_max_m=0.51, v_min_kmh=33.5, v_mean_kmh=50.4,
+                       v_max_kmh=64.9, tau_a_mean_s=0.036),
+    "exp2-nn5102": dict(n_params=82, y_abs_max_m=0.29, v_min_kmh=28.0, v_mean_kmh=46.0,
+                        v_max_kmh=65.0, tau_a_mean_s=0.047),
+    "exp2-nn510102": dict(n_params=192, y_abs_max_m=0.26, v_min_kmh=30.2, v_mean_kmh=50.1,
+                          v_max_kmh=65.1, tau_a_mean_s=0.130),
+    "exp2-nn522-25m": dict(n_params=18, y_abs_max_m=0.32, v_min_kmh=37.9, v_mean_kmh=51.6,
+                           v_max_kmh=63.5, tau_a_mean_s=0.036),
+    "exp3-explicit": dict(tau_a_mean_s=0.090, v_min_kmh=28.2, v_mean_kmh=50.6, v_max_kmh=67.8),
+    "exp3-auxiliary": dict(tau_a_mean_s=0.085, v_min_kmh=38.0, v_mean_kmh=49.4, v_max_kmh=58.6),
+    "exp4": dict(solved=10, tau_a_mean_s=0.035, v_min_kmh=-37.1, v_mean_kmh=1.2, v_max_kmh=35.0,
+                 P_min_m=74.0, P_mean_m=90.0, P_max_m=110.0),
+    "exp5-3wp": dict(solved=10, tau_a_mean_s=0.088, v_min_kmh=-17.3, v_mean_kmh=-1.2,
+                     v_max_kmh=16.2, P_min_m=13.8, P_mean_m=14.3, P_max_m=15.2),
+    "exp5-2wp": dict(solved=10, tau_a_mean_s=0.088, v_min_kmh=-16.4, v_mean_kmh=-1.5,
+                     v_max_kmh=19.1, P_min_m=12.5, P_mean_m=15.7, P_max_m=17.8),
+}
+PAPER_MACHINE = "i7-7700K + Titan V"
+
+
+# ----------------------------------------------------------------------------- saving
+def savefig(fig: Figure, name: str, out_dir: Path | str) -> list[Path]:
+    """Save ``fig`` as ``out_dir/name.pdf`` and ``out_dir/name.png``; byte-stable across runs."""
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    engine = fig.get_layout_engine()
+    if engine is not None and not isinstance(engine, PlaceHolderLayoutEngine):
+        # constrained layout with subfigures converges over draws: settle it, then freeze it, so
+        # that every save (in this process or another) writes the same bytes
+        for _ in range(3):
+            fig.draw_without_rendering()
+        fig.set_layout_engine("none")
+    paths = []
+    for ext, meta in (("pdf", {"CreationDate": None, "ModDate": None, "Producer": None}),
+                      ("png", {"Software": None})):
+        p = out / f"{name}.{ext}"
+        fig.savefig(p, format=ext, dpi=DPI, metadata=meta)
+        paths.append(p)
+    return paths
+
+
+# ----------------------------------------------------------------------------- comparisons
+COUNT_KEYS = ("solved", "three_point_turns")
+
+
+def compare(ours: dict[str, Any], paper: dict[str, float], ours_machine: str = "ours",
+            keys: Iterable[str] | None = None, paper_seeds: int = 10) -> pd.DataFrame:
+    """One row per number the paper prints: paper, ours, ours - paper; tau as a ratio ours/paper
+    (both machines named); seed counts as fractions of the seeds run (``ours["seeds"]``)."""
+    rows = []
+    for k in keys or paper:
+        if k not in paper:
+            continue
+        p, o = paper[k], ours.get(k, math.nan)
+        o = float(o) if o is not None else math.nan
+        if k in COUNT_KEYS:
+            p, o = p / paper_seeds, o / max(int(ours.get("seeds", paper_seeds)), 1)
+            rows.append(dict(quantity=f"{k} (fraction of seeds)", paper=p, ours=o,
+                             difference=o - p, compared_as="ours - paper"))
+        elif k.startswith("tau"):
+            rows.append(dict(quantity=k, paper=p, ours=o, difference=o / p,
+                             compared_as=f"ratio ours/paper ({ours_machine} / {PAPER_MACHINE})"))
+        else:
+            rows.append(dict(quantity=k, paper=p, ours=o, difference=o - p,
+                             compared_as="ours - paper"))
+    return pd.DataFrame(rows)
+
+
+# ----------------------------------------------------------------------------- drawing helpers
+def _arrow(ax: Axes, x: float, y: float, phi: float, color: str, length: float = 3.5,
+           label: str | None = None) -> None:
+    ax.add_patch(FancyArrowPatch((x, y), (x + length * math.cos(phi), y + length * math.sin(phi)),
+                                 arrowstyle="-|>", mutation_scale=12, lw=2.2, color=color,
+                                 zorder=5))
+    if label:  # beside the arrow's tip, on its left (as in the paper's mission panels)
+        tip = (x + 0.8 * length * math.cos(phi), y + 0.8 * length * math.sin(phi))
+        ax.annotate(label, tip, xytext=(-9 * math.sin(phi), 9 * math.cos(phi)),
+                    textcoords="offset points", fontsize=8, ha="center", va="center", zorder=6)
+
+
+def draw_chassis(ax: Axes, pose: Sequence[float], scenario: Scenario, color: Any,
+                 lw: float = 0.6, fill: bool = False) -> None:
+    """The EV chassis polygon at ``pose = [x, y, phi]``."""
+    poly = chassis_world(np.asarray(pose, float), scenario.vehicle)
+    ax.add_patch(Polygon(poly, closed=True, fill=fill, ec=color, fc=color if fill else "none",
+                         lw=lw))
+
+
+def moving_obstacles(scenario: Scenario) -> list[np.ndarray]:
+    """Groups of moving points (one per vehicle: same heading and speed), planner's or hidden."""
+    pts = np.vstack([scenario.obstacle_points, scenario.hidden_points]).reshape(-1, 4)
+    pts = pts[pts[:, 3] != 0.0]
+    groups: dict[tuple[float, float], list] = {}
+    for p in pts:
+        groups.setdefault((round(p[2], 6), round(p[3], 6)), []).append(p)
+    return [np.array(g) for g in groups.values()]
+
+
+def obstacle_box(points: np.ndarray, t: float, width: float = 2.0) -> np.ndarray:
+    """The outline of a vehicle perceived as ``points`` (its front-edge centre is the point
+    farthest ahead along its heading, its length the points' extent along it), at time ``t``."""
+    head, speed = float(points[0, 2]), float(points[0, 3])
+    u = np.array([math.cos(head), math.sin(head)])
+    nrm = np.array([-u[1], u[0]])
+    xy = points[:, :2] + t * speed * u
+    along = xy @ u
+    length = max(float(along.max() - along.min()), 1e-3)
+    front = xy[int(np.argmax(along))]
+    centre = front - 0.5 * length * u
+    c = [centre + sx * 0.5 * length * u + sy * 0.5 * width * nrm
+         for sx, sy in ((1, -1), (1, 1), (-1, 1), (-1, -1))]
+    return np.array(c)
+
+
+def _extent(frames: Iterable[np.ndarray], pad: float = 2.5) -> tuple[float, float, float, float]:
+    xy = np.vstack([np.asarray(f)[:, :2] for f in frames if len(f)])
+    x0, y0 = xy.min(0) - pad
+    x1, y1 = xy.max(0) + pad
+    return float(x0), float(x1), float(y0), float(y1)
+
+
+def _scenario_xy(scenario: Scenario) -> list[np.ndarray]:
+    m = scenario.mission
+    out = [m.start[None, :2], m.waypoints[:, :2]]
+    if len(scenario.obstacle_points):
+        out.append(scenario.obstacle_points[:, :2])
+    if scenario.road_bounds is not None:  # their y only: bounds are long
+        rb = scenario.road_bounds
+        out.append(np.column_stack([np.full(2 * len(rb), m.start[0]),
+                                    np.concatenate([rb[:, 1], rb[:, 3]])]))
+    return out
+
+
+def _road(ax: Axes, scenario: Scenario) -> None:
+    if scenario.road_bounds is not None:
+        for x0, y0, x1, y1 in scenario.road_bounds:
+            ax.plot([x0, x1], [y0, y1], color="0.3", lw=1.0, zorder=1)
+
+
+def _static_points(ax: Axes, scenario: Scenario, size: float = 2.0) -> None:
+    p = scenario.obstacle_points
+    p = p[p[:, 3] == 0.0] if len(p) else p
+    if len(p):
+        ax.plot(p[:, 0], p[:, 1], "o", color="darkred", ms=size, zorder=4)
+
+
+# ----------------------------------------------------------------------------- panels
+def mission_panel(ax: Axes, scenario: Scenario, limits: Sequence[float] | None = None) -> Axes:
+    """Left panel of the paper's figures: start (green arrow), numbered waypoints (red arrows),
+    obstacle points (dots), road bounds (lines); moving obstacles at t = 0 in red."""
+    m = scenario.mission
+    _road(ax, scenario)
+    _static_points(ax, scenario, size=3.0)
+    for g in moving_obstacles(scenario):
+        ax.add_patch(Polygon(obstacle_box(g, 0.0), closed=True, fc="none", ec="red", lw=1.0))
+        ax.plot(g[:, 0], g[:, 1], "o", color="red", ms=2.5)
+    nwp = len(m.waypoints)
+    start_label = "start"
+    for k, wp in enumerate(m.waypoints):
+        label = "goal" if nwp == 1 else str(k + 1)
+        if np.allclose(wp[:3], m.start[:3]):  # a waypoint back at the start: "start, 4"
+            start_label += f", {label}"
+            continue
+        _arrow(ax, wp[0], wp[1], wp[2], "red", label=label)
+    _arrow(ax, m.start[0], m.start[1], m.start[2], "green", label=start_label)
+    if limits is None:
+        tips = [np.column_stack([p[:, 0] + 3.5 * np.cos(p[:, 2]), p[:, 1] + 3.5 * np.sin(p[:, 2])])
+                for p in (m.start[None], m.waypoints)]
+        limits = _extent(_scenario_xy(scenario) + tips, pad=3.0)
+    ax.set_xlim(limits[0], limits[1])
+    ax.set_ylim(limits[2], limits[3])
+    ax.set_aspect("equal", adjustable="box")
+    ax.set_xlabel("x [m]")
+    ax.set_ylabel("y [m]")
+    ax.set_title("mission", fontsize=9)
+    return ax
+
+
+def _seed_panel(ax: Axes, df: pd.DataFrame, scenario: Scenario, every_s: float = 0.5,
+                ts: float = 0.1) -> None:
+    _road(ax, scenario)
+    _static_points(ax, scenario)
+    t = df["t"].to_numpy()
+    stride = max(int(round(every_s / ts)), 1)
+    idx = np.arange(0, len(df), stride)
+    if idx[-1] != len(df) - 1:
+        idx = np.append(idx, len(df) - 1)
+    t_end = max(float(t[-1]), 1e-9)
+    ev, ob = matplotlib.colormaps[EV_CMAP], matplotlib.colormaps[OBST_CMAP]
+    groups = moving_obstacles(scenario)
+    for i in idx:
+        shade = 0.3 + 0.7 * float(t[i]) / t_end
+        row = df.iloc[i]
+        draw_chassis(ax, (row["x"], row["y"], row["phi"]), scenario, ev(shade))
+        for g in groups:
+            ax.add_patch(Polygon(obstacle_box(g, float(t[i])), closed=True, fc="none",
+                                 ec=ob(shade), lw=0.6))
+    ax.plot(df["x"], df["y"], color="navy", lw=0.5)
+    for wp in scenario.mission.waypoints:
+        ax.plot(wp[0], wp[1], "x", color="red", ms=4, mew=1.0)
+
+
+def planar_grid(trajectories_df: pd.DataFrame, scenario: Scenario, ncols: int = 5,
+                every_s: float = 0.5, fig: Figure | SubFigure | None = None,
+                summary_df: pd.DataFrame | None = None, panel_width: float | None = None
+                ) -> Figure | SubFigure:
+    """One panel per seed (the paper's "planar grid"): chassis every ``every_s`` seconds, darker
+    later; moving obstacles in red at the same instants.  Panels share limits (equal aspect).
+    With ``summary_df``, each title marks a seed that failed or collided."""
+    seeds = sorted(trajectories_df["seed"].unique())
+    ncols = max(1, min(ncols, len(seeds)))
+    nrows = math.ceil(len(seeds) / ncols)
+    frames = [trajectories_df[["x", "y"]].to_numpy()] + _scenario_xy(scenario)
+    x0, x1, y0, y1 = _extent(frames, pad=2.5)
+    aspect = (y1 - y0) / (x1 - x0)
+    if fig is None:
+        w = panel_width or (2.3 if ncols >= 4 else 11.0 / ncols)
+        fig = Figure(figsize=(w * ncols, max(w * aspect, 0.9) * nrows + 0.4 * nrows),
+                     layout="constrained")
+    axes = np.atleast_1d(fig.subplots(nrows, ncols, sharex=True, sharey=True,
+                                      squeeze=False)).ravel()
+    status = {}
+    if summary_df is not None:
+        for r in summary_df.itertuples(index=False):
+            bad = []
+            if not bool(r.success):
+                bad.append("not solved")
+            if int(r.collisions) > 0:
+                bad.append(f"{int(r.collisions)} collisions")
+            status[int(r.seed)] = ", ".join(bad)
+    for ax, s in zip(axes, seeds, strict=False):
+        _seed_panel(ax, trajectories_df[trajectories_df["seed"] == s], scenario, every_s)
+        ax.set_xlim(x0, x1)
+        ax.set_ylim(y0, y1)
+        ax.set_aspect("equal")
+        note = status.get(int(s), "")
+        ax.set_title(f"seed {s}" + (f" ({note})" if note else ""), fontsize=7,
+                     color="red" if note else "black")
+        ax.tick_params(labelsize=6)
+    for ax in axes[len(seeds):]:
+        ax.set_visible(False)
+    return fig
+
+
+def overlay(trajectories_df: pd.DataFrame, paper_df: pd.DataFrame | None = None,
+            scenario: Scenario | None = None, title: str = "") -> Figure:
+    """All seeds' planar trajectories on one axes (one colour per seed); with ``paper_df``
+    (columns ``seed, x_m, y_m``) the paper's trajectories beside ours, on a second axes."""
+    ncol = 1 if paper_df is None else 2
+    fig = Figure(figsize=(5.5 * ncol, 3.0), layout="constrained")
+    axes = np.atleast_1d(fig.subplots(1, ncol, sharex=True, sharey=True, squeeze=False)).ravel()
+    cmap = matplotlib.colormaps["rainbow"]
+
+    def draw(ax: Axes, df: pd.DataFrame, xc: str, yc: str, name: str) -> None:
+        seeds = sorted(df["seed"].unique())
+        for k, s in enumerate(seeds):
+            d = df[df["seed"] == s]
+            ax.plot(d[xc], d[yc], color=cmap(k / max(len(seeds) - 1, 1)), lw=1.0,
+                    label=f"seed {s}")
+        if scenario is not None:
+            _road(ax, scenario)
+            _static_points(ax, scenario)
+            for wp in scenario.mission.waypoints:
+                ax.plot(wp[0], wp[1], "x", color="red", ms=5)
+        ax.set_title(name, fontsize=9)
+        ax.set_xlabel("x [m]")
+        ax.grid(alpha=0.3)
+
+    draw(axes[0], trajectories_df, "x", "y", f"ours {title}".strip())
+    axes[0].set_ylabel("y [m]")
+    if paper_df is not None:
+        draw(axes[1], paper_df, "x_m", "y_m", f"paper {title}".strip())
+    axes[0].legend(fontsize=5, ncol=2, loc="best")
+    return fig
+
+
+def _seed0(steps_df: pd.DataFrame) -> pd.DataFrame:
+    if "seed" in steps_df:
+        return steps_df[steps_df["seed"] == steps_df["seed"].min()]
+    return steps_df
+
+
+def states_panel(steps_df: pd.DataFrame, paper_states_df: pd.DataFrame | None = None,
+                 fig: Figure | SubFigure | None = None) -> Figure | SubFigure:
+    """x [m], y [m], phi [deg], v [km/h] against t (one seed; the lowest seed if several), with
+    the paper's curve (columns ``t_s, x_m, y_m, phi_deg, v_kmh``) dashed."""
+    df = _seed0(steps_df)
+    fig = fig or Figure(figsize=(4.0, 5.0), layout="constrained")
+    axes = fig.subplots(4, 1, sharex=True)
+    ours = [df["x"], df["y"], np.degrees(df["phi"]), df["v"] * KMH]
+    cols = ["x_m", "y_m", "phi_deg", "v_kmh"]
+    for ax, y, col, lab in zip(axes, ours, cols, ["x [m]", "y [m]", "φ [deg]", "v [km/h]"],
+                               strict=True):
+        ax.plot(df["t"], y, **OURS_STYLE)
+        if paper_states_df is not None:
+            ax.plot(paper_states_df["t_s"], paper_states_df[col], **PAPER_STYLE)
+        ax.axhline(0.0, color="0.6", lw=0.5, ls=":")
+        ax.set_ylabel(lab, fontsize=8)
+        ax.tick_params(labelsize=7)
+    axes[-1].set_xlabel("t [s]")
+    axes[0].legend(fontsize=7)
+    return fig
+
+
+def controls_panel(steps_df: pd.DataFrame, paper_controls_df: pd.DataFrame | None = None,
+                   fig: Figure | SubFigure | None = None) -> Figure | SubFigure:
+    """a[0] and a[1] against t (one seed), with the paper's curve (``t_s, a0, a1``) dashed."""
+    df = _seed0(steps_df).dropna(subset=["a0", "a1"])
+    fig = fig or Figure(figsize=(4.0, 3.0), layout="constrained")
+    axes = fig.subplots(2, 1, sharex=True)
+    for ax, col in zip(axes, ["a0", "a1"], strict=True):
+        ax.step(df["t"], df[col], where="post", **OURS_STYLE)
+        if paper_controls_df is not None:
+            ax.step(paper_controls_df["t_s"], paper_controls_df[col], where="post", **PAPER_STYLE)
+        ax.set_ylim(-1.1, 1.1)
+        ax.set_ylabel(f"a[{col[1]}]", fontsize=8)
+        ax.tick_params(labelsize=7)
+    axes[-1].set_xlabel("t [s]")
+    axes[0].legend(fontsize=7)
+    return fig
+
+
+def experiment_figure(trajectories_df: pd.DataFrame, scenario: Scenario, side: str = "states",
+                      paper_side_df: pd.DataFrame | None = None, ncols: int = 5,
+                      summary_df: pd.DataFrame | None = None) -> Figure:
+    """The paper's layout: mission panel | planar grid of all seeds | states (or controls) of the
+    lowest seed, with the paper's curve of its top-left seed."""
+    if side not in ("states", "controls"):
+        raise ValueError(f"side must be 'states' or 'controls', got {side!r}")
+    seeds = sorted(trajectories_df["seed"].unique())
+    ncols = max(1, min(ncols, len(seeds)))
+    fig = Figure(figsize=(3.0 + 2.0 * ncols + 3.4, 4.6), layout="constrained")
+    left, centre, right = fig.subfigures(1, 3, width_ratios=[3.0, 2.0 * ncols, 3.4])
+    mission_panel(left.subplots(), scenario)
+    planar_grid(trajectories_df, scenario, ncols=ncols, fig=centre, summary_df=summary_df)
+    if side == "states":
+        states_panel(trajectories_df, paper_side_df, fig=right)
+    else:
+        controls_panel(trajectories_df, paper_side_df, fig=right)
+    return fig
+
+
+def halfplane_panel(ax: Axes, pose: Sequence[float], points_xy: np.ndarray, inside: np.ndarray,
+                    scenario: Scenario, title: str = "") -> Axes:
+    """Eq. (3) pictured: the chassis at ``pose`` with its half-planes' edges extended, points
+    inside (collisions, red) and outside (grey)."""
+    from .collision import halfplanes
+
+    poly = chassis_world(np.asarray(pose, float), scenario.vehicle)
+    k = len(poly)
+    for i in range(k):  # each edge, extended: the boundary line of one half-plane
+        a, b = poly[i], poly[(i + 1) % k]
+        e = (b - a) / np.linalg.norm(b - a)
+        ax.plot(*np.array([a - 3 * e, b + 3 * e]).T, color="0.75", lw=0.7, ls="--")
+    ax.add_patch(Polygon(poly, closed=True, fc="tab:blue", alpha=0.2, ec="tab:blue", lw=1.5))
+    pts = np.asarray(points_xy)
+    ins = np.asarray(inside, bool)
+    ax.plot(pts[~ins, 0], pts[~ins, 1], ".", color="0.55", ms=2, label="outside")
+    ax.plot(pts[ins, 0], pts[ins, 1], ".", color="red", ms=3, label="inside: collision")
+    ax.plot(pose[0], pose[1], "k+", ms=8, label="CoG [x, y]")
+    ax.set_aspect("equal")
+    ax.legend(fontsize=7, loc="upper right")
+    ax.set_title(title or f"{len(halfplanes(scenario.vehicle.chassis))} half-planes A(φ), b(φ)",
+                 fontsize=9)
+    return ax
+
+
+# ----------------------------------------------------------------------------- Fig. 1
+def closed_loop_diagram(ax: Axes | None = None) -> Figure:
+    """The paper's Fig. 1: route selection -> Navi -> Filter -> s_t -> C -> a_t -> vehicle, with the
+    measurements fed back to Navi and Filter."""
+    if ax is None:
+        fig = Figure(figsize=(7.0, 2.6), layout="constrained")
+        ax = fig.subplots()
+    fig = ax.get_figure()
+    boxes = {"Navi": (1.2, 0.72), "Filter": (1.2, -0.15), "C": (3.1, -0.15),
+             "vehicle": (4.9, -0.15)}
+    sizes = {"Navi": (0.9, 0.5), "Filter": (0.9, 0.6), "C": (0.9, 0.6), "vehicle": (1.0, 0.7)}
+    for name, (cx, cy) in boxes.items():
+        w, h = sizes[name]
+        ax.add_patch(Rectangle((cx - w / 2, cy - h / 2), w, h, fc="white", ec="black",
+                               lw=2.0 if name == "C" else 1.0))
+        ax.text(cx, cy, name, ha="center", va="center",
+                fontweight="bold" if name == "C" else "normal")
+
+    def arrow(pts: Sequence[tuple[float, float]]) -> None:
+        xs, ys = zip(*pts, strict=True)
+        ax.plot(xs[:-1], ys[:-1], color="black", lw=1.0)
+        ax.add_patch(FancyArrowPatch(pts[-2], pts[-1], arrowstyle="-|>", mutation_scale=10,
+                                     color="black", lw=1.0, shrinkA=0, shrinkB=0))
+
+    arrow([(-0.05, 0.72), (0.75, 0.72)])
+    ax.text(-0.6, 0.72, "human route\nselection", ha="center", va="center", fontsize=8)
+    arrow([(1.2, 0.47), (1.2, 0.15)])
+    arrow([(1.65, -0.15), (2.65, -0.15)])
+    ax.text(2.15, -0.05, r"$s_t$", ha="center", va="bottom")
+    arrow([(3.55, -0.15), (4.4, -0.15)])
+    ax.text(3.97, -0.05, r"$a_t$", ha="center", va="bottom")
+    arrow([(5.4, -0.15), (5.9, -0.15), (5.9, -0.75), (-0.05, -0.75), (-0.05, 0.02), (0.75, 0.02)])
+    arrow([(-0.05, -0.32), (0.75, -0.32)])
+    ax.text(2.95, -0.95, "extero- & proprioceptive measurements", ha="center", fontsize=8)
+    ax.text(3.1, -0.58, "TSHC over θ of X(s, θ)", ha="center", fontsize=7, style="italic")
+    ax.set_xlim(-1.3, 6.1)
+    ax.set_ylim(-1.1, 1.1)
+    ax.set_aspect("equal")
+    ax.axis("off")
+    return fig

@@ -1,0 +1,183 @@
+"""``python -m nnsample run``: experiments over seeds, saved per seed, resumable.
+
+Layout of ``DIR/NAME/``: ``seeds/seed_K.csv`` (the step records) and ``seeds/seed_K.json`` (the
+summary row), each written to a temporary name and renamed, so a run stopped at any point leaves
+only complete seeds; ``summary.csv``, ``trajectories.csv`` and ``run.json`` are rebuilt from them
+after every seed.  A rerun skips finished seeds (same settings) unless ``force``.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import platform
+import subprocess
+import time
+from pathlib import Path
+from typing import Any
+
+import pandas as pd
+
+from . import metrics, scenarios
+from .closed_loop import SimResult, simulate
+from .sampler import PlannerConfig
+
+REPO = Path(__file__).resolve().parent.parent
+TRAJ_COLUMNS = ["seed", "t", "x", "y", "phi", "v", "a0", "a1", "waypoint"]
+
+
+def paper_config() -> PlannerConfig:
+    """n = 20480, H = 200, N_restarts = 15, N_iter_max = 1 (the paper's Table)."""
+    return PlannerConfig()
+
+
+def quick_config() -> PlannerConfig:
+    """CI / interactive tries: n = 512, everything else as the paper."""
+    return PlannerConfig(n=512)
+
+
+def git_commit() -> str:
+    try:
+        out = subprocess.run(["git", "rev-parse", "--short", "HEAD"], cwd=REPO,
+                             capture_output=True, text=True, timeout=10, check=False)
+        dirty = subprocess.run(["git", "status", "--porcelain", "--untracked-files=no"],
+                               cwd=REPO, capture_output=True, text=True, timeout=10, check=False)
+        c = out.stdout.strip() or "unknown"
+        return c + ("+dirty" if dirty.stdout.strip() else "")
+    except OSError:
+        return "unknown"
+
+
+def config_dict(cfg: Any) -> dict[str, Any]:
+    from dataclasses import asdict, is_dataclass
+
+    return asdict(cfg) if is_dataclass(cfg) else dict(cfg)
+
+
+def _atomic_write(path: Path, text: str) -> None:
+    tmp = path.with_name(path.name + f".tmp{os.getpid()}")
+    tmp.write_text(text)
+    os.replace(tmp, path)
+
+
+def check_out_dir(out: Path) -> Path:
+    out = Path(out)
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+        probe = out / f".write-test-{os.getpid()}"
+        probe.write_text("")
+        probe.unlink()
+    except OSError as exc:
+        raise ValueError(f"--out {str(out)!r} is not writable: {exc.strerror or exc}") from None
+    return out
+
+
+def save_seed(dirpath: Path, result: SimResult, extra: dict | None = None) -> dict:
+    seeds = dirpath / "seeds"
+    seeds.mkdir(parents=True, exist_ok=True)
+    row = metrics.summarize(result)
+    if extra:
+        row.update(extra)
+    _atomic_write(seeds / f"seed_{result.seed}.csv", result.steps.to_csv(index=False))
+    _atomic_write(seeds / f"seed_{result.seed}.json", json.dumps(row, default=float) + "\n")
+    return row
+
+
+def rebuild(dirpath: Path) -> pd.DataFrame:
+    rows, trajs = [], []
+    for js in sorted((dirpath / "seeds").glob("seed_*.json"), key=lambda p: int(p.stem[5:])):
+        csv = js.with_suffix(".csv")
+        if not csv.exists():
+            continue
+        rows.append(json.loads(js.read_text()))
+        df = pd.read_csv(csv)
+        df.insert(0, "seed", rows[-1]["seed"])
+        trajs.append(df)
+    summary = pd.DataFrame(rows)
+    if len(rows):
+        _atomic_write(dirpath / "summary.csv", summary.to_csv(index=False))
+        traj = pd.concat(trajs, ignore_index=True)
+        _atomic_write(dirpath / "trajectories.csv", traj[TRAJ_COLUMNS].to_csv(index=False))
+    return summary
+
+
+def run_experiment(name: str, seeds: int = 10, quick: bool = False, arch: str | None = None,
+                   out: Path | None = None, force: bool = False, planner: str = "nn",
+                   threads: int | None = None, progress: bool = True,
+                   config: PlannerConfig | None = None) -> Path:
+    """Run ``seeds`` seeds of scenario ``name``; returns ``out/name``."""
+    if isinstance(seeds, bool) or not isinstance(seeds, int) or seeds <= 0:
+        raise ValueError(f"--seeds must be a positive integer, got {seeds!r}")
+    scenario = scenarios.get(name)
+    if planner not in ("nn", "mppi"):
+        raise ValueError(f"--planner must be 'nn' or 'mppi', got {planner!r}")
+    if out is None:
+        out = REPO / ("tmp/quick" if quick else "data")
+        if planner == "mppi":
+            out = out / "mppi"
+    out = check_out_dir(Path(out))
+    dirpath = out / name
+    dirpath.mkdir(parents=True, exist_ok=True)
+    from .runtime import current, init
+
+    info = current()
+    if planner == "nn" and (info is None or (arch is not None and info.arch != arch)
+                            or (threads is not None and info.threads != threads)):
+        info = init(arch=arch, threads=threads)
+    cfg = config or (quick_config() if quick else paper_config())
+    if scenario.layers is not None:
+        cfg = cfg.with_(layers=tuple(scenario.layers))
+    settings = dict(scenario=name, planner=planner, quick=quick, seeds=seeds,
+                    config=config_dict(cfg) if planner == "nn" else None)
+    run_json = dirpath / "run.json"
+    if run_json.exists() and not force:
+        old = json.loads(run_json.read_text())
+        if old.get("settings") != json.loads(json.dumps(settings, default=str)):
+            if any((dirpath / "seeds").glob("seed_*.json")):
+                raise ValueError(
+                    f"{dirpath} holds results with other settings; pass --force to overwrite "
+                    f"(old: {old.get('settings')})")
+    if force and (dirpath / "seeds").exists():
+        for f in (dirpath / "seeds").iterdir():
+            f.unlink()
+    meta = dict(settings=settings, package_version=_version(), git_commit=git_commit(),
+                machine=dict(node=platform.node(), platform=platform.platform(),
+                             python=platform.python_version(), cpu_count=os.cpu_count()),
+                backend=None if info is None or planner != "nn" else dict(
+                    arch=info.arch, threads=info.threads, device=info.device, source=info.source),
+                started=None)
+    _atomic_write(run_json, json.dumps(json.loads(json.dumps(meta, default=str)), indent=1) + "\n")
+    todo = [k for k in range(seeds) if force or not (dirpath / "seeds" / f"seed_{k}.json").exists()]
+    bar = None
+    if progress:
+        from tqdm.auto import tqdm
+
+        bar = tqdm(total=seeds, initial=seeds - len(todo), desc=f"{name}", unit="seed")
+    for k in todo:
+        t0 = time.perf_counter()
+        if planner == "nn":
+            res = simulate(scenario, cfg, seed=k)
+        else:  # pragma: no cover - needs the optional torch extra
+            from .baselines import mppi
+
+            res = mppi.simulate(scenario, seed=k, quick=quick)
+        save_seed(dirpath, res, dict(wall_s=time.perf_counter() - t0))
+        rebuild(dirpath)
+        if bar is not None:
+            bar.update(1)
+    if bar is not None:
+        bar.close()
+    rebuild(dirpath)
+    return dirpath
+
+
+def load(dirpath: Path) -> tuple[pd.DataFrame, pd.DataFrame, dict]:
+    dirpath = Path(dirpath)
+    return (pd.read_csv(dirpath / "summary.csv"), pd.read_csv(dirpath / "trajectories.csv"),
+            json.loads((dirpath / "run.json").read_text()))
+
+
+def _version() -> str:
+    from . import __version__
+
+    return __version__
