@@ -14,14 +14,14 @@ venv: $(STAMP)
 $(STAMP): pyproject.toml
 	test -x $(BIN)/python || $(PY) -m venv $(VENV)
 	$(BIN)/python -m pip install --quiet --upgrade pip
-	$(BIN)/python -m pip install --quiet -e ".[dev]"
+	$(BIN)/python -m pip install --quiet -e ".[dev,rrt,mppi]"
 	$(BIN)/python -m ipykernel install --sys-prefix --name python3 >/dev/null
 	touch $(STAMP)
 
 test: $(STAMP)
 	$(BIN)/ruff check nnsample tests notebooks
 	$(BIN)/python -m pytest -q tests
-	$(BIN)/python -m nnsample.notebooks_check
+	$(BIN)/python scripts/run_notebooks.py
 
 reproduce: $(STAMP)
 	$(BIN)/python -m nnsample reproduce

@@ -5,13 +5,17 @@
 >>> result = ns.simulate(ns.scenarios.get("exp1"), ns.PlannerConfig(n=512), seed=0)  # doctest: +SKIP
 """
 
-from . import scenarios
-from .closed_loop import SimResult, simulate
-from .features import Normalisation, Tolerances
-from .mission import Mission, RoadPerception, Scenario
-from .model import VehicleParams
-from .runtime import BackendUnavailable, init, reset
-from .sampler import Planner, PlannerConfig
+import os as _os
+
+_os.environ.setdefault("ENABLE_TAICHI_HEADER_PRINT", "False")  # no banner on stdout
+
+from . import scenarios  # noqa: E402
+from .closed_loop import SimResult, simulate  # noqa: E402
+from .features import Normalisation, Tolerances  # noqa: E402
+from .mission import Mission, RoadPerception, Scenario  # noqa: E402
+from .model import VehicleParams  # noqa: E402
+from .runtime import BackendUnavailable, init, reset  # noqa: E402
+from .sampler import Planner, PlannerConfig  # noqa: E402
 
 __version__ = "0.1.0"
 __all__ = [

@@ -25,6 +25,18 @@ def _frozen(a: np.ndarray) -> np.ndarray:
     return a
 
 
+def _points(name: str, value) -> np.ndarray:
+    if value is None:
+        return np.zeros((0, 4))
+    try:
+        arr = np.asarray(value, dtype=float)
+    except (TypeError, ValueError):
+        raise ValueError(f"{name} must be numeric (N, 4): x, y, heading, speed") from None
+    if arr.size == 0:
+        return np.zeros((0, 4))
+    return check_array(name, arr, (None, 4))
+
+
 @dataclass(frozen=True, eq=False)
 class Mission:
     """Start state and the waypoints ``zeta = [x, y, phi, v]`` tracked in order."""
@@ -86,13 +98,9 @@ class Scenario:
             raise ValueError(f"Scenario.name must be a non-empty string, got {self.name!r}")
         if not isinstance(self.mission, Mission):
             raise ValueError(f"Scenario.mission must be a Mission, got {self.mission!r}")
-        pts = np.zeros((0, 4)) if self.obstacle_points is None else self.obstacle_points
-        pts = check_array("Scenario.obstacle_points", np.asarray(pts, float).reshape(-1, 4)
-                          if np.asarray(pts).size else np.zeros((0, 4)), (None, 4))
+        pts = _points("Scenario.obstacle_points", self.obstacle_points)
         object.__setattr__(self, "obstacle_points", _frozen(pts))
-        hid = np.zeros((0, 4)) if self.hidden_points is None else self.hidden_points
-        hid = check_array("Scenario.hidden_points", np.asarray(hid, float).reshape(-1, 4)
-                          if np.asarray(hid).size else np.zeros((0, 4)), (None, 4))
+        hid = _points("Scenario.hidden_points", self.hidden_points)
         object.__setattr__(self, "hidden_points", _frozen(hid))
         rb = None
         if self.road_bounds is not None:

@@ -90,7 +90,13 @@ def init(arch: str | None = None, threads: int | None = None, debug: bool = Fals
         kwargs["cpu_max_num_threads"] = threads
     saved = os.environ.pop("TI_ARCH", None)
     try:
-        ti.init(**kwargs)
+        if quiet:  # Taichi prints "[Taichi] Starting on arch=..." unconditionally
+            import io
+
+            with contextlib.redirect_stdout(io.StringIO()):
+                ti.init(**kwargs)
+        else:
+            ti.init(**kwargs)
     except Exception as exc:  # Taichi raises RuntimeError (or its own) when CUDA is missing
         raise BackendUnavailable(
             f"arch={arch!r} requested but Taichi could not start it on this machine: {exc}"

@@ -50,15 +50,17 @@ class PlannerConfig:
     restart_init: str = "chain"
     warm_start: str = "last_reached"
     early_exit: bool = True
-    lanes: int = 8
+    lanes: int | None = None  # candidates per kernel thread; None: 8 for |theta| <= 32, else 2
     backend: str = "taichi"
 
     def __post_init__(self) -> None:
-        for name in ("n", "horizon", "n_restarts", "n_iter_max", "lanes"):
+        for name in ("n", "horizon", "n_restarts", "n_iter_max"):
             check_positive_int(f"PlannerConfig.{name}", getattr(self, name))
+        if self.lanes is not None:
+            check_positive_int("PlannerConfig.lanes", self.lanes)
         if self.n >= 1 << INDEX_BITS:
             raise ValueError(f"PlannerConfig.n must be < {1 << INDEX_BITS}, got {self.n!r}")
-        if self.lanes > 32:
+        if self.lanes is not None and self.lanes > 32:
             raise ValueError(f"PlannerConfig.lanes must be <= 32, got {self.lanes!r}")
         object.__setattr__(self, "layers", network.validate_layers(self.layers))
         check_positive("PlannerConfig.ts", self.ts)
@@ -91,6 +93,14 @@ class PlannerConfig:
     @property
     def n_params(self) -> int:
         return network.n_params(self.layers)
+
+    @property
+    def lane_count(self) -> int:
+        """Lanes of the CPU kernel: wide lanes for NN-[5,2,2]; the larger networks compile
+        (and run) better with 2 (measured: 13 s vs 180 s to compile NN-[5,10,2] at 8 lanes)."""
+        if self.lanes is not None:
+            return self.lanes
+        return 8 if self.n_params <= 32 else 2
 
     @property
     def nominal_work(self) -> int:
@@ -156,9 +166,9 @@ class Planner:
 
         self.runtime = ensure_init()
         cfg = self.config
-        k = (cfg.layers, cfg.lanes, tuple(map(tuple, self.hp)), False)
+        k = (cfg.layers, cfg.lane_count, tuple(map(tuple, self.hp)), False)
         if k not in _KERNELS:
-            _KERNELS[k] = kernels.build(cfg.layers, cfg.lanes, self.hp, record=False)
+            _KERNELS[k] = kernels.build(cfg.layers, cfg.lane_count, self.hp, record=False)
         self.k = _KERNELS[k]
         n, P = cfg.n, self.P
         self.cand = ti.ndarray(ti.f32, shape=(P, n))
@@ -330,9 +340,9 @@ def rollout_taichi(theta: np.ndarray, z0: np.ndarray, a0_prev: float, goal: np.n
     ensure_init()
     vp = vehicle or VehicleParams()
     hp = halfplanes(vp.chassis)
-    kk = (config.layers, config.lanes, tuple(map(tuple, hp)), record)
+    kk = (config.layers, config.lane_count, tuple(map(tuple, hp)), record)
     if kk not in _KERNELS:
-        _KERNELS[kk] = kernels.build(config.layers, config.lanes, hp, record=record)
+        _KERNELS[kk] = kernels.build(config.layers, config.lane_count, hp, record=record)
     k = _KERNELS[kk]
     theta = np.asarray(theta, dtype=np.float32)
     n, P = theta.shape

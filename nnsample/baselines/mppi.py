@@ -72,7 +72,7 @@ NN_NOMINAL_K = 20480 * 15
 #   MPPI's K that costs the same wall time per control step (calibrate()).
 # * equal-steps: K x H = 307200 x 200 is ~1 s+ per step with K = 307200 out of reach; the largest K
 #   whose full measurement (5 experiments x 10 seeds) fits the CPU budget.
-BUDGET_K = {"equal-steps": 16384, "equal-time": 4096}
+BUDGET_K = {"equal-steps": 4096, "equal-time": 1024}
 QUICK_K = 256
 STATUS_REACHED, STATUS_FREE, STATUS_COLLIDED = "reached", "free", "collided"
 
@@ -97,9 +97,11 @@ class MPPIConfig:
     lambda_: float = 1.0
     sigma_rate: float = 1.0  # std of rho (steering rate, units of the rate limit)
     sigma_a1: float = 0.5  # std of a[1]
-    w_goal: float = 1.0
-    w_terminal: float = 10.0
-    collision_penalty: float = 1.0e3
+    # the state cost must dominate MPPI's control-cost term lambda U' Sigma^-1 eps (order
+    # lambda * 2 H per sequence); with w_goal = 1 it did not and MPPI drove off (notebook 13)
+    w_goal: float = 100.0
+    w_terminal: float = 1000.0
+    collision_penalty: float = 1.0e5
     budget: str = "equal-time"
     threads: int = 1
     dtype: str = "float32"
@@ -109,15 +111,15 @@ class MPPIConfig:
     def __post_init__(self) -> None:
         for name in ("K", "horizon", "threads"):
             v = getattr(self, name)
-            if isinstance(v, bool) or not isinstance(v, (int, np.integer)) or int(v) <= 0:
+            if isinstance(v, bool) or not isinstance(v, int | np.integer) or int(v) <= 0:
                 raise ValueError(f"MPPIConfig.{name} must be a positive integer, got {v!r}")
         for name in ("ts", "lambda_", "sigma_rate", "sigma_a1", "collision_penalty"):
             v = getattr(self, name)
-            if not isinstance(v, (int, float)) or not math.isfinite(v) or v <= 0:
+            if not isinstance(v, int | float) or not math.isfinite(v) or v <= 0:
                 raise ValueError(f"MPPIConfig.{name} must be a positive finite number, got {v!r}")
         for name in ("w_goal", "w_terminal"):
             v = getattr(self, name)
-            if not isinstance(v, (int, float)) or not math.isfinite(v) or v < 0:
+            if not isinstance(v, int | float) or not math.isfinite(v) or v < 0:
                 raise ValueError(f"MPPIConfig.{name} must be a finite number >= 0, got {v!r}")
         if self.dtype not in ("float32", "float64"):
             raise ValueError(f"MPPIConfig.dtype must be 'float32' or 'float64', got {self.dtype!r}")
@@ -131,7 +133,7 @@ def resolve_budget(budget: str | int, quick: bool = False) -> tuple[str, int]:
     if isinstance(budget, bool):
         raise ValueError(f"budget must be 'equal-steps', 'equal-time' or a positive int K, got "
                          f"{budget!r}")
-    if isinstance(budget, (int, np.integer)):
+    if isinstance(budget, int | np.integer):
         if int(budget) <= 0:
             raise ValueError(f"budget K must be a positive integer, got K={budget!r}")
         return f"K{int(budget)}", int(budget)
@@ -320,12 +322,12 @@ def simulate(scenario: Scenario, seed: int = 0, budget: str | int = "equal-time"
     """Closed loop of Algorithm 1 with MPPI as step 5; same columns as the NN loop."""
     if not isinstance(scenario, Scenario):
         raise ValueError(f"scenario must be a Scenario, got {scenario!r}")
-    if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or seed < 0:
+    if isinstance(seed, bool) or not isinstance(seed, int | np.integer) or seed < 0:
         raise ValueError(f"seed must be a non-negative integer, got {seed!r}")
     label, K = resolve_budget(budget, quick=quick)
     if "K" in mppi_kw:
         K = mppi_kw.pop("K")
-        label = f"K{K}" if isinstance(K, (int, np.integer)) else label
+        label = f"K{K}" if isinstance(K, int | np.integer) else label
     unknown = set(mppi_kw) - {f for f in MPPIConfig.__dataclass_fields__}
     if unknown:
         raise ValueError(f"unknown MPPI setting(s) {sorted(unknown)}")
@@ -438,9 +440,11 @@ TRAJ_COLUMNS = ["seed", "t", "x", "y", "phi", "v", "a0", "a1", "waypoint"]
 
 def run_all(out_dir: str | Path | None = None, seeds: int = 10, budget: str | int = "equal-time",
             quick: bool = False, experiments=EXPERIMENTS, time_limit_s: float | None = None,
-            progress: bool = False, **mppi_kw: Any) -> Path:
+            progress: bool = False, resume: bool = False, **mppi_kw: Any) -> Path:
     """Driver for the committed results: ``out_dir/<budget>/<scenario>/{summary,trajectories}.csv``
-    and ``run.json``.  Returns ``out_dir/<budget>``."""
+    and ``run.json`` (rewritten after every seed).  ``resume=True`` keeps the seeds already there
+    when K, the time limit and the mode match, and runs only the missing ones.  ``time_limit_s``
+    caps the scenario's time limit (stated in run.json).  Returns ``out_dir/<budget>``."""
     from .. import scenarios
 
     torch = _torch()
@@ -457,7 +461,21 @@ def run_all(out_dir: str | Path | None = None, seeds: int = 10, budget: str | in
         d.mkdir(parents=True, exist_ok=True)
         rows, trajs = [], []
         t_start = time.perf_counter()
+        done: set[int] = set()
+        if resume and (d / "run.json").exists() and (d / "summary.csv").exists():
+            old = json.loads((d / "run.json").read_text())["settings"]
+            if (old.get("K"), old.get("time_limit_s"), old.get("quick")) == (
+                    K if "K" not in mppi_kw else mppi_kw["K"], sc.time_limit_s, quick):
+                prev = pd.read_csv(d / "summary.csv")
+                rows = prev.to_dict("records")
+                tr = pd.read_csv(d / "trajectories.csv")
+                trajs = [tr]
+                done = set(int(v) for v in prev["seed"])
+                t_start -= float(json.loads((d / "run.json").read_text()).get("wall_s", 0.0))
+        res = None
         for k in range(seeds):
+            if k in done:
+                continue
             t0 = time.perf_counter()
             res = simulate(sc, seed=k, budget=budget, quick=quick, progress=progress, **mppi_kw)
             row = _summary_row(res)
@@ -468,8 +486,10 @@ def run_all(out_dir: str | Path | None = None, seeds: int = 10, budget: str | in
             trajs.append(tr[TRAJ_COLUMNS])
             pd.DataFrame(rows).to_csv(d / "summary.csv", index=False)
             pd.concat(trajs, ignore_index=True).to_csv(d / "trajectories.csv", index=False)
+        if res is None:  # every seed was there already
+            continue
         cfg = asdict(res.config)
-        meta = dict(settings=dict(scenario=name, planner="mppi", budget=label, K=K,
+        meta = dict(settings=dict(scenario=name, planner="mppi", budget=label, K=res.config.K,
                                   seeds=len(rows), quick=quick, time_limit_s=sc.time_limit_s,
                                   config=cfg, nn_nominal_K=NN_NOMINAL_K),
                     torch_version=torch.__version__, pytorch_mppi_version=_mppi_version(),
@@ -482,11 +502,11 @@ def run_all(out_dir: str | Path | None = None, seeds: int = 10, budget: str | in
     return base
 
 
-SWEEP_GRID = dict(lambda_=(0.1, 1.0), sigma_rate=(0.3, 1.0))
+SWEEP_GRID = dict(lambda_=(1.0, 10.0), sigma_rate=(0.3, 1.0))
 
 
 def sweep(out_csv: str | Path | None = None, experiments=("exp1", "exp5-3wp"), K: int = 256,
-          seed: int = 0, time_limit_s: float = 20.0, grid: dict | None = None) -> pd.DataFrame:
+          seed: int = 0, time_limit_s: float = 15.0, grid: dict | None = None) -> pd.DataFrame:
     """The tuning sweep of notebook 13 (experiments 1 and 5 only): one row per setting and
     experiment.  :func:`pick` chooses from it."""
     from itertools import product
@@ -497,7 +517,7 @@ def sweep(out_csv: str | Path | None = None, experiments=("exp1", "exp5-3wp"), K
     keys = sorted(grid)
     rows = []
     for vals in product(*(grid[k] for k in keys)):
-        kw = dict(zip(keys, vals))
+        kw = dict(zip(keys, vals, strict=True))
         for name in experiments:
             sc = scenarios.get(name)
             sc = sc.with_(time_limit_s=min(sc.time_limit_s, time_limit_s))

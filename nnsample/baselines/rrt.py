@@ -1,4 +1,4 @@
-"""RRT baselines on OMPL (issue 4): the paper's claims about RRT (its experiment 1 section), measured.
+"""RRT baselines on OMPL (issue 4): the paper's claims about RRT (experiment 1 section), measured.
 
 The paper argues that RRT struggles where the NN sampler does not: the nearest-neighbour step needs
 a distance metric, a Euclidean metric ignores the car's kinematics, a Dubins metric forbids reverse
@@ -33,17 +33,21 @@ a seed and returns an :class:`RRTResult` whose ``.steps`` frame has the columns 
   the tolerances, 0 inside; its goal samples are the waypoint itself).
 
 **Judged by the same geometry.**  A state is valid when the chassis polygon at the CoG pose
-contains no obstacle point: :func:`nnsample.collision.collides` with
-``halfplanes(VehicleParams().chassis)`` (a point inside the polygon's circumcircle is handed to it;
-farther points cannot collide), and the planned position lies in the planning box (the mission's
-start, waypoints and obstacle points, ``margin_m`` around).  OMPL checks motions every
-``check_resolution_m``; afterwards the whole path is re-checked every ``verify_resolution_m`` (the
-control RRT at every Euler step, as the NN sampler checks its rollouts) and a collision found there
-fails the run.
+contains no obstacle point -- the half-planes ``halfplanes(VehicleParams().chassis)`` and the strict
+inequality of :func:`nnsample.collision.collides` -- and the planned position lies in the planning
+box (the mission's start, waypoints and obstacle points, ``margin_m`` around).  Inside OMPL's loop
+the check is :meth:`ValidityChecker.colliding_cog`, the scalar transcription of ``collides`` (same
+operations, same order: the same answer bit for bit, tested; a NumPy call per state would cost most
+of the planning time).  OMPL checks motions every ``check_resolution_m``; afterwards the whole path
+is re-checked with ``collides`` itself every ``verify_resolution_m`` (the control RRT at every Euler
+step, as the NN sampler checks its rollouts) and a collision found there fails the run.
 
 **Reproducible budgets.**  Budgets are iterations of the planner's main loop (OMPL evaluates the
 termination condition once per iteration; we count the evaluations), never seconds, per waypoint
-segment.  OMPL's RNG is seeded per run with ``seed + 1`` (OMPL refuses 0) before any OMPL object
+segment: by default 5000 for RRT and RRTConnect (they stop at the first solution), 500 for RRT*
+(it keeps optimising to its budget; on the Dubins space OMPL warns that RRT* needs a symmetric
+metric, which Dubins is not) and 30000 for the control RRT (:class:`RRTConfig`).  OMPL's RNG is
+seeded per run with ``seed + 1`` (OMPL refuses 0) before any OMPL object
 of that run is built, so every sampler and planner of the run draws from a seeded stream: the same
 seed gives the same path, bit for bit (tested).  OMPL's log is silenced to warnings (it reports an
 error when the RNG is re-seeded after a first run in the same process -- the seeds of the new
@@ -92,11 +96,12 @@ KMH = 1.0 / 3.6
 class RRTConfig:
     """Budgets and settings of the RRT baselines; the defaults are the committed full run."""
 
-    iterations: int = 20000  #: geometric planners: iterations per waypoint segment
-    control_iterations: int = 50000  #: control RRT: iterations per waypoint segment
+    iterations: int = 5000  #: RRT and RRTConnect: iterations per waypoint segment
+    rrtstar_iterations: int = 500  #: RRT* (it optimises to its budget): per waypoint segment
+    control_iterations: int = 30000  #: control RRT: iterations per waypoint segment
     goal_threshold: float = 0.05  #: geometric goal threshold, in the space's metric
     margin_m: float = 8.0  #: planning box: mission and obstacles, this much around
-    check_resolution_m: float = 0.05  #: OMPL's motion-check spacing (geometric planners)
+    check_resolution_m: float = 0.1  #: OMPL's motion-check spacing (geometric planners)
     verify_resolution_m: float = 0.02  #: re-check spacing of the finished path
     speed_kmh: float = 5.0  #: speed at which a geometric path's steering rate is judged
     ts: float = 0.1  #: T_s of the control RRT's propagator (the paper's)
@@ -107,7 +112,7 @@ class RRTConfig:
     tolerances: Tolerances = field(default_factory=Tolerances)
 
     def __post_init__(self) -> None:
-        for name in ("iterations", "control_iterations", "control_min_steps",
+        for name in ("iterations", "rrtstar_iterations", "control_iterations", "control_min_steps",
                      "control_max_steps"):
             check_positive_int(f"RRTConfig.{name}", getattr(self, name))
         for name in ("goal_threshold", "margin_m", "check_resolution_m", "verify_resolution_m",
@@ -191,7 +196,7 @@ class ValidityChecker:
 
     ``valid_cog(x, y, phi)`` is False when :func:`nnsample.collision.collides` finds an obstacle
     point strictly inside the chassis; only points within the chassis' circumradius of the CoG are
-    handed to it (the others cannot be inside).  Moving obstacle points are not supported (the
+    skipped (they cannot be inside).  Moving obstacle points are not supported (the
     RRT plans once, offline): ``ValueError``.
     """
 
@@ -206,7 +211,8 @@ class ValidityChecker:
                              "supported by the RRT baselines")
         self.hp = halfplanes(vp.chassis)
         self.points = [(float(p[0]), float(p[1])) for p in pts]
-        self.r2 = float(np.max(np.sum(np.asarray(vp.chassis) ** 2, axis=1))) + 1e-9
+        self.rows = [(float(a), float(b), float(c)) for a, b, c in self.hp]
+        self.r2 = float(np.max(np.sum(np.asarray(vp.chassis) ** 2, axis=1))) * (1 + 1e-9) + 1e-9
         m = scenario.mission
         xy = np.vstack([m.start[None, :2], m.waypoints[:, :2], pts[:, :2]])
         lo, hi = xy.min(0) - margin_m, xy.max(0) + margin_m
@@ -215,10 +221,32 @@ class ValidityChecker:
         self.calls = 0
 
     def colliding_cog(self, x: float, y: float, phi: float) -> bool:
-        near = [p for p in self.points if (p[0] - x) ** 2 + (p[1] - y) ** 2 < self.r2]
-        if not near:
-            return False
-        return bool(collides(np.array([x, y, phi]), np.array(near), self.hp).any())
+        """Is an obstacle point strictly inside the chassis at CoG pose (x, y, phi)?
+
+        The scalar transcription of :func:`nnsample.collision.collides` (the same operations in
+        the same order on the same half-planes, so the same answer bit for bit -- tested), with
+        the points outside the circumcircle skipped; it runs inside OMPL's loop, where a NumPy
+        call per state would cost most of the planning time."""
+        c, s = math.cos(phi), math.sin(phi)
+        for px, py in self.points:
+            dx, dy = px - x, py - y
+            if dx * dx + dy * dy >= self.r2:
+                continue
+            lx, ly = c * dx + s * dy, -s * dx + c * dy
+            for nx, ny, cc in self.rows:
+                if not nx * lx + ny * ly < cc:
+                    break
+            else:
+                return True
+        return False
+
+    def colliding_poses(self, poses: np.ndarray) -> np.ndarray:
+        """Per CoG pose ``[K, 3]``: does :func:`nnsample.collision.collides` find a point inside?
+        (the verification of finished paths, vectorised)."""
+        poses = np.asarray(poses, dtype=float).reshape(-1, 3)
+        if not self.points or not len(poses):
+            return np.zeros(len(poses), dtype=bool)
+        return collides(poses, np.asarray(self.points), self.hp).any(axis=-1)
 
     def in_box(self, x: float, y: float) -> bool:
         b = self.bounds
@@ -248,7 +276,8 @@ def _rear(x, y, phi, lr):
 
 
 def geometric_metrics(x: np.ndarray, y: np.ndarray, phi: np.ndarray, vp: VehicleParams,
-                      speed: float, ts: float, min_move: float = 1e-6) -> dict[str, float]:
+                      speed: float, ts: float, min_move: float = 1e-6,
+                      skip: np.ndarray | None = None) -> dict[str, float]:
     """Measures of a densely sampled CoG path ``(x, y, phi)`` (heading unwrapped or not).
 
     Per piece between consecutive samples: the rear axle's chord ``c`` and the heading change
@@ -259,7 +288,9 @@ def geometric_metrics(x: np.ndarray, y: np.ndarray, phi: np.ndarray, vp: Vehicle
     ``delta = atan(l kappa)`` (signed for the direction, +-90 deg at infinite curvature); driven at
     ``speed``, one control step covers ``speed ts`` metres, and ``max_steer_rate_ratio`` is the
     largest change of delta within that distance, over ``delta_dot_max ts``.  Changes across a cusp
-    are not counted (the car stops there and may steer at standstill).
+    are not counted (the car stops there and may steer at standstill).  Pieces flagged in
+    ``skip`` (those that contain a Reeds-Shepp cusp) count as a stop: no direction, curvature,
+    slip or steering of their own.
     """
     x, y, phi = (np.asarray(a, dtype=float) for a in (x, y, phi))
     if len(x) < 2:
@@ -278,6 +309,10 @@ def geometric_metrics(x: np.ndarray, y: np.ndarray, phi: np.ndarray, vp: Vehicle
         kappa = np.where(arc > min_move, np.abs(dphi) / arc,
                          np.where(np.abs(dphi) > 1e-12, np.inf, 0.0))
     moving = chord > min_move
+    if skip is not None:
+        skip = np.asarray(skip, dtype=bool)
+        moving &= ~skip
+        kappa = np.where(skip, 0.0, kappa)
     direction = np.where(moving, np.sign(along), 0.0)
     slip = np.degrees(np.arctan2(np.abs(across), np.abs(along)))
     cusps = _direction_changes(direction)
@@ -287,17 +322,22 @@ def geometric_metrics(x: np.ndarray, y: np.ndarray, phi: np.ndarray, vp: Vehicle
         if d_eff[i] == 0.0:
             d_eff[i] = d_eff[i - 1] if i > 0 else 1.0
     with np.errstate(divide="ignore", invalid="ignore"):
+        finite = np.where(np.isinf(kappa), 0.0, kappa)
         delta = np.where(np.isinf(kappa), np.sign(dphi) * d_eff * math.pi / 2,
-                         np.arctan(vp.wheelbase * np.sign(dphi) * d_eff * np.nan_to_num(kappa)))
+                         np.arctan(vp.wheelbase * np.sign(dphi) * d_eff * finite))
     s = np.concatenate([[0.0], np.cumsum(arc)])
     centre = 0.5 * (s[:-1] + s[1:])
     step_len = speed * ts
     j = np.searchsorted(centre, centre + step_len, side="right") - 1
     j = np.clip(j, 0, len(delta) - 1)
     # no rate across a direction change
-    seg_id = np.cumsum(np.concatenate([[0], (d_eff[1:] != d_eff[:-1]).astype(int)]))
-    same = seg_id[j] == seg_id
-    jumps = np.where(same, np.abs(delta[j] - delta), 0.0)
+    brk = np.concatenate([[0], (d_eff[1:] != d_eff[:-1]).astype(int)])
+    if skip is not None:
+        delta = np.where(skip, np.nan, delta)
+        brk = brk | skip.astype(int)
+    seg_id = np.cumsum(brk)
+    same = (seg_id[j] == seg_id) & np.isfinite(delta) & np.isfinite(delta[j])
+    jumps = np.where(same, np.abs(np.nan_to_num(delta[j]) - np.nan_to_num(delta)), 0.0)
     # a turn on the spot (zero arc, nonzero dphi) changes steering within no distance at all
     rate_ratio = float(np.max(jumps)) / (vp.delta_rate_max * ts) if len(jumps) else 0.0
     cog_len = float(np.sum(np.hypot(np.diff(x), np.diff(y))))
@@ -341,7 +381,7 @@ def trajectory_summary(steps: pd.DataFrame, scenario: Scenario, ts: float = 0.1,
     vp = scenario.vehicle
     chk = ValidityChecker(scenario, margin_m=1e9)
     z = steps[["x", "y", "phi", "v"]].to_numpy(float)
-    hit = sum(chk.colliding_cog(*p[:3]) for p in z)
+    hit = int(chk.colliding_poses(z[:, :3]).sum())
     ok = bool(reached(z[-1], scenario.mission.waypoints[-1], tol)) and hit == 0
     if "waypoint" in steps:
         ok = ok and int(steps["waypoint"].iloc[-1]) == len(scenario.mission.waypoints) - 1
@@ -415,7 +455,8 @@ def _plan_geometric_segment(start_rear, goal_rear, planner: str, space: str, cfg
     pl = getattr(og, planner)(si)
     ss.setPlanner(pl)
     ss.setup()
-    counter = _Counter(cfg.iterations, pl, planner)
+    budget = cfg.rrtstar_iterations if planner == "RRTstar" else cfg.iterations
+    counter = _Counter(budget, pl, planner)
     t0 = time.perf_counter()
     counter.t0 = t0
     status = ss.solve(ob.PlannerTerminationCondition(counter))
@@ -434,9 +475,9 @@ def _plan_geometric_segment(start_rear, goal_rear, planner: str, space: str, cfg
     else:
         first_iter = counter.n if exact else None
         first_time = elapsed if exact else None
-    dense = _densify(sp, poses, cfg.verify_resolution_m) if poses else np.zeros((0, 3))
+    dense = _densify(sp, poses, cfg.verify_resolution_m) if poses else np.zeros((0, 4))
     info = dict(status=status.asString(), exact=exact, first_iter=first_iter,
-                first_time=first_time, iterations_total=min(counter.n, cfg.iterations))
+                first_time=first_time, iterations_total=min(counter.n, budget), budget=budget)
     del ss, pl, si, sp
     return dense, info
 
@@ -445,18 +486,18 @@ def _densify(sp, poses, ds: float) -> np.ndarray:
     """Rear-axle poses along the planned path every <= ``ds`` (in the space's metric, which is
     the arc length for Dubins and Reeds-Shepp), with the space's own interpolation."""
     a, b, out = sp.allocState(), sp.allocState(), sp.allocState()
-    rows = [poses[0]]
-    for p, q in zip(poses[:-1], poses[1:]):
+    rows = [(*poses[0], 0.0)]
+    for p, q in zip(poses[:-1], poses[1:], strict=True):
         _set_se2(a, *p)
         _set_se2(b, *q)
         d = sp.distance(a, b)
         n = max(1, int(math.ceil(d / ds)))
         for k in range(1, n + 1):
             sp.interpolate(a, b, k / n, out)
-            rows.append((out.getX(), out.getY(), out.getYaw()))
+            rows.append((out.getX(), out.getY(), out.getYaw(), d / n))
     arr = np.array(rows, dtype=float)
     arr[:, 2] = np.unwrap(arr[:, 2])
-    return arr
+    return arr  # columns: x_rear, y_rear, phi, the piece's length in the space's metric
 
 
 def _geometric_steps(rear: np.ndarray, wp_index: np.ndarray, vp: VehicleParams,
@@ -505,21 +546,34 @@ def _plan_geometric(scenario: Scenario, planner: str, space: str, cfg: RRTConfig
             wp_idx.append(np.full(len(dense), k))
         if not info["exact"]:
             success = False
-            reason = (f"waypoint {k}: no exact solution in {cfg.iterations} iterations "
+            reason = (f"waypoint {k}: no exact solution in {info['budget']} iterations "
                       f"({info['status']})")
             break
         t_plan += info["first_time"]
         iters += info["first_iter"]
         end = dense[-1]
         cur = (end[0], end[1], end[2])
-    rear = np.vstack(pieces) if pieces else np.zeros((0, 3))
-    steps = _geometric_steps(rear, np.concatenate(wp_idx) if wp_idx else np.zeros(0, int), vp,
-                             cfg) if len(rear) else pd.DataFrame(
-        columns=["t", "x", "y", "phi", "v", "a0", "a1", "waypoint"])
+    rear = np.vstack(pieces) if pieces else np.zeros((0, 4))
+    straddle = None
+    if len(rear) > 1 and space != "se2":
+        # a piece whose rear-axle arc is shorter than its length along the Dubins /
+        # Reeds-Shepp curve contains the curve's cusp: it has no single direction or curvature
+        xr, yr, ph = rear[:, 0], rear[:, 1], rear[:, 2]
+        half = 0.5 * np.abs(np.diff(ph))
+        chord = np.hypot(np.diff(xr), np.diff(yr))
+        with np.errstate(divide="ignore", invalid="ignore"):
+            arc = np.where(half > 1e-12, chord * half / np.sin(np.maximum(half, 1e-300)), chord)
+        straddle = arc < (1.0 - 1e-3) * rear[1:, 3]
+    if len(rear):
+        steps = _geometric_steps(rear[:, :3], np.concatenate(wp_idx), vp, cfg)
+    else:
+        steps = pd.DataFrame(columns=["t", "x", "y", "phi", "v", "a0", "a1", "waypoint"])
     if success:
         success, reason = _verify(steps, scenario, cfg, chk)
-    metrics = geometric_metrics(steps["x"], steps["y"], steps["phi"], vp,
-                                cfg.speed_kmh * KMH, cfg.ts) if len(steps) > 1 else {}
+    metrics = {}
+    if len(steps) > 1:
+        metrics = geometric_metrics(steps["x"], steps["y"], steps["phi"], vp,
+                                    cfg.speed_kmh * KMH, cfg.ts, skip=straddle)
     return RRTResult(scenario, cfg, int(seed), planner, space, success, reason, steps,
                      t_plan if success else math.nan, iters if success else -1, iters_total,
                      metrics)
@@ -530,9 +584,10 @@ def _verify(steps: pd.DataFrame, scenario: Scenario, cfg: RRTConfig,
     """Collision-free at every sample and each waypoint reached within the paper's tolerances
     (geometric paths stop at their waypoints: v = 0 there)."""
     z = steps[["x", "y", "phi"]].to_numpy(float)
-    for i, p in enumerate(z):
-        if chk.colliding_cog(*p):
-            return False, f"collision on verification at sample {i}, pose {p.round(3).tolist()}"
+    hit = np.flatnonzero(chk.colliding_poses(z))
+    if len(hit):
+        i = int(hit[0])
+        return False, f"collision on verification at sample {i}, pose {z[i].round(3).tolist()}"
     wpi = steps["waypoint"].to_numpy()
     for k, wp in enumerate(scenario.mission.waypoints):
         idx = np.flatnonzero(wpi == k)
@@ -667,9 +722,9 @@ def _plan_control(scenario: Scenario, cfg: RRTConfig, seed: int) -> RRTResult:
 
 def _verify_control(steps, scenario, cfg, chk) -> tuple[bool, str]:
     z = steps[["x", "y", "phi", "v"]].to_numpy(float)
-    for i, p in enumerate(z):
-        if chk.colliding_cog(*p[:3]):
-            return False, f"collision on verification at step {i}"
+    hit = np.flatnonzero(chk.colliding_poses(z[:, :3]))
+    if len(hit):
+        return False, f"collision on verification at step {int(hit[0])}"
     wpi = steps["waypoint"].to_numpy()
     for k, wp in enumerate(scenario.mission.waypoints):
         idx = np.flatnonzero(wpi == k)
@@ -682,7 +737,7 @@ def _verify_control(steps, scenario, cfg, chk) -> tuple[bool, str]:
 def _goal_class():
     ob, _, _, _ = _ompl()
 
-    class WaypointGoal(ob.GoalRegion):
+    class WaypointGoal(ob.GoalSampleableRegion):
         """The paper's goal: every EV-aligned deviation within its tolerance.
 
         ``distanceGoal`` is the sum of the deviations' excess over their tolerances, each in
@@ -703,7 +758,18 @@ def _goal_class():
             dx, dy = gx - x, gy - y
             dev = (c * dx + si_ * dy, -si_ * dx + c * dy,
                    math.remainder(gphi - phi, 2 * math.pi), gv - v)
-            return sum(max(0.0, abs(d) - t) / t for d, t in zip(dev, self.tol))
+            return sum(max(0.0, abs(d) - t) / t for d, t in zip(dev, self.tol, strict=True))
+
+        def sampleGoal(self, s) -> None:
+            p, r = s[0], s[1]
+            p.setX(float(self.wp[0]))
+            p.setY(float(self.wp[1]))
+            p.setYaw(_yaw(self.wp[2]))
+            r[0] = float(self.wp[3])
+            r[1] = 0.0
+
+        def maxSampleCount(self) -> int:
+            return 1
 
     return WaypointGoal
 
@@ -728,7 +794,7 @@ def plan(scenario: Scenario, planner: str = "RRT", space: str = "reedsshepp",
     config = config or RRTConfig()
     if not isinstance(config, RRTConfig):
         raise ValueError(f"config must be an RRTConfig, got {config!r}")
-    if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or seed < 0:
+    if isinstance(seed, bool) or not isinstance(seed, int | np.integer) or seed < 0:
         raise ValueError(f"seed must be a non-negative integer, got {seed!r}")
     if space == "control":
         if planner != "RRT":
@@ -799,18 +865,27 @@ def run_experiment(experiment: str, seeds: int = 10, config: RRTConfig | None = 
 def aggregate(summary: pd.DataFrame) -> pd.DataFrame:
     """Per planner/space: success rate, and the medians (over successful runs) of the measures;
     cusps and curvature ratio also as max."""
+    import warnings
+
     out = []
-    for (planner, space), g in summary.groupby(["planner", "space"], sort=False):
-        ok = g[g["success"].astype(bool)]
-        out.append(dict(
-            planner=planner, space=space, runs=len(g), success_rate=float(g["success"].mean()),
-            plan_time_s_median=ok["plan_time_s"].median(),
-            iterations_median=ok["iterations"].median(),
-            path_len_m_median=ok["path_len_m"].median(),
-            cusps_median=ok["cusps"].median(), cusps_max=ok["cusps"].max(),
-            max_curvature_ratio_median=ok["max_curvature_ratio"].median(),
-            max_curvature_ratio_max=ok["max_curvature_ratio"].max(),
-            max_steer_rate_ratio_median=ok["max_steer_rate_ratio"].median(),
-            jaggedness_median=ok["jaggedness"].median(),
-            max_slip_deg_max=ok["max_slip_deg"].max()))
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", RuntimeWarning)  # medians of no successful run: NaN
+        for (planner, space), g in summary.groupby(["planner", "space"], sort=False):
+            out.append(_aggregate_one(planner, space, g))
     return pd.DataFrame(out)
+
+
+def _aggregate_one(planner: str, space: str, g: pd.DataFrame) -> dict[str, Any]:
+    ok = g[g["success"].astype(bool)]
+    return dict(
+        planner=planner, space=space, runs=len(g), success_rate=float(g["success"].mean()),
+        plan_time_s_median=ok["plan_time_s"].median(),
+        iterations_median=ok["iterations"].median(),
+        path_len_m_median=ok["path_len_m"].median(),
+        cusps_median=ok["cusps"].median(), cusps_max=ok["cusps"].max(),
+        max_curvature_ratio_median=ok["max_curvature_ratio"].median(),
+        max_curvature_ratio_max=ok["max_curvature_ratio"].max(),
+        max_steer_rate_ratio_median=ok["max_steer_rate_ratio"].median(),
+        jaggedness_median=ok["jaggedness"].median(),
+        max_slip_deg_max=ok["max_slip_deg"].max(),
+        jaggedness_median_all_runs=g["jaggedness"].median())

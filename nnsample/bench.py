@@ -1,0 +1,328 @@
+"""``python -m nnsample bench {kernel,numpy,closed-loop,scaling,all}``: speed, never a test.
+
+Every command prints CSV rows and appends them to ``--out`` (a CSV file; for ``all`` a folder)
+with the arch, device name, threads, git commit and all settings.  Absolute figures drift with a
+shared machine, so ``kernel`` also times the hand-vectorised C reference of
+``../shared/reference/roll_bench.c`` (when it and gcc are present) in the same run and reports
+the ratio.
+"""
+
+from __future__ import annotations
+
+import argparse
+import csv
+import math
+import os
+import shutil
+import statistics
+import subprocess
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+
+REPO = Path(__file__).resolve().parent.parent
+C_REF = REPO.parent / "shared" / "reference" / "roll_bench.c"
+NETS = {"522": (5, 2, 2), "5102": (5, 10, 2), "510102": (5, 10, 10, 2)}
+
+
+def _pos(s: str) -> int:
+    try:
+        v = int(s)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"must be a positive integer, got {s!r}") from None
+    if v <= 0:
+        raise argparse.ArgumentTypeError(f"must be a positive integer, got {s!r}")
+    return v
+
+
+def _nonneg(s: str) -> int:
+    try:
+        v = int(s)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"must be a non-negative integer, got {s!r}") from None
+    if v < 0:
+        raise argparse.ArgumentTypeError(f"must be a non-negative integer, got {s!r}")
+    return v
+
+
+def add_parser(sub) -> None:
+    b = sub.add_parser("bench", help="benchmarks (speed only)")
+    bs = b.add_subparsers(dest="bench_cmd", required=True, parser_class=type(b))
+
+    def common(p, n=20480, horizon=200):
+        p.add_argument("--n", type=_pos, default=n)
+        p.add_argument("--horizon", type=_pos, default=horizon)
+        p.add_argument("--arch", choices=["cpu", "cuda"])
+        p.add_argument("--threads", type=_pos)
+        p.add_argument("--lanes", type=_pos, default=None)
+        p.add_argument("--nn", choices=list(NETS), default="522")
+        p.add_argument("--out", type=Path)
+
+    k = bs.add_parser("kernel", help="one batch of rollouts over fixed random theta")
+    common(k)
+    k.add_argument("--obstacles", type=_nonneg, default=0)
+    k.add_argument("--reps", type=_pos, default=5)
+    k.add_argument("--no-reference", action="store_true")
+    nmp = bs.add_parser("numpy", help="the same rollouts through the NumPy twin, and one plan()")
+    common(nmp)
+    nmp.add_argument("--obstacles", type=_nonneg, default=20)
+    nmp.add_argument("--restarts", type=_pos, default=15)
+    c = bs.add_parser("closed-loop", help="tau_a over closed loops at the paper's settings")
+    common(c)
+    c.add_argument("--experiment", default="exp2-nn522")
+    c.add_argument("--seeds", type=_pos, default=1)
+    c.add_argument("--restarts", type=_pos, default=15)
+    c.add_argument("--no-early-exit", action="store_true")
+    c.add_argument("--max-steps", type=_pos)
+    s = bs.add_parser("scaling", help="tau_a against n, H, obstacle points and network size")
+    common(s)
+    s.add_argument("--steps", type=_pos, default=15, help="closed-loop steps per point")
+    a = bs.add_parser("all", help="every benchmark with its defaults, CSVs into --out (a folder)")
+    a.add_argument("--arch", choices=["cpu", "cuda"])
+    a.add_argument("--threads", type=_pos)
+    a.add_argument("--out", type=Path, default=REPO / "data" / "bench")
+    a.add_argument("--quick", action="store_true")
+
+
+def _init(args):
+    from .runtime import current, init
+
+    info = current()
+    if info is None or (args.arch and info.arch != args.arch) or (
+            args.threads and info.threads != args.threads):
+        info = init(arch=args.arch, threads=args.threads)
+    return info
+
+
+def _meta(info, **settings) -> dict:
+    from .runner import git_commit
+
+    return dict(arch=info.arch, device=info.device, threads=info.threads or os.cpu_count(),
+                commit=git_commit(), **settings)
+
+
+def _emit(rows: list[dict], out: Path | None) -> None:
+    keys = list(rows[0])
+    w = csv.DictWriter(__import__("sys").stdout, fieldnames=keys)
+    w.writeheader()
+    w.writerows(rows)
+    if out is not None:
+        out = Path(out)
+        out.parent.mkdir(parents=True, exist_ok=True)
+        exists = out.exists() and out.stat().st_size > 0
+        if exists:
+            with open(out) as f:
+                old = next(csv.reader(f), [])
+            keys = old + [k for k in keys if k not in old]
+        rows_all = []
+        if exists:
+            with open(out) as f:
+                rows_all = list(csv.DictReader(f))
+        rows_all += rows
+        tmp = out.with_name(out.name + ".tmp")
+        with open(tmp, "w", newline="") as f:
+            w = csv.DictWriter(f, fieldnames=keys)
+            w.writeheader()
+            w.writerows(rows_all)
+        os.replace(tmp, out)
+
+
+def reference_c(n: int, horizon: int, obstacles: bool, reps: int = 3) -> float | None:
+    """rollout-steps/s of the hand-vectorised C reference (None if it cannot be built here)."""
+    if not C_REF.exists() or shutil.which("gcc") is None:
+        return None
+    exe = Path(tempfile.gettempdir()) / "nnsample_roll_bench"
+    if not exe.exists():
+        r = subprocess.run(["gcc", "-O3", "-ffast-math", "-mavx2", "-mfma", "-fopenmp", str(C_REF),
+                            "-o", str(exe), "-lm"], capture_output=True, text=True, check=False)
+        if r.returncode != 0:
+            return None
+    env = dict(os.environ, OMP_NUM_THREADS=str(os.cpu_count()))
+    r = subprocess.run([str(exe), str(n), str(horizon), "1", "1" if obstacles else "0", str(reps)],
+                       capture_output=True, text=True, env=env, check=False)
+    try:
+        return float(r.stdout.split("->")[1].split()[0])
+    except (IndexError, ValueError):
+        return None
+
+
+def _far_points(m: int) -> np.ndarray:
+    ang = np.linspace(0, 2 * math.pi, max(m, 0), endpoint=False)
+    return np.column_stack([1e4 * np.cos(ang), 1e4 * np.sin(ang), np.zeros(m), np.zeros(m)])
+
+
+def kernel(args, info) -> list[dict]:
+    """One restart of rollouts over fixed random theta, no early stopping (obstacle points far
+    away, so every rollout runs the whole horizon), after a warm-up."""
+    import taichi as ti
+
+    from .sampler import Planner, PlannerConfig
+
+    cfg = PlannerConfig(n=args.n, horizon=args.horizon, lanes=args.lanes, layers=NETS[args.nn],
+                        early_exit=False)
+    p = Planner(cfg)
+    theta = (np.random.default_rng(0).normal(size=(cfg.n_params, cfg.n)) * 0.5).astype(np.float32)
+    p.cand.from_numpy(theta)
+    prm = p.prm(np.zeros(4), 0.0, np.array([1e3, 0.0, 0.0, 0.0]))
+    m = args.obstacles
+    p._set_obstacle_capacity(max(m, 1))
+    if m:
+        p.k["setup_obstacles"](_far_points(m).astype(np.float32), p.obsv, m)
+    run = lambda: p.k["rollout"](p.cand, prm, p.obsv, m, 0, cfg.n, cfg.horizon, cfg.horizon,
+                                 p.status, p.value, p.steps, p.acc, 1, p.dummy3, p.dummy2)
+    run()
+    ti.sync()
+    times = []
+    for _ in range(args.reps):
+        t0 = time.perf_counter()
+        run()
+        ti.sync()
+        times.append(time.perf_counter() - t0)
+    work = int(p.acc[1])
+    rate = work / min(times)
+    ref = None if args.no_reference or info.arch != "cpu" else reference_c(
+        cfg.n, cfg.horizon, m > 0)
+    return [_meta(info, bench="kernel", lanes=cfg.lane_count, n=cfg.n, horizon=cfg.horizon,
+                  obstacles=m, nn=args.nn, reps=args.reps,
+                  seconds_median=statistics.median(times), seconds_min=min(times),
+                  rollout_steps=work, rollout_steps_per_s=rate,
+                  c_reference_steps_per_s=ref,
+                  ratio_to_c=(rate / ref) if ref else None)]
+
+
+def numpy_bench(args, info) -> list[dict]:
+    """The same rollouts through the NumPy twin and the Taichi kernel, and one whole plan() at the
+    given restarts on both backends (experiment 5's start, its 20 obstacle points by default)."""
+    from . import scenarios
+    from .rollout import rollout_numpy
+    from .sampler import Planner, PlannerConfig, rollout_taichi
+
+    cfg = PlannerConfig(n=args.n, horizon=args.horizon, lanes=args.lanes, layers=NETS[args.nn],
+                        n_restarts=args.restarts)
+    sc = scenarios.get("exp5-3wp")
+    pts = sc.perceive(sc.mission.start, 0.0)
+    if args.obstacles != len(pts):
+        pts = np.vstack([pts, _far_points(max(args.obstacles - len(pts), 0))])[: args.obstacles]
+    theta = np.random.default_rng(0).normal(size=(cfg.n, cfg.n_params)) * 0.5
+    z0, goal = sc.mission.start, sc.mission.waypoints[0]
+    rollout_taichi(theta[:64], z0, 0.0, goal, pts, cfg)
+    t0 = time.perf_counter()
+    rt = rollout_taichi(theta, z0, 0.0, goal, pts, cfg)
+    t_ti = time.perf_counter() - t0
+    t0 = time.perf_counter()
+    rn = rollout_numpy(theta, z0, 0.0, goal, pts, cfg.layers, cfg.horizon, sc.vehicle, cfg.ts,
+                       cfg.tolerances, cfg.normalisation)
+    t_np = time.perf_counter() - t0
+    rows = [_meta(info, bench="numpy-rollouts", n=cfg.n, horizon=cfg.horizon, obstacles=len(pts),
+                  nn=args.nn, lanes=cfg.lane_count, taichi_s=t_ti, numpy_s=t_np,
+                  taichi_steps=int(rt.steps.sum()), numpy_steps=int(rn.steps.sum()),
+                  speedup=t_np / t_ti)]
+    ws = np.zeros(cfg.n_params)
+    tp = Planner(cfg)
+    tp.plan(z0, 0.0, goal, pts, ws, 0, 0)
+    t0 = time.perf_counter()
+    a = tp.plan(z0, 0.0, goal, pts, ws, 0, 0)
+    t_ti = time.perf_counter() - t0
+    npl = Planner(cfg.with_(backend="numpy"))
+    t0 = time.perf_counter()
+    b = npl.plan(z0, 0.0, goal, pts, ws, 0, 0)
+    t_np = time.perf_counter() - t0
+    rows.append(_meta(info, bench="numpy-plan", n=cfg.n, horizon=cfg.horizon, obstacles=len(pts),
+                      nn=args.nn, lanes=cfg.lane_count, restarts=cfg.n_restarts, taichi_s=t_ti,
+                      numpy_s=t_np, taichi_steps=a.work, numpy_steps=b.work,
+                      speedup=t_np / t_ti, same_status=a.status == b.status))
+    return rows
+
+
+def closed_loop(args, info, experiment=None, seeds=None, early_exit=None) -> list[dict]:
+    from . import scenarios
+    from .closed_loop import simulate
+    from .sampler import PlannerConfig
+
+    name = experiment or args.experiment
+    sc = scenarios.get(name)
+    if getattr(args, "max_steps", None):
+        sc = sc.with_(time_limit_s=args.max_steps * 0.1)
+    ee = (not args.no_early_exit) if early_exit is None else early_exit
+    cfg = PlannerConfig(n=args.n, horizon=args.horizon, lanes=args.lanes,
+                        n_restarts=getattr(args, "restarts", 15), early_exit=ee,
+                        layers=sc.layers or NETS[args.nn])
+    rows = []
+    for seed in range(seeds or args.seeds):
+        r = simulate(sc, cfg, seed=seed)
+        df = r.steps.iloc[:-1]
+        rows.append(_meta(info, bench="closed-loop", experiment=name, seed=seed, early_exit=ee,
+                          n=cfg.n, horizon=cfg.horizon, restarts=cfg.n_restarts,
+                          nn="-".join(map(str, cfg.layers)), lanes=cfg.lane_count,
+                          obstacle_points=sc.n_obstacle_points, steps=len(df),
+                          success=r.success, tau_a_mean_s=df.tau_a_s.mean(),
+                          tau_a_median_s=df.tau_a_s.median(), tau_a_max_s=df.tau_a_s.max(),
+                          work_mean=df.work.mean(), nominal_work=cfg.nominal_work,
+                          work_fraction=df.work.mean() / cfg.nominal_work))
+    return rows
+
+
+def scaling(args, info) -> list[dict]:
+    """tau_a over the first ``--steps`` closed-loop steps of experiment 2 (NN-[5,2,2]) while one
+    knob varies: n, H, extra static obstacle points (beside the road, never hit) and network."""
+    from . import scenarios
+    from .closed_loop import simulate
+    from .sampler import PlannerConfig
+
+    base = scenarios.get("exp2-nn522")
+    rows = []
+    grid = ([("n", v) for v in (2560, 5120, 10240, 20480)]
+            + [("horizon", v) for v in (50, 100, 200, 400)]
+            + [("obstacles", v) for v in (0, 20, 100, 1000)]
+            + [("nn", v) for v in NETS])
+    for knob, val in grid:
+        n = val if knob == "n" else args.n
+        h = val if knob == "horizon" else args.horizon
+        m = val if knob == "obstacles" else 0
+        nn = val if knob == "nn" else "522"
+        pts = np.column_stack([np.linspace(-10, 80, m), np.full(m, 30.0), np.zeros(m),
+                               np.zeros(m)]) if m else None
+        sc = base.with_(obstacle_points=pts, layers=NETS[nn], time_limit_s=args.steps * 0.1)
+        cfg = PlannerConfig(n=n, horizon=h, lanes=args.lanes, layers=NETS[nn])
+        r = simulate(sc, cfg, seed=0)
+        df = r.steps.iloc[:-1]
+        rows.append(_meta(info, bench="scaling", knob=knob, value=val, n=n, horizon=h,
+                          obstacle_points=m, nn=nn, lanes=cfg.lane_count, steps=len(df),
+                          tau_a_mean_s=df.tau_a_s.mean(), tau_a_median_s=df.tau_a_s.median(),
+                          work_fraction=df.work.mean() / cfg.nominal_work))
+    return rows
+
+
+def main(args) -> int:
+    info = _init(args)
+    cmd = args.bench_cmd
+    if cmd == "all":
+        out = Path(args.out)
+        from .runner import check_out_dir
+
+        check_out_dir(out)
+        ns = argparse.Namespace(n=20480, horizon=200, lanes=8, nn="522", arch=args.arch,
+                                threads=args.threads, reps=5, no_reference=False, restarts=15,
+                                seeds=1 if args.quick else 3, no_early_exit=False, steps=15,
+                                max_steps=20 if args.quick else None)
+        for m in (0, 20):
+            for lanes in (4, 8, 16):
+                ns.obstacles, ns.lanes = m, lanes
+                _emit(kernel(ns, info), out / "kernel.csv")
+        ns.lanes, ns.obstacles = 8, 20
+        _emit(numpy_bench(ns, info), out / "numpy.csv")
+        for exp in ("exp1", "exp2-nn522", "exp4", "exp3-explicit", "exp5-3wp"):
+            for ee in (True, False) if exp in ("exp2-nn522",) else (True,):
+                _emit(closed_loop(ns, info, experiment=exp, early_exit=ee), out / "closed_loop.csv")
+        _emit(scaling(ns, info), out / "scaling.csv")
+        return 0
+    fn = {"kernel": kernel, "numpy": numpy_bench, "closed-loop": closed_loop,
+          "scaling": scaling}[cmd]
+    if getattr(args, "out", None) is not None:
+        from .runner import check_out_dir
+
+        check_out_dir(Path(args.out).parent)
+    _emit(fn(args, info), args.out)
+    return 0

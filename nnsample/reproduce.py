@@ -1,0 +1,51 @@
+"""``make reproduce``: every experiment at the paper's hyperparameters, then every notebook.
+
+1. ``python -m nnsample run all --seeds 10`` into ``data/`` (resumes per seed after a stop);
+2. the benchmarks of the performance issue into ``data/bench/`` (appended, with machine and
+   commit);
+3. every notebook executed in full mode (papermill), regenerating ``figures/`` and the tables
+   under ``data/`` from the committed runs.
+"""
+
+from __future__ import annotations
+
+import os
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+from . import runner, scenarios
+
+REPO = Path(__file__).resolve().parent.parent
+
+
+def main(seeds: int = 10, skip_runs: bool = False, skip_bench: bool = False) -> int:
+    t0 = time.perf_counter()
+    if not skip_runs:
+        for name in scenarios.names():
+            runner.run_experiment(name, seeds=seeds, quick=False)
+        print(f"runs done in {time.perf_counter() - t0:.0f} s", flush=True)
+    env = dict(os.environ, NNSAMPLE_QUICK="0", NNSAMPLE_REPO=str(REPO),
+               TI_SKIP_VERSION_CHECK="ON", MPLBACKEND="Agg")
+    env.pop("NNSAMPLE_OUT", None)
+    import tempfile
+
+    work = Path(tempfile.mkdtemp(prefix="nnsample-reproduce-"))
+    failed = []
+    for nb in sorted((REPO / "notebooks").glob("[0-9][0-9]_*.py")):
+        ipynb = work / (nb.stem + ".ipynb")
+        subprocess.run([sys.executable, "-m", "jupytext", "--quiet", "--to", "ipynb", "--output",
+                        str(ipynb), str(nb)], check=True)
+        r = subprocess.run([sys.executable, "-m", "papermill", "--cwd", str(REPO / "notebooks"),
+                            "-p", "QUICK", "False", str(ipynb), str(work / ("out-" + ipynb.name))],
+                           env=env, check=False)
+        print(f"{nb.name}: {'ok' if r.returncode == 0 else 'FAILED'}", flush=True)
+        if r.returncode:
+            failed.append(nb.name)
+    print(f"reproduce finished in {time.perf_counter() - t0:.0f} s; failed: {failed or 'none'}")
+    return 1 if failed else 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,149 @@
+# ---
+# jupyter:
+#   jupytext:
+#     formats: ipynb,py:percent
+#   kernelspec:
+#     display_name: Python 3
+#     language: python
+#     name: python3
+# ---
+
+# %% [markdown]
+# # Experiment 1: turning in place
+#
+# Start $z_0 = [0, 0, 0, 0]$, goal $\zeta^\text{goal} = [0, 0, \pi, 0]$, no obstacles, NN-[5,2,2],
+# 10 seeds. The paper: solved for all 10 seeds, a 3-point turn in 9 of 10,
+# $\bar\tau_a = 0.034$ s, $v^\min/\bar v/v^\max = -29/-1.1/26$ km/h,
+# $P^\min/\bar P/P^\max = 21.6/26.7/33.4$ m (FACTS.md).
+#
+# Choices where the paper is silent (see `nnsample.scenarios.exp1`, `nnsample.metrics`):
+# a run ends unsolved after 60 s; a *3-point turn* is a run with exactly two sign changes of the
+# speed (|v| < 0.01 m/s ignored); $\theta = 0$ at $t = 0$; the warm start is the last
+# $\theta^\star$ that reached the goal in prediction; restarts chain.
+
+# %% tags=["parameters"]
+import os
+
+QUICK = os.environ.get("NNSAMPLE_QUICK", "0") == "1"
+OUT = os.environ.get("NNSAMPLE_OUT")
+
+# %% [markdown]
+# **Data flow.** Full mode reads the committed results `data/<scenario>/` (made by
+# `python -m nnsample run NAME` at the paper's hyperparameters) and writes figures to `figures/`
+# and tables to `data/`. Quick mode (`NNSAMPLE_QUICK=1`, CI) runs a few seeds at n = 512 and
+# writes everything under `NNSAMPLE_OUT` (a temporary folder if unset), never into tracked files.
+
+# %%
+import tempfile
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+from IPython.display import display
+
+import nnsample as ns
+from nnsample import metrics, plotting, runner, scenarios
+
+NOTEBOOK = "05_experiment1"  # quick-mode runs go to OUT/runs/<notebook>: no clash between notebooks
+
+
+def find_repo() -> Path:
+    if os.environ.get("NNSAMPLE_REPO"):
+        return Path(os.environ["NNSAMPLE_REPO"])
+    for p in [Path.cwd(), *Path.cwd().parents]:
+        if (p / "pyproject.toml").exists():
+            return p
+    raise FileNotFoundError("no pyproject.toml above the working directory: set NNSAMPLE_REPO")
+
+
+REPO = find_repo()
+BASE = Path(OUT or tempfile.mkdtemp(prefix="nnsample-")) if QUICK else REPO
+FIG_DIR, TAB_DIR = BASE / "figures", BASE / "data"
+PAPER_DATA = scenarios.DATA_PAPER
+info = ns.init(arch="cpu")
+
+
+def results(name: str, seeds: int = 2, config: ns.PlannerConfig | None = None):
+    """(summary, trajectories, run.json) of scenario ``name``: committed (full) or fresh (quick)."""
+    if QUICK:
+        d = runner.run_experiment(name, seeds=seeds, quick=True, config=config,
+                                  out=BASE / "runs" / NOTEBOOK, progress=False)
+    else:
+        d = REPO / "data" / name
+        if not (d / "summary.csv").exists():
+            print(f"{d} holds no committed results: running 10 seeds at the paper's settings now")
+            d = runner.run_experiment(name, seeds=10)
+    return runner.load(d)
+
+
+def machine(meta: dict) -> str:
+    b = meta.get("backend") or {}
+    return f"{b.get('arch', '?')}: {b.get('device') or meta['machine']['node']}"
+
+
+def problems(summary: pd.DataFrame) -> str:
+    """Seeds that did not solve the mission or collided, in words (computed)."""
+    bad = summary[(~summary["success"].astype(bool)) | (summary["collisions"] > 0)]
+    if bad.empty:
+        return f"all {len(summary)} seeds solved the mission without collision"
+    return "NOT all seeds succeeded:\n" + bad[["seed", "success", "collisions", "reason"]].to_string(
+        index=False)
+
+
+print(f"QUICK={QUICK}  repo={REPO}  outputs under {BASE}  backend={info.arch} ({info.device})")
+
+
+# %%
+NAME = "exp1"
+scenario = scenarios.get(NAME)
+summary, traj, meta = results(NAME, seeds=2)
+print(problems(summary))
+display(summary[["seed", "success", "sim_time_s", "reversals", "three_point_turn", "path_len_m",
+                 "collisions", "tau_a_mean_s", "tau_a_median_s"]])
+
+# %% [markdown]
+# The paper's layout: mission (left), the planar grid of all seeds with the chassis every 0.5 s,
+# darker later (centre), and the states of the top-left seed beside the paper's own seed-0 curve
+# (right, dashed; `paper_data/exp1_states_seed0.csv`). The paper's φ is wrapped to [0°, 360°),
+# ours is continuous (a goal heading of π is reached at any π + 2kπ).
+
+# %%
+paper_states = pd.read_csv(PAPER_DATA / "exp1_states_seed0.csv")
+fig = plotting.experiment_figure(traj, scenario, side="states", paper_side_df=paper_states,
+                                 summary_df=summary)
+plotting.savefig(fig, "exp1", FIG_DIR)
+display(fig)
+
+# %% [markdown]
+# ## Our numbers beside the paper's
+# $\tau_a$ is compared as a ratio, with both machines named: the paper ran an i7-7700K with one
+# Titan V at n = 20480; a quick run uses n = 512 on this machine's CPU.
+
+# %%
+agg = metrics.aggregate(summary, traj)
+table = plotting.compare(agg, plotting.PAPER[NAME], machine(meta))
+TAB_DIR.mkdir(parents=True, exist_ok=True)
+table.to_csv(TAB_DIR / "exp1_vs_paper.csv", index=False)
+print(f"ours: {agg['solved']}/{agg['seeds']} solved, {agg['three_point_turns']} three-point turns,"
+      f" {agg['collisions']} collision poses")
+display(table)
+
+# %% [markdown]
+# The paper's seed-0 run ends inside the tolerances (FACTS.md): its last row is checked with our
+# tolerance test, in the EV-aligned frame.
+
+# %%
+last = paper_states.iloc[-1]
+z_end = np.array([last.x_m, last.y_m, np.radians(last.phi_deg), last.v_kmh / 3.6])
+goal = scenario.mission.waypoints[0]
+from nnsample.features import deviations, reached
+
+dev = deviations(z_end, goal)
+print("paper's final deviations xi, eta [m], phi [deg], v [km/h]:",
+      np.round([dev[0], dev[1], np.degrees(dev[2]), dev[3] * 3.6], 3), "reached:",
+      bool(reached(z_end, goal)))
+assert bool(reached(z_end, goal))
+assert len(table) == len(plotting.PAPER[NAME]) and table["paper"].notna().all()
+if QUICK:  # real properties, even at n = 512
+    assert summary["success"].all() and (summary["collisions"] == 0).all(), problems(summary)
+    assert (summary["waypoints_reached"] == 1).all()

@@ -1,0 +1,170 @@
+# ---
+# jupyter:
+#   jupytext:
+#     formats: ipynb,py:percent
+#   kernelspec:
+#     display_name: Python 3
+#     language: python
+#     name: python3
+# ---
+
+# %% [markdown]
+# # Experiment 2: the effect of the network size
+#
+# Straight driving at 50 km/h from $[0, 0, 0, 50/3.6]$ to $[50, 0, 0, 50/3.6]$, no obstacles,
+# with NN-[5,2,2] (18 parameters), NN-[5,10,2] (82) and NN-[5,10,10,2] (192), and NN-[5,2,2]
+# with the goal at 25 m (the † row). The paper's Table II: larger networks wiggle less
+# (smaller $|y|^\max$) and cost more ($\bar\tau_a$ grows).
+#
+# Choices where the paper is silent: tanh on every layer; a run ends unsolved after 20 s;
+# $|y|^\max$ and $v^\min/\bar v/v^\max$ are taken over all seeds' closed-loop samples (what the
+# paper's own `exp2_nn522_xy.csv` gives: 33.5/–/64.9 km/h, 0.51 m).
+
+# %% tags=["parameters"]
+import os
+
+QUICK = os.environ.get("NNSAMPLE_QUICK", "0") == "1"
+OUT = os.environ.get("NNSAMPLE_OUT")
+
+# %% [markdown]
+# **Data flow.** Full mode reads the committed results `data/<scenario>/` (made by
+# `python -m nnsample run NAME` at the paper's hyperparameters) and writes figures to `figures/`
+# and tables to `data/`. Quick mode (`NNSAMPLE_QUICK=1`, CI) runs a few seeds at n = 512 and
+# writes everything under `NNSAMPLE_OUT` (a temporary folder if unset), never into tracked files.
+
+# %%
+import tempfile
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+from IPython.display import display
+
+import nnsample as ns
+from nnsample import metrics, plotting, runner, scenarios
+
+NOTEBOOK = "06_experiment2"  # quick-mode runs go to OUT/runs/<notebook>: no clash between notebooks
+
+
+def find_repo() -> Path:
+    if os.environ.get("NNSAMPLE_REPO"):
+        return Path(os.environ["NNSAMPLE_REPO"])
+    for p in [Path.cwd(), *Path.cwd().parents]:
+        if (p / "pyproject.toml").exists():
+            return p
+    raise FileNotFoundError("no pyproject.toml above the working directory: set NNSAMPLE_REPO")
+
+
+REPO = find_repo()
+BASE = Path(OUT or tempfile.mkdtemp(prefix="nnsample-")) if QUICK else REPO
+FIG_DIR, TAB_DIR = BASE / "figures", BASE / "data"
+PAPER_DATA = scenarios.DATA_PAPER
+info = ns.init(arch="cpu")
+
+
+def results(name: str, seeds: int = 2, config: ns.PlannerConfig | None = None):
+    """(summary, trajectories, run.json) of scenario ``name``: committed (full) or fresh (quick)."""
+    if QUICK:
+        d = runner.run_experiment(name, seeds=seeds, quick=True, config=config,
+                                  out=BASE / "runs" / NOTEBOOK, progress=False)
+    else:
+        d = REPO / "data" / name
+        if not (d / "summary.csv").exists():
+            print(f"{d} holds no committed results: running 10 seeds at the paper's settings now")
+            d = runner.run_experiment(name, seeds=10)
+    return runner.load(d)
+
+
+def machine(meta: dict) -> str:
+    b = meta.get("backend") or {}
+    return f"{b.get('arch', '?')}: {b.get('device') or meta['machine']['node']}"
+
+
+def problems(summary: pd.DataFrame) -> str:
+    """Seeds that did not solve the mission or collided, in words (computed)."""
+    bad = summary[(~summary["success"].astype(bool)) | (summary["collisions"] > 0)]
+    if bad.empty:
+        return f"all {len(summary)} seeds solved the mission without collision"
+    return "NOT all seeds succeeded:\n" + bad[["seed", "success", "collisions", "reason"]].to_string(
+        index=False)
+
+
+print(f"QUICK={QUICK}  repo={REPO}  outputs under {BASE}  backend={info.arch} ({info.device})")
+
+
+# %%
+NAMES = ["exp2-nn522", "exp2-nn5102", "exp2-nn510102", "exp2-nn522-25m"]
+# Quick mode: Taichi compiles a kernel per network size, which takes minutes on a small CPU
+# machine; the two larger networks then run one seed on the NumPy twin at n = 256 instead (their
+# tau_a is then the NumPy one, not comparable to the paper's). Full mode: the committed results.
+QUICK_SETTINGS = {"exp2-nn5102": (1, ns.PlannerConfig(n=256, backend="numpy")),
+                  "exp2-nn510102": (1, ns.PlannerConfig(n=256, backend="numpy"))}
+runs = {name: results(name, *QUICK_SETTINGS.get(name, (2, None))) for name in NAMES}
+for name, run in runs.items():
+    print(f"{name}: {problems(run[0])}")
+
+# %% [markdown]
+# ## Table II regenerated
+
+# %%
+from nnsample.network import n_params
+
+rows = []
+for name, (summary, traj, meta) in runs.items():
+    agg = metrics.aggregate(summary, traj)
+    layers = tuple(meta["settings"]["config"]["layers"])
+    p = plotting.PAPER[name]
+    rows.append({"NN": str(list(layers)) + (" †" if name.endswith("25m") else ""),
+                 "|θ|": n_params(layers),
+                 "|y|max ours": agg["y_abs_max_m"], "|y|max paper": p["y_abs_max_m"],
+                 "v min/mean/max ours": "/".join(f"{agg[k]:.1f}" for k in
+                                                 ("v_min_kmh", "v_mean_kmh", "v_max_kmh")),
+                 "v min/mean/max paper": f"{p['v_min_kmh']}/{p['v_mean_kmh']}/{p['v_max_kmh']}",
+                 "τ̄a ours [s]": agg["tau_a_mean_s"], "τ̄a paper [s]": p["tau_a_mean_s"],
+                 "τ̄a ratio": agg["tau_a_mean_s"] / p["tau_a_mean_s"],
+                 "solved": f"{agg['solved']}/{agg['seeds']}"})
+table2 = pd.DataFrame(rows)
+TAB_DIR.mkdir(parents=True, exist_ok=True)
+table2.to_csv(TAB_DIR / "table2.csv", index=False)
+print(f"ours: {machine(runs[NAMES[0]][2])}; paper: {plotting.PAPER_MACHINE}")
+display(table2)
+
+# %% [markdown]
+# The trade-off, checked (computed on our runs; quick mode uses only 2 seeds at n = 512, so the
+# check is reported, not asserted):
+
+# %%
+ymax = [float(table2.loc[i, "|y|max ours"]) for i in range(3)]
+tau = [float(table2.loc[i, "τ̄a ours [s]"]) for i in range(3)]
+less_wiggling = ymax[0] > ymax[1] > ymax[2]
+costlier = tau[0] < tau[1] < tau[2]
+print(f"|y|max for [5,2,2], [5,10,2], [5,10,10,2]: {np.round(ymax, 3)} -> larger NN, smaller "
+      f"|y|max: {less_wiggling} (paper: 0.51 > 0.29 > 0.26)")
+print(f"tau_a: {np.round(tau, 4)} s -> larger NN, larger tau_a: {costlier} "
+      f"(paper: 0.036 < 0.047 < 0.130)")
+
+# %% [markdown]
+# ## Figures: all seeds of NN-[5,2,2] beside the paper's, and the planar grids
+
+# %%
+summary, traj, meta = runs["exp2-nn522"]
+paper_xy = pd.read_csv(PAPER_DATA / "exp2_nn522_xy.csv")
+fig = plotting.overlay(traj, paper_xy, scenarios.get("exp2-nn522"), title="NN-[5,2,2]")
+plotting.savefig(fig, "exp2_nn522_overlay", FIG_DIR)
+display(fig)
+
+# %%
+for name, (summary, traj, _meta) in runs.items():
+    fig = plotting.planar_grid(traj, scenarios.get(name), ncols=2, summary_df=summary)
+    plotting.savefig(fig, f"{name.replace('-', '_')}_grid", FIG_DIR)
+display(fig)
+
+# %%
+assert set(paper_xy["seed"]) == set(range(10))
+assert abs(paper_xy["y_m"].abs().max() - plotting.PAPER["exp2-nn522"]["y_abs_max_m"]) < 0.01
+if QUICK:
+    for name, (summary, traj, _meta) in runs.items():
+        assert summary["success"].all() and (summary["collisions"] == 0).all(), problems(summary)
+        # the goal is reached at x within 1 m of it, as the paper's trajectories stop at ~49 m
+        goal_x = scenarios.get(name).mission.waypoints[0, 0]
+        assert (traj.groupby("seed")["x"].max() > goal_x - 1.5).all()

@@ -1,0 +1,155 @@
+# ---
+# jupyter:
+#   jupytext:
+#     formats: ipynb,py:percent
+#   kernelspec:
+#     display_name: Python 3
+#     language: python
+#     name: python3
+# ---
+
+# %% [markdown]
+# # Experiment 3: an oncoming vehicle, explicit points vs an auxiliary setpoint
+#
+# As experiment 2 (NN-[5,2,2], 50 km/h to x = 50 m), with road bounds at y = −1.75 m and
+# 5.25 m and a vehicle driving towards the EV in its lane at 20 km/h from x = 40 m.
+# (a) `exp3-explicit`: 4 points on the oncoming car + 16 on the road bounds;
+# (b) `exp3-auxiliary`: 20 points on the road bounds only, and an auxiliary setpoint in the left
+# lane. The paper: (a) $\bar\tau_a = 0.090$ s, v 28.2/50.6/67.8 km/h; (b) 0.085 s,
+# 38.0/49.4/58.6 km/h; (b) is "more consistent and smoother".
+#
+# Choices where the paper is silent (`nnsample.scenarios`): the oncoming car is 3.8 m × 2 m,
+# centred at (40, 0), heading π; its 4 perceived points are the centre of its front edge and three
+# points 1.9 m apart along the side the EV passes. Road bounds are perceived as points spaced
+# 1.9 m (< the 2 m chassis width) from 3.8 m behind the EV (8 per bound in (a), 10 in (b)). The
+# auxiliary setpoint of (b) is [30, 3.5, 0, 50 km/h] (left-lane centre, where the two vehicles
+# meet), before the goal [50, 0, 0, 50 km/h]. In (b) the oncoming car is not given to the planner,
+# but our collision count checks it ("hidden points"). *Smoothness* is measured as
+# `smoothness_per_m` = $\sum |\Delta a[0]| + |\Delta a[1]|$ per metre driven (smaller: smoother).
+
+# %% tags=["parameters"]
+import os
+
+QUICK = os.environ.get("NNSAMPLE_QUICK", "0") == "1"
+OUT = os.environ.get("NNSAMPLE_OUT")
+
+# %% [markdown]
+# **Data flow.** Full mode reads the committed results `data/<scenario>/` (made by
+# `python -m nnsample run NAME` at the paper's hyperparameters) and writes figures to `figures/`
+# and tables to `data/`. Quick mode (`NNSAMPLE_QUICK=1`, CI) runs a few seeds at n = 512 and
+# writes everything under `NNSAMPLE_OUT` (a temporary folder if unset), never into tracked files.
+
+# %%
+import tempfile
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+from IPython.display import display
+
+import nnsample as ns
+from nnsample import metrics, plotting, runner, scenarios
+
+NOTEBOOK = "07_experiment3"  # quick-mode runs go to OUT/runs/<notebook>: no clash between notebooks
+
+
+def find_repo() -> Path:
+    if os.environ.get("NNSAMPLE_REPO"):
+        return Path(os.environ["NNSAMPLE_REPO"])
+    for p in [Path.cwd(), *Path.cwd().parents]:
+        if (p / "pyproject.toml").exists():
+            return p
+    raise FileNotFoundError("no pyproject.toml above the working directory: set NNSAMPLE_REPO")
+
+
+REPO = find_repo()
+BASE = Path(OUT or tempfile.mkdtemp(prefix="nnsample-")) if QUICK else REPO
+FIG_DIR, TAB_DIR = BASE / "figures", BASE / "data"
+PAPER_DATA = scenarios.DATA_PAPER
+info = ns.init(arch="cpu")
+
+
+def results(name: str, seeds: int = 2, config: ns.PlannerConfig | None = None):
+    """(summary, trajectories, run.json) of scenario ``name``: committed (full) or fresh (quick)."""
+    if QUICK:
+        d = runner.run_experiment(name, seeds=seeds, quick=True, config=config,
+                                  out=BASE / "runs" / NOTEBOOK, progress=False)
+    else:
+        d = REPO / "data" / name
+        if not (d / "summary.csv").exists():
+            print(f"{d} holds no committed results: running 10 seeds at the paper's settings now")
+            d = runner.run_experiment(name, seeds=10)
+    return runner.load(d)
+
+
+def machine(meta: dict) -> str:
+    b = meta.get("backend") or {}
+    return f"{b.get('arch', '?')}: {b.get('device') or meta['machine']['node']}"
+
+
+def problems(summary: pd.DataFrame) -> str:
+    """Seeds that did not solve the mission or collided, in words (computed)."""
+    bad = summary[(~summary["success"].astype(bool)) | (summary["collisions"] > 0)]
+    if bad.empty:
+        return f"all {len(summary)} seeds solved the mission without collision"
+    return "NOT all seeds succeeded:\n" + bad[["seed", "success", "collisions", "reason"]].to_string(
+        index=False)
+
+
+print(f"QUICK={QUICK}  repo={REPO}  outputs under {BASE}  backend={info.arch} ({info.device})")
+
+
+# %%
+NAMES = ["exp3-explicit", "exp3-auxiliary"]
+runs = {name: results(name, seeds=2) for name in NAMES}
+for name, run in runs.items():
+    print(f"{name}: {problems(run[0])}")
+    display(run[0][["seed", "success", "collisions", "min_clearance_m", "y_abs_max_m",
+                    "smoothness_per_m", "fallbacks", "tau_a_mean_s"]])
+
+# %% [markdown]
+# ## The paper's figures: planar grids (the oncoming car in red at the same instants as the EV),
+# and all seeds overlaid beside the paper's trajectories
+
+# %%
+for name, (summary, traj, _meta) in runs.items():
+    fig = plotting.planar_grid(traj, scenarios.get(name), ncols=2, summary_df=summary)
+    plotting.savefig(fig, f"{name.replace('-', '_')}_grid", FIG_DIR)
+    display(fig)
+
+# %%
+paper_xy = {"exp3-explicit": pd.read_csv(PAPER_DATA / "exp3_explicit_xy.csv"),
+            "exp3-auxiliary": pd.read_csv(PAPER_DATA / "exp3_auxiliary_xy.csv")}
+for name, (_summary, traj, _meta) in runs.items():
+    fig = plotting.overlay(traj, paper_xy[name], scenarios.get(name), title=name)
+    plotting.savefig(fig, f"{name.replace('-', '_')}_overlay", FIG_DIR)
+    display(fig)
+
+# %% [markdown]
+# ## Numbers beside the paper's, and which reading is smoother
+
+# %%
+tables, smooth = [], {}
+for name, (summary, traj, meta) in runs.items():
+    agg = metrics.aggregate(summary, traj)
+    smooth[name] = agg["smoothness_per_m"]
+    t = plotting.compare(agg, plotting.PAPER[name], machine(meta))
+    t.insert(0, "scenario", name)
+    tables.append(t)
+table = pd.concat(tables, ignore_index=True)
+TAB_DIR.mkdir(parents=True, exist_ok=True)
+table.to_csv(TAB_DIR / "exp3_vs_paper.csv", index=False)
+display(table)
+aux_smoother = smooth["exp3-auxiliary"] < smooth["exp3-explicit"]
+print(f"mean smoothness_per_m: explicit {smooth['exp3-explicit']:.4f}, auxiliary "
+      f"{smooth['exp3-auxiliary']:.4f} -> the auxiliary setpoint is smoother: {aux_smoother} "
+      f"(the paper: yes)")
+
+# %%
+for name in NAMES:
+    assert len(paper_xy[name]["seed"].unique()) == 10
+if QUICK:  # n = 512: the explicit reading is collision-free; the auxiliary one (which does not
+    # perceive the car) is reported above, seed by seed, and must solve at least one seed
+    summary = runs["exp3-explicit"][0]
+    assert summary["success"].all() and (summary["collisions"] == 0).all(), problems(summary)
+    assert runs["exp3-auxiliary"][0]["success"].any()

@@ -1,0 +1,126 @@
+# ---
+# jupyter:
+#   jupytext:
+#     formats: ipynb,py:percent
+#   kernelspec:
+#     display_name: Python 3
+#     language: python
+#     name: python3
+# ---
+
+# %% [markdown]
+# # Experiment 5: reverse parking among static obstacle points
+#
+# Start $[0, 2, 0, 0]$, 20 static obstacle points (`paper_data/exp5_obstacle_points.csv`, read
+# off the paper's figure). (a) `exp5-3wp`: waypoints (5, 2, 0), auxiliary (0, 0, π/2),
+# (0, −5, π/2); (b) `exp5-2wp`: auxiliary (0, 0, π/2), (0, −5, π/2). The paper: 10/10 in both;
+# (a) $\bar\tau_a = 0.088$ s, v −17.3/−1.2/16.2 km/h, P 13.8/14.3/15.2 m; (b) 0.088 s,
+# −16.4/−1.5/19.1 km/h, 12.5/15.7/17.8 m; the steering saturates in value and rate.
+#
+# Choices where the paper is silent: the waypoint speeds are 0; a run ends unsolved after 60 s;
+# the paper does not draw the auxiliary waypoint, we do (numbered in order).
+
+# %% tags=["parameters"]
+import os
+
+QUICK = os.environ.get("NNSAMPLE_QUICK", "0") == "1"
+OUT = os.environ.get("NNSAMPLE_OUT")
+
+# %% [markdown]
+# **Data flow.** Full mode reads the committed results `data/<scenario>/` (made by
+# `python -m nnsample run NAME` at the paper's hyperparameters) and writes figures to `figures/`
+# and tables to `data/`. Quick mode (`NNSAMPLE_QUICK=1`, CI) runs a few seeds at n = 512 and
+# writes everything under `NNSAMPLE_OUT` (a temporary folder if unset), never into tracked files.
+
+# %%
+import tempfile
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+from IPython.display import display
+
+import nnsample as ns
+from nnsample import metrics, plotting, runner, scenarios
+
+NOTEBOOK = "09_experiment5"  # quick-mode runs go to OUT/runs/<notebook>: no clash between notebooks
+
+
+def find_repo() -> Path:
+    if os.environ.get("NNSAMPLE_REPO"):
+        return Path(os.environ["NNSAMPLE_REPO"])
+    for p in [Path.cwd(), *Path.cwd().parents]:
+        if (p / "pyproject.toml").exists():
+            return p
+    raise FileNotFoundError("no pyproject.toml above the working directory: set NNSAMPLE_REPO")
+
+
+REPO = find_repo()
+BASE = Path(OUT or tempfile.mkdtemp(prefix="nnsample-")) if QUICK else REPO
+FIG_DIR, TAB_DIR = BASE / "figures", BASE / "data"
+PAPER_DATA = scenarios.DATA_PAPER
+info = ns.init(arch="cpu")
+
+
+def results(name: str, seeds: int = 2, config: ns.PlannerConfig | None = None):
+    """(summary, trajectories, run.json) of scenario ``name``: committed (full) or fresh (quick)."""
+    if QUICK:
+        d = runner.run_experiment(name, seeds=seeds, quick=True, config=config,
+                                  out=BASE / "runs" / NOTEBOOK, progress=False)
+    else:
+        d = REPO / "data" / name
+        if not (d / "summary.csv").exists():
+            print(f"{d} holds no committed results: running 10 seeds at the paper's settings now")
+            d = runner.run_experiment(name, seeds=10)
+    return runner.load(d)
+
+
+def machine(meta: dict) -> str:
+    b = meta.get("backend") or {}
+    return f"{b.get('arch', '?')}: {b.get('device') or meta['machine']['node']}"
+
+
+def problems(summary: pd.DataFrame) -> str:
+    """Seeds that did not solve the mission or collided, in words (computed)."""
+    bad = summary[(~summary["success"].astype(bool)) | (summary["collisions"] > 0)]
+    if bad.empty:
+        return f"all {len(summary)} seeds solved the mission without collision"
+    return "NOT all seeds succeeded:\n" + bad[["seed", "success", "collisions", "reason"]].to_string(
+        index=False)
+
+
+print(f"QUICK={QUICK}  repo={REPO}  outputs under {BASE}  backend={info.arch} ({info.device})")
+
+
+# %%
+NAMES = ["exp5-3wp", "exp5-2wp"]
+runs = {name: results(name, seeds=2) for name in NAMES}
+paper_controls = {name: pd.read_csv(PAPER_DATA / f"exp5_{name[5:]}_controls_seed0.csv")
+                  for name in NAMES}
+tables = []
+for name, (summary, traj, meta) in runs.items():
+    print(f"{name}: {problems(summary)}")
+    fig = plotting.experiment_figure(traj, scenarios.get(name), side="controls",
+                                     paper_side_df=paper_controls[name], summary_df=summary)
+    plotting.savefig(fig, name.replace("-", "_"), FIG_DIR)
+    display(fig)
+    t = plotting.compare(metrics.aggregate(summary, traj), plotting.PAPER[name], machine(meta))
+    t.insert(0, "scenario", name)
+    tables.append(t)
+table = pd.concat(tables, ignore_index=True)
+TAB_DIR.mkdir(parents=True, exist_ok=True)
+table.to_csv(TAB_DIR / "exp5_vs_paper.csv", index=False)
+display(table)
+
+# %% [markdown]
+# The steering-rate limit in the paper's own controls and in ours: $|\Delta a[0]| \le 0.05$.
+
+# %%
+for name, (summary, traj, _meta) in runs.items():
+    ours = traj.dropna(subset=["a0"]).groupby("seed")["a0"].diff().abs().max()
+    paper = paper_controls[name]["a0"].diff().abs().max()
+    print(f"{name}: max |Δa[0]| ours {ours:.4f}, paper {paper:.4f}; "
+          f"|a[0]| reaches 1: ours {bool((traj['a0'].abs() > 0.999).any())}")
+    assert ours <= 0.05 + 1e-9 and paper <= 0.05 + 1e-6
+    if QUICK:
+        assert summary["success"].all() and (summary["collisions"] == 0).all(), problems(summary)

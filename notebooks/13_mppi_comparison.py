@@ -1,0 +1,299 @@
+# ---
+# jupyter:
+#   jupytext:
+#     formats: ipynb,py:percent
+# ---
+
+# %% [markdown]
+# # 13 MPPI: sampling control sequences instead of network parameters
+#
+# The paper samples 18 numbers per candidate (the parameters of NN-[5,2,2]) and compares itself
+# with RRT only. MPPI (Williams et al. 2017), the standard sampling-based MPC of today, samples the
+# control sequence itself: 2 × H = 400 numbers per candidate at H = 200. This notebook measures what
+# the paper's dimensional argument buys, with the maintained library `pytorch-mppi` (0.9.1, CPU
+# torch) behind the same planning contract and closed loop (`nnsample.baselines.mppi`):
+#
+# * the same plant (`nnsample.model.step`, float64 forward Euler at T_s = 0.1 s), the same
+#   perception (`scenario.perceive`), waypoint switching (`features.reached`) and time limits;
+# * MPPI's prediction model is the same bicycle in batched torch; its control is
+#   u = [ρ, a1] ∈ [−1, 1]² with ρ the **steering rate** in units of the limit
+#   (a0_h = clip(a0_{h−1} + 0.05 ρ_h, −1, 1)), so every sample respects the rate limit and bounds;
+# * the perceived obstacle points are extrapolated at constant velocity over the horizon once per
+#   step and checked against the chassis at every h;
+# * cost: running w_goal · d_h · (1 − reached_h) + 10⁵ · collided_h, terminal w_T · d_H ·
+#   (1 − reached_H), w_goal = 100, w_T = 1000, with d the squared norm of the normalised
+#   EV-aligned deviations of the feature vector; *reached* (within the tolerances, collision-free)
+#   and *collided* are absorbing flags of the rollout;
+# * applied: MPPI's updated nominal U[0]; if its rollout collides, the lowest-cost collision-free
+#   sample; if none is collision-free, the NN loop's fallback (hold steering, brake), flagged.
+#
+# **Budgets.** The NN sampler's nominal work is n · N_restarts · H = 20480 · 15 · 200 rollout-steps
+# per control step, i.e. MPPI with K = 307200. The calibration below measures what one MPPI
+# control step costs on this machine; K = 307200 is far out of reach of a CPU, so the
+# *equal-steps* budget is the largest K that the CPU could afford for the measurement (its share of
+# the NN's rollout-steps is printed), and *equal-time* the K whose control step costs about the
+# NN sampler's measured τ_a on this machine. Both, and every shortfall of the protocol, are stated
+# in `data/mppi/<budget>/<scenario>/run.json` and printed below.
+
+# %% tags=["parameters"]
+import os
+
+QUICK = os.environ.get("NNSAMPLE_QUICK", "0") == "1"
+OUT = os.environ.get("NNSAMPLE_OUT")
+
+# %% [markdown]
+# **Data flow.** Full mode reads the committed MPPI results `data/mppi/` (made by
+# `python -m nnsample.baselines.mppi --budget B`, or `python -m nnsample run NAME --planner mppi`)
+# and the NN sampler's `data/<scenario>/`; it writes figures to `figures/mppi_*`. Quick mode
+# (`NNSAMPLE_QUICK=1`, CI) runs a tiny K, 2 seeds and short time limits for both planners and
+# writes everything under `NNSAMPLE_OUT` (a temporary folder if unset), never into tracked files.
+
+# %%
+import json
+import tempfile
+from pathlib import Path
+
+import matplotlib.pyplot as plt
+import numpy as np
+import pandas as pd
+import torch
+from IPython.display import display
+
+import nnsample as ns
+from nnsample import metrics, scenarios
+from nnsample.baselines import mppi
+
+torch.set_num_threads(1)
+
+
+def find_repo() -> Path:
+    if os.environ.get("NNSAMPLE_REPO"):
+        return Path(os.environ["NNSAMPLE_REPO"])
+    for p in [Path.cwd(), *Path.cwd().parents]:
+        if (p / "pyproject.toml").exists():
+            return p
+    raise FileNotFoundError("no pyproject.toml above the working directory: set NNSAMPLE_REPO")
+
+
+REPO = find_repo()
+BASE = Path(OUT or tempfile.mkdtemp(prefix="nnsample-")) if QUICK else REPO
+FIG_DIR = BASE / "figures"
+MPPI_DIR = (BASE / "data" / "mppi") if QUICK else (REPO / "data" / "mppi")
+EXPERIMENTS = list(mppi.EXPERIMENTS)
+BUDGETS = ["equal-steps", "equal-time"]
+QUICK_SEEDS, QUICK_LIMIT_S, QUICK_K = 2, 3.0, 64
+
+try:
+    from nnsample.plotting import mission_panel, savefig
+except ImportError:  # a local byte-stable helper
+    mission_panel = None
+
+    def savefig(fig, name, out_dir):
+        out = Path(out_dir)
+        out.mkdir(parents=True, exist_ok=True)
+        fig.savefig(out / f"{name}.pdf", metadata={"CreationDate": None, "ModDate": None,
+                                                   "Producer": None})
+        fig.savefig(out / f"{name}.png", dpi=150, metadata={"Software": None})
+
+print(f"QUICK={QUICK}  repo={REPO}  outputs under {BASE}  torch {torch.__version__}, "
+      f"{torch.get_num_threads()} thread(s)")
+
+# %% [markdown]
+# ## Budget calibration: what one MPPI control step costs here
+# Wall time of one control step against K at H = 200 (experiment 5, 20 obstacle points; the first
+# step is discarded). Full mode shows the committed measurement; quick mode re-measures two tiny K.
+
+# %%
+if QUICK:
+    calib = mppi.calibrate(Ks=(32, QUICK_K), steps=2)
+else:
+    calib = pd.read_csv(MPPI_DIR / "calibration.csv")
+calib["share_of_nn_rollout_steps"] = calib["K"] / mppi.NN_NOMINAL_K
+display(calib)
+assert (calib["tau_a_mean_s"] > 0).all()
+nn_tau_file = MPPI_DIR / "nn_tau.json"
+if nn_tau_file.exists():
+    nn_tau = json.loads(nn_tau_file.read_text())
+    print("NN sampler (paper config, Taichi CPU) tau_a over the first steps, this machine:")
+    display(pd.DataFrame(nn_tau).T)
+
+# %% [markdown]
+# ## Tuning sweep (experiments 1 and 5 only)
+# Temperature λ and steering-rate noise σ_ρ (σ_a1 = 0.5) on experiment 1 and 5 (3 waypoints),
+# seed 0, a small K and a 20 s limit; the rule (`mppi.pick`): most missions solved, then fewest
+# collisions, most waypoints reached, shortest total time. Experiments 2 and 4 and the other seeds
+# are never used for tuning.
+
+#
+# A first sweep with w_goal = 1, w_T = 10, collision penalty 10³ (λ ∈ {0.1, 1}) is kept beside it
+# (`sweep_w_goal_1.csv`): there MPPI's own control-cost term λ Σ U Σ⁻¹ ε (order λ · 2H per
+# sequence) outweighed the state cost, and on experiment 5 the car drove 220–260 m in 20 s. The
+# state-cost weights were then raised by 100 (so that the mission dominates) and the sweep rerun;
+# that second sweep chose the settings used everywhere below.
+
+# %%
+if QUICK:
+    sweep = mppi.sweep(MPPI_DIR / "sweep.csv", K=QUICK_K, time_limit_s=QUICK_LIMIT_S,
+                       grid=dict(lambda_=(1.0, 10.0), sigma_rate=(1.0,)))
+else:
+    first = MPPI_DIR / "sweep_w_goal_1.csv"
+    if first.exists():
+        print("first sweep (w_goal = 1, w_T = 10, penalty 1e3):")
+        display(pd.read_csv(first))
+    sweep = pd.read_csv(MPPI_DIR / "sweep.csv")
+display(sweep)
+picked = mppi.pick(sweep)
+print("picked:", picked)
+assert picked["lambda_"] in set(sweep["lambda_"]) and picked["sigma_rate"] in set(sweep["sigma_rate"])
+
+# %% [markdown]
+# ## Results: both planners, same missions
+
+# %%
+NN_LABEL = "NN sampler"
+
+
+def nn_results(name: str, seeds: list[int]) -> tuple[pd.DataFrame, pd.DataFrame, str]:
+    """The NN sampler's committed results, or fresh n = 512 runs when there are none."""
+    d = REPO / "data" / name
+    if not QUICK and (d / "summary.csv").exists() and (d / "trajectories.csv").exists():
+        run = json.loads((d / "run.json").read_text()) if (d / "run.json").exists() else {}
+        n = (run.get("settings", {}).get("config") or {}).get("n", "?")
+        return pd.read_csv(d / "summary.csv"), pd.read_csv(d / "trajectories.csv"), f"n={n}"
+    sc = scenarios.get(name)
+    if QUICK:
+        sc = sc.with_(time_limit_s=QUICK_LIMIT_S)
+    rows, trajs = [], []
+    for k in seeds:
+        r = ns.simulate(sc, ns.PlannerConfig(n=512), seed=k)
+        rows.append(metrics.summarize(r))
+        t = r.steps.copy()
+        t.insert(0, "seed", k)
+        trajs.append(t)
+    return pd.DataFrame(rows), pd.concat(trajs, ignore_index=True), "n=512 (fresh)"
+
+
+def mppi_results(name: str, budget: str) -> tuple[pd.DataFrame, pd.DataFrame, dict] | None:
+    if QUICK:
+        mppi.run_all(MPPI_DIR, seeds=QUICK_SEEDS, budget=budget, quick=True, experiments=(name,),
+                     time_limit_s=QUICK_LIMIT_S, K=QUICK_K, **picked)
+    d = MPPI_DIR / budget / name
+    if not (d / "summary.csv").exists():
+        return None
+    return (pd.read_csv(d / "summary.csv"), pd.read_csv(d / "trajectories.csv"),
+            json.loads((d / "run.json").read_text()))
+
+
+def smoothness(summary: pd.DataFrame, traj: pd.DataFrame) -> pd.Series:
+    if "smoothness_per_m" in summary:
+        return summary["smoothness_per_m"]
+    out = []
+    for _, g in traj.groupby("seed"):
+        plen = metrics.path_length(g["x"].to_numpy(), g["y"].to_numpy())
+        out.append(metrics.jaggedness(g["a0"].to_numpy(), g["a1"].to_numpy(), plen))
+    return pd.Series(out)
+
+
+def row(planner: str, summary: pd.DataFrame, traj: pd.DataFrame) -> dict:
+    ok = summary["success"].astype(bool)
+    return dict(planner=planner, seeds=len(summary), success_rate=float(ok.mean()),
+                path_len_m=float(summary["path_len_m"].mean()),
+                time_to_complete_s=float(summary.loc[ok, "sim_time_s"].mean()) if ok.any()
+                else np.nan,
+                collisions=int(summary["collisions"].sum()),
+                fallbacks=int(summary["fallbacks"].sum()),
+                smoothness_per_m=float(smoothness(summary, traj).mean()),
+                tau_a_mean_s=float(summary["tau_a_mean_s"].mean()))
+
+
+table, settings = [], {}
+for name in EXPERIMENTS:
+    sc = scenarios.get(name)
+    results = {}
+    for budget in BUDGETS:
+        r = mppi_results(name, budget)
+        if r is not None:
+            results[budget] = r
+    if not results:
+        print(f"{name}: no MPPI results")
+        continue
+    seeds = sorted(set().union(*(set(r[0]["seed"]) for r in results.values())))
+    nn_sum, nn_traj, nn_tag = nn_results(name, seeds)
+    table.append(dict(experiment=name, **row(f"{NN_LABEL} ({nn_tag})", nn_sum, nn_traj)))
+    fig, ax = plt.subplots(figsize=(6.5, 5.0))
+    if mission_panel is not None:
+        mission_panel(ax, sc)
+    colors = {"equal-steps": "tab:red", "equal-time": "tab:orange"}
+    for k, g in nn_traj.groupby("seed"):
+        ax.plot(g["x"], g["y"], color="tab:blue", lw=0.9, alpha=0.8,
+                label=f"{NN_LABEL} ({nn_tag})" if k == nn_traj["seed"].min() else None)
+    for budget, (s, tr, meta) in results.items():
+        K = meta["settings"]["K"]
+        settings[(name, budget)] = dict(K=K, seeds=len(s), time_limit_s=meta["settings"]
+                                        ["time_limit_s"], threads=meta["threads"])
+        table.append(dict(experiment=name, **row(f"MPPI {budget} (K={K})", s, tr)))
+        for k, g in tr.groupby("seed"):
+            ax.plot(g["x"], g["y"], color=colors[budget], lw=0.9, alpha=0.8, ls="--",
+                    label=f"MPPI {budget} (K={K})" if k == tr["seed"].min() else None)
+    ax.set_aspect("equal", adjustable="datalim")
+    ax.relim()
+    ax.autoscale()
+    ax.set_title(f"{name}: closed-loop trajectories, all seeds", fontsize=9)
+    ax.legend(fontsize=7, loc="best")
+    savefig(fig, f"mppi_{name}", FIG_DIR)
+    display(fig)
+    plt.close(fig)
+
+table = pd.DataFrame(table)
+pd.set_option("display.width", 160)
+display(table.round(3))
+display(pd.DataFrame(settings).T)
+(BASE / "data" / "mppi").mkdir(parents=True, exist_ok=True)
+if QUICK:
+    table.to_csv(MPPI_DIR / "comparison.csv", index=False)
+
+# %% [markdown]
+# ## Where each method wins (computed from the table)
+# Per experiment: higher success rate wins; at equal success, fewer collisions, then the shorter
+# time to complete; smoothness (Σ|Δa| per metre) and τ̄_a are reported beside it.
+
+# %%
+lines = []
+for name, g in table.groupby("experiment", sort=False):
+    nn = g[g["planner"].str.startswith(NN_LABEL)].iloc[0]
+    for _, m in g[g["planner"].str.startswith("MPPI")].iterrows():
+        key_nn = (-nn.success_rate, nn.collisions, np.nan_to_num(nn.time_to_complete_s, nan=1e9))
+        key_m = (-m.success_rate, m.collisions, np.nan_to_num(m.time_to_complete_s, nan=1e9))
+        win = "NN sampler" if key_nn < key_m else ("MPPI" if key_m < key_nn else "tie")
+        smooth = "NN" if nn.smoothness_per_m < m.smoothness_per_m else "MPPI"
+        lines.append(
+            f"{name}, {m.planner}: {win} wins — success {nn.success_rate:.0%} (NN) vs "
+            f"{m.success_rate:.0%} (MPPI), collisions {nn.collisions} vs {m.collisions}, time "
+            f"to complete {nn.time_to_complete_s:.1f} s vs {m.time_to_complete_s:.1f} s, path "
+            f"{nn.path_len_m:.1f} m vs {m.path_len_m:.1f} m; smoother: {smooth} "
+            f"({nn.smoothness_per_m:.3f} vs {m.smoothness_per_m:.3f} per m); tau_a "
+            f"{nn.tau_a_mean_s:.3f} s vs {m.tau_a_mean_s:.3f} s.")
+print("\n".join(lines))
+
+# %% [markdown]
+# Caveats, stated: every MPPI control step here runs on one CPU thread of a shared 2-core
+# machine, so K is orders of magnitude below the NN sampler's nominal 307200 (see the
+# calibration); the seeds and time limits actually run are in the settings table above (the
+# run.json files). A different cost design (e.g. time-optimal or reach-set costs) could change
+# MPPI's numbers; the cost used here expresses the same mission as the NN sampler's ranking
+# (distance in the normalised feature deviations, collisions excluded, reaching within tolerance
+# rewarded), tuned only on experiments 1 and 5.
+
+# %%
+if QUICK:  # real properties at tiny K
+    assert len(table) >= 2 * len(EXPERIMENTS)
+    for name in EXPERIMENTS:
+        for budget in BUDGETS:
+            tr = pd.read_csv(MPPI_DIR / budget / name / "trajectories.csv")
+            for _, g in tr.groupby("seed"):
+                assert np.all(np.abs(np.diff(g["a0"].dropna())) <= 0.05 + 1e-9)
+                assert g["a1"].dropna().abs().max() <= 1.0
+    s2 = pd.read_csv(MPPI_DIR / "equal-time" / "exp2-nn522" / "summary.csv")
+    t2 = pd.read_csv(MPPI_DIR / "equal-time" / "exp2-nn522" / "trajectories.csv")
+    assert (s2["collisions"] == 0).all()
+    assert all(np.all(np.diff(g["x"]) > 0) for _, g in t2.groupby("seed"))

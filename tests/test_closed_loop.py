@@ -1,0 +1,73 @@
+"""Closed loop (Algorithm 1): experiment 1 solved with a reduced budget, checked from the records."""
+
+import math
+
+import numpy as np
+import pytest
+
+import nnsample as ns
+from nnsample import metrics
+from nnsample.features import reached
+
+
+@pytest.fixture(scope="module")
+def exp1_runs(ti_cpu):
+    sc = ns.scenarios.get("exp1")
+    cfg = ns.PlannerConfig(n=512)
+    return [ns.simulate(sc, cfg, seed=s) for s in (0, 1)]
+
+
+def test_exp1_reaches_goal_without_collision(exp1_runs):
+    for r in exp1_runs:
+        df = r.steps
+        assert r.success, r.reason
+        final = df[["x", "y", "phi", "v"]].iloc[-1].to_numpy()
+        assert reached(final, np.array([0, 0, math.pi, 0]))  # recomputed from the states
+        assert not reached(df[["x", "y", "phi", "v"]].iloc[-2].to_numpy(), np.array([0, 0, math.pi, 0]))
+        s = metrics.summarize(r)
+        assert s["collisions"] == 0 and s["fallbacks"] == 0
+        assert s["reversals"] >= 1  # a turn in place needs reverse driving
+
+
+def test_records_respect_actuator_limits(exp1_runs):
+    vp = ns.VehicleParams()
+    for r in exp1_runs:
+        df = r.steps.iloc[:-1]
+        a0 = np.r_[0.0, df["a0"].to_numpy()]
+        assert np.all(np.abs(np.diff(a0)) <= vp.rate_limit(0.1) + 1e-12)
+        assert np.all(np.abs(df[["a0", "a1"]].to_numpy()) <= 1.0)
+        # the plant: each recorded state follows from the previous one and its control
+        z = df[["x", "y", "phi", "v"]].to_numpy()
+        nxt = ns.model.step(z[:-1], df[["a0", "a1"]].to_numpy()[:-1], vp, 0.1)
+        assert np.allclose(nxt, z[1:], atol=1e-12)
+        assert (df["tau_a_s"] > 0).all()
+
+
+def test_step_record_columns(exp1_runs):
+    cols = {"t", "x", "y", "phi", "v", "a0", "a1", "waypoint", "tau_a_s", "reached_in_prediction",
+            "fallback"}
+    assert cols <= set(exp1_runs[0].steps.columns)
+
+
+def test_boxed_in_car_falls_back_cleanly(ti_cpu):
+    # points closing in on the car from every side at 1 m/s: every candidate collides
+    ang = np.linspace(0, 2 * math.pi, 24, endpoint=False)
+    pts = np.column_stack([3.0 * np.cos(ang), 3.0 * np.sin(ang), ang + math.pi, np.full(24, 1.0)])
+    sc = ns.Scenario("boxed", ns.Mission([0, 0, 0, 0], [[10, 0, 0, 0]]), obstacle_points=pts,
+                     time_limit_s=1.5)
+    r = ns.simulate(sc, ns.PlannerConfig(n=64, n_restarts=2), seed=0)
+    assert not r.success and "time limit" in r.reason
+    fb = r.steps["fallback"].iloc[:-1]
+    assert fb.any()
+    # the fallback holds the steering and brakes towards standstill
+    rows = r.steps.iloc[:-1][fb]
+    assert np.all(np.abs(rows["v"] + 0.1 * ns.model.map_controls(rows[["a0", "a1"]].to_numpy(),
+                                                                  sc.vehicle)[1]) < 1e-9)
+
+
+def test_custom_mission_from_a_notebook_cell(ti_cpu):
+    mission = ns.Mission(start=[0, 2, 0, 0], waypoints=[[4, 2, 0, 0]])
+    sc = ns.Scenario(name="my-lot", mission=mission, obstacle_points=None, road_bounds=None,
+                     time_limit_s=15)
+    r = ns.simulate(sc, ns.PlannerConfig(n=256), seed=0)
+    assert r.success

@@ -1,0 +1,80 @@
+import math
+
+import numpy as np
+import pytest
+from hypothesis import given
+from hypothesis import strategies as st
+from shapely.geometry import Point, Polygon
+
+from nnsample.collision import A_b, clearance, collides, extrapolate, halfplanes
+from nnsample.model import VehicleParams, chassis_world
+
+VP = VehicleParams()
+HP = halfplanes(VP.chassis)
+
+coord = st.floats(-6, 6, allow_nan=False)
+
+
+@given(st.floats(-3, 3), st.floats(-3, 3), st.floats(-10, 10), coord, coord)
+def test_collision_against_shapely(x, y, phi, px, py):
+    pose = np.array([x, y, phi])
+    poly = Polygon(chassis_world(pose, VP))
+    p = Point(px, py)
+    ours = bool(collides(pose, np.array([[px, py]]), HP)[0])
+    d = poly.exterior.distance(p)
+    if d > 1e-9:  # away from the boundary the answer is unambiguous
+        assert ours == poly.contains(p)
+
+
+@given(st.floats(-10, 10), coord, coord)
+def test_A_b_form_is_eq3(phi, px, py):
+    A, b = A_b(phi, HP)
+    pose = np.array([0.3, -0.2, phi])
+    lhs = A @ (np.array([px, py]) - pose[:2])
+    assert bool(np.all(lhs < b)) == bool(collides(pose, np.array([[px, py]]), HP)[0])
+
+
+def test_rectangle_halfplanes():
+    assert sorted(map(tuple, np.round(HP, 12))) == sorted(
+        [(1.0, 0.0, 1.8), (-1.0, 0.0, 2.0), (0.0, 1.0, 1.0), (0.0, -1.0, 1.0)]
+    )
+
+
+def test_boundary_points_do_not_collide():
+    assert not collides(np.zeros(3), np.array([[1.8, 0.0], [0.0, 1.0]]), HP).any()
+    assert collides(np.zeros(3), np.array([[1.79, 0.99]]), HP).all()
+
+
+@pytest.mark.parametrize("poly", [[(0, 0), (1, 1), (1, 0), (0, 1)], [(0, 0), (0, 1), (1, 0)]])
+def test_non_convex_or_clockwise_polygon_refused(poly):
+    with pytest.raises(ValueError, match="convex"):
+        halfplanes(poly)
+
+
+def test_general_convex_polygon_against_shapely():
+    hexagon = [(2 * math.cos(a), math.sin(a)) for a in np.linspace(0, 2 * math.pi, 7)[:-1]]
+    hp = halfplanes(hexagon)
+    rng = np.random.default_rng(3)
+    pts = rng.uniform(-2.5, 2.5, size=(2000, 2))
+    pose = np.array([0.4, -0.1, 0.7])
+    ours = collides(pose, pts, hp)
+    c, s = math.cos(0.7), math.sin(0.7)
+    world = Polygon([(0.4 + c * x - s * y, -0.1 + s * x + c * y) for x, y in hexagon])
+    ref = np.array([world.contains(Point(p)) for p in pts])
+    near = np.array([world.exterior.distance(Point(p)) < 1e-9 for p in pts])
+    assert np.array_equal(ours[~near], ref[~near])
+
+
+def test_extrapolation_constant_velocity():
+    pts = np.array([[40.0, 0.0, math.pi, 20 / 3.6], [1.0, 2.0, 0.0, 0.0]])
+    out = extrapolate(pts, np.array([0, 10]), 0.1)
+    assert np.allclose(out[0], pts[:, :2])
+    assert np.allclose(out[1, 0], [40.0 - 20 / 3.6, 0.0]) and np.allclose(out[1, 1], [1.0, 2.0])
+
+
+def test_clearance_matches_shapely():
+    pose = np.array([1.0, 2.0, 0.4])
+    pts = np.array([[5.0, 5.0], [-3.0, 2.0], [1.5, 2.1]])
+    poly = Polygon(chassis_world(pose, VP))
+    ref = min(poly.distance(Point(p)) for p in pts)
+    assert clearance(pose, pts, VP.chassis) == pytest.approx(ref, abs=1e-9)

@@ -1,0 +1,175 @@
+"""Every Taichi kernel against its NumPy twin (float32 tolerance)."""
+
+import math
+
+import numpy as np
+import pytest
+import taichi as ti
+from hypothesis import given
+from hypothesis import strategies as st
+
+import nnsample as ns
+from nnsample import fastmath, network, rng
+from nnsample.features import deviations
+from nnsample.model import VehicleParams, rate_limit_steering, step
+from nnsample.rollout import COLLIDED, FREE, PRUNED, REACHED, rollout_numpy
+from nnsample.sampler import Planner, rollout_taichi
+
+VP = VehicleParams()
+
+
+@pytest.fixture(scope="module")
+def cfg(ti_cpu):
+    return ns.PlannerConfig(n=64, lanes=8)
+
+
+def _numpy(theta, z0, a0, goal, obs, cfg, **kw):
+    return rollout_numpy(theta, z0, a0, goal, obs, cfg.layers, cfg.horizon, VP, cfg.ts,
+                         cfg.tolerances, cfg.normalisation, **kw)
+
+
+def test_fastmath_against_numpy(ti_cpu):
+    x = np.linspace(-40, 40, 4001).astype(np.float32)
+    out = {k: np.zeros_like(x) for k in ("tanh", "sin", "cos", "tan", "wrap", "log")}
+    xl = np.linspace(1e-7, 1, 4001).astype(np.float32)
+
+    @ti.kernel
+    def k(x: ti.types.ndarray(), xl: ti.types.ndarray(), t: ti.types.ndarray(),
+          s: ti.types.ndarray(), c: ti.types.ndarray(), tn: ti.types.ndarray(),
+          w: ti.types.ndarray(), lg: ti.types.ndarray()):
+        for i in x:
+            t[i] = fastmath.tanh_fast(x[i])
+            s[i], c[i] = fastmath.sincos_fast(x[i])
+            tn[i] = fastmath.tan_small(x[i] * 0.0174)
+            w[i] = fastmath.wrap_pi(x[i])
+            lg[i] = fastmath.log_fast(xl[i])
+
+    k(x, xl, out["tanh"], out["sin"], out["cos"], out["tan"], out["wrap"], out["log"])
+    xd = x.astype(np.float64)
+    assert np.max(np.abs(out["tanh"] - np.tanh(xd))) < 1e-6
+    small = np.abs(xd) < 8  # headings of a few turns: float32 argument reduction error grows with |x|
+    for f, g in (("sin", np.sin), ("cos", np.cos)):
+        err = np.abs(out[f] - g(xd))
+        assert err[small].max() < 2e-6 and err.max() < 2e-5, (f, err[small].max(), err.max())
+    assert np.max(np.abs(out["tan"] - np.tan(xd * 0.0174))) < 2e-6
+    w = out["wrap"]
+    assert np.all(w > -math.pi - 1e-5) and np.all(w <= math.pi + 1e-5)
+    assert np.max(np.abs(np.cos(w) - np.cos(xd))) < 1e-5
+    assert np.max(np.abs(out["log"] - np.log(xl.astype(np.float64)))) < 1e-6
+
+
+def test_candidates_same_as_numpy(ti_cpu):
+    cfg = ns.PlannerConfig(n=300)
+    p = Planner(cfg)
+    theta = np.linspace(-1, 1, cfg.n_params).astype(np.float32)
+    p.theta_inc.from_numpy(theta)
+    key = rng.step_key(7, 3, 2, 0)
+    prm = p.prm(np.zeros(4), 0.0, np.ones(4))
+    p.k["generate"](p.cand, p.theta_inc, prm, np.uint32(key), cfg.n, -1)
+    got = p.cand.to_numpy().T
+    ref = rng.candidates(key, theta, cfg.n, cfg.sigma_min, cfg.sigma_max)
+    assert np.array_equal(got[0], theta)
+    assert np.allclose(got, ref, rtol=1e-5, atol=1e-5)
+    # the draws look like N(0, sigma^2): standardised residuals ~ N(0, 1)
+    sig = rng.sigma(key, np.arange(cfg.n, dtype=np.uint64), cfg.n_params, cfg.sigma_min, cfg.sigma_max)
+    z = (ref[1:] - theta) / sig[1:, None]
+    assert abs(z.mean()) < 0.05 and abs(z.std() - 1) < 0.05
+    assert np.all((sig >= cfg.sigma_min) & (sig <= cfg.sigma_max))
+
+
+def _moving_obstacles(r, m=20):
+    return np.column_stack([r.uniform(-15, 15, m), r.uniform(-15, 15, m), r.uniform(-3, 3, m),
+                            r.uniform(0, 3, m)])
+
+
+@pytest.mark.parametrize("with_obstacles", [False, True])
+@pytest.mark.parametrize("bound", [None, 40])
+def test_rollout_statuses_match_numpy(cfg, with_obstacles, bound):
+    r = np.random.default_rng(1 + with_obstacles)
+    theta = r.normal(size=(cfg.n, 18)) * 0.7
+    obs = _moving_obstacles(r) if with_obstacles else np.zeros((0, 4))
+    z0, goal = np.array([0.5, -0.3, 0.2, 2.0]), np.array([5.0, 3.0, 1.0, 0.0])
+    t = rollout_taichi(theta, z0, 0.1, goal, obs, cfg, bound=bound)
+    n = _numpy(theta, z0, 0.1, goal, obs, cfg, bound=bound)
+    assert np.array_equal(t.status, n.status)
+    assert np.array_equal(t.steps, n.steps)
+    stepv = np.isin(t.status, [REACHED, COLLIDED])
+    assert np.array_equal(t.value[stepv], n.value[stepv])
+    free = t.status == FREE
+    assert np.allclose(t.value[free], n.value[free], rtol=1e-4, atol=1e-6)
+    assert t.work == n.steps.sum()
+    if bound is not None:
+        assert np.all(t.status != FREE) and np.all(t.steps <= bound)
+        assert (t.status == PRUNED).any()
+
+
+def test_whole_rollouts_h200_with_moving_obstacles(cfg):
+    """Whole trajectories over H = 200, compared step by step with the NumPy model."""
+    r = np.random.default_rng(5)
+    theta = r.normal(size=(cfg.n, 18)) * 0.3
+    obs = _moving_obstacles(r)
+    obs[:, :2] += np.where(np.abs(obs[:, :2]) < 4, 8.0, 0.0)
+    z0, goal = np.array([0.0, 0.0, 0.3, 1.0]), np.array([20.0, 5.0, 0.0, 3.0])
+    t = rollout_taichi(theta, z0, 0.0, goal, obs, cfg, record=True)
+    n = _numpy(theta, z0, 0.0, goal, obs, cfg, record=True)
+    assert np.array_equal(t.status, n.status) and np.array_equal(t.steps, n.steps)
+    assert np.array_equal(np.isnan(t.traj), np.isnan(n.traj))
+    long = t.steps == cfg.horizon
+    assert long.sum() > 5  # some rollouts run the whole horizon
+    # shadowing: every recorded step of the kernel is the NumPy twin's step from the same state
+    for i in np.nonzero(t.steps > 0)[0]:
+        k = t.steps[i]
+        zs, a = t.traj[i, : k + 1], t.ctrl[i, :k]
+        s = np.concatenate([deviations(zs[:-1], goal) * [1 / 30, 1 / 3.5, 1 / (2 * math.pi), 3.6 / 120],
+                            np.r_[0.0, a[:-1, 0]][:, None]], 1)
+        o = network.forward(s, theta[i], cfg.layers)
+        a0 = rate_limit_steering(o[:, 0], np.r_[0.0, a[:-1, 0]], 0.05)
+        assert np.allclose(a[:, 0], a0, atol=2e-5) and np.allclose(a[:, 1], o[:, 1], atol=2e-5)
+        nxt = step(zs[:-1], a, VP, cfg.ts)
+        assert np.allclose(zs[1:], nxt, rtol=1e-5, atol=1e-4)
+    # and the free-running trajectories agree to float32 accuracy over the first 50 steps
+    d = np.abs(t.traj[:, :51] - n.traj[:, :51])
+    assert np.nanmax(d) < 1e-3
+
+
+@given(st.integers(0, 2**31), st.floats(0.05, 1.5))
+def test_best_key_is_numpy_argmin(ti_cpu, seed, scale):
+    cfg = ns.PlannerConfig(n=40, lanes=8, horizon=60)
+    r = np.random.default_rng(seed)
+    theta = r.normal(size=(cfg.n, 18)) * scale
+    z0 = np.array([0.0, 0.0, 0.0, 1.0])
+    goal = np.array([r.uniform(1, 6), r.uniform(-1, 1), 0.0, 1.0])
+    t = rollout_taichi(theta, z0, 0.0, goal, np.zeros((0, 4)), cfg)
+    assert t.best == int(t.key.min())
+
+
+@pytest.mark.parametrize("lanes", [1, 4, 16])
+def test_lanes_do_not_change_results(lanes):
+    base = ns.PlannerConfig(n=50, lanes=8)
+    r = np.random.default_rng(9)
+    theta = r.normal(size=(50, 18)) * 0.6
+    obs = _moving_obstacles(r)
+    args = (np.array([0.0, 0.0, 0.0, 2.0]), 0.0, np.array([6.0, 2.0, 0.5, 0.0]), obs)
+    a = rollout_taichi(theta, *args, base)
+    b = rollout_taichi(theta, *args, base.with_(lanes=lanes))
+    assert np.array_equal(a.status, b.status) and np.array_equal(a.steps, b.steps)
+    assert np.allclose(a.value, b.value, rtol=1e-6)
+
+
+@pytest.mark.parametrize("layers", [(5, 10, 2), (5, 10, 10, 2)])
+def test_larger_networks_match_numpy(ti_cpu, layers):
+    cfg = ns.PlannerConfig(n=24, layers=layers, horizon=80)
+    r = np.random.default_rng(2)
+    theta = r.normal(size=(24, cfg.n_params)) * 0.4
+    z0, goal = np.array([0.0, 0.0, 0.0, 3.0]), np.array([10.0, 1.0, 0.0, 3.0])
+    t = rollout_taichi(theta, z0, 0.0, goal, np.zeros((0, 4)), cfg, record=True)
+    n = _numpy(theta, z0, 0.0, goal, np.zeros((0, 4)), cfg, record=True)
+    assert np.array_equal(t.status, n.status)
+    assert np.nanmax(np.abs(t.traj - n.traj)[:, :40]) < 1e-3
+
+
+def test_start_pose_in_collision_marks_everything(cfg):
+    theta = np.zeros((8, 18))
+    obs = np.array([[0.5, 0.0, 0.0, 0.0]])
+    t = rollout_taichi(theta, np.zeros(4), 0.0, np.array([5.0, 0, 0, 0]), obs, cfg)
+    assert np.all(t.status == COLLIDED) and np.all(t.steps == 0)
