@@ -43,6 +43,12 @@ def build_parser() -> argparse.ArgumentParser:
     r.add_argument("--force", action="store_true")
     r.add_argument("--planner", choices=["nn", "mppi"], default="nn")
     sub.add_parser("list", help="list the scenarios")
+    rl = sub.add_parser("replay", help="rerun one stored seed and compare with its records")
+    rl.add_argument("dir", type=Path)
+    rl.add_argument("--seed", type=int, required=True)
+    vf = sub.add_parser("verify", help="check stored runs with independent geometry (shapely)")
+    vf.add_argument("dir", type=Path)
+    vf.add_argument("names", nargs="*")
     rp = sub.add_parser("reproduce", help="every experiment at the paper's hyperparameters, then "
                         "the notebooks")
     rp.add_argument("--seeds", type=_positive_int, default=10)
@@ -78,6 +84,16 @@ def main(argv: list[str] | None = None) -> int:
                                           threads=args.threads)
                 print(d)
             return 0
+        if args.cmd == "replay":
+            from . import replay
+
+            ok, msg = replay.replay(args.dir, args.seed)
+            print(msg)
+            return 0 if ok else 1
+        if args.cmd == "verify":
+            from . import verify
+
+            return verify.main(args.dir, args.names)
         if args.cmd == "reproduce":
             from . import reproduce
 

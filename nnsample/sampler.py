@@ -181,6 +181,17 @@ class Planner:
         self.dummy2 = ti.ndarray(ti.f32, shape=(1, 1, 2))
         self._gen = self.runtime.generation
         self._set_obstacle_capacity(1)
+        self._warmup()
+
+    def _warmup(self) -> None:
+        """Compile (or load from Taichi's offline cache) every kernel now, so that no tau_a
+        includes compilation."""
+        prm = self.prm(np.zeros(4), 0.0, np.array([1.0, 0.0, 0.0, 0.0]))
+        self.k["generate"](self.cand, self.theta_inc, prm, np.uint32(0), 1, -1)
+        self.k["rollout"](self.cand, prm, self.obsv, 0, 0, 1, 1, 1, self.status, self.value,
+                          self.steps, self.acc, 1, self.dummy3, self.dummy2)
+        self.k["commit"](self.cand, self.theta_inc, 0)
+        self.k["setup_obstacles"](np.zeros((1, 4), np.float32), self.obsv, 0)
 
     def _set_obstacle_capacity(self, m: int) -> None:
         import taichi as ti

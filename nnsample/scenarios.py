@@ -7,9 +7,11 @@ Choices where the paper is silent are stated in each docstring (and in the exper
 * experiment 3: the oncoming vehicle is a 3.8 m x 2 m car centred at x = 40 m, y = 0, heading pi,
   20 km/h.  (a) perceives 4 points on it -- the centre of its front edge and three points 1.9 m
   apart along the side the EV passes (y = +1 m) -- and 8 points on each road bound; (b) perceives
-  10 points on each road bound only, and tracks an auxiliary setpoint [30, 3.5, 0, 50 km/h] in
-  the left lane (centre y = 3.5 m, lane width 3.5 m), placed where the two vehicles meet (they
-  close at 70 km/h from 40 m apart: t = 2.06 s, x = 28.6 m) before the goal [50, 0, 0, 50 km/h].
+  10 points on each road bound only, and tracks an auxiliary setpoint [25, 3.5, 0, 50 km/h] in
+  the left lane (centre y = 3.5 m, lane width 3.5 m), placed just before the two vehicles meet
+  (they close at 70 km/h from 40 m apart: t = 2.06 s, x = 28.6 m), before the goal
+  [50, 0, 0, 50 km/h].  (At x = 30 m, measured with n = 512, the 20 m left for the lane change
+  back were too short to reach the goal within tolerance and the run failed.)
   Road-bound points are spaced 1.9 m (< the 2 m chassis width) from 3.8 m behind the vehicle
   (:class:`~nnsample.mission.RoadPerception`).
 """
@@ -108,10 +110,10 @@ def exp3_explicit() -> Scenario:
 @register("exp3-auxiliary")
 def exp3_auxiliary() -> Scenario:
     """Experiment 3(b): 20 road-bound points (10 per bound) and an auxiliary setpoint
-    [30, 3.5, 0, 50 km/h] in the left lane; the oncoming car is not perceived (hidden points,
+    [25, 3.5, 0, 50 km/h] in the left lane; the oncoming car is not perceived (hidden points,
     checked by the verifier)."""
     v = 50 * KMH
-    return Scenario("exp3-auxiliary", Mission([0, 0, 0, v], [[30, 3.5, 0, v], [50, 0, 0, v]]),
+    return Scenario("exp3-auxiliary", Mission([0, 0, 0, v], [[25, 3.5, 0, v], [50, 0, 0, v]]),
                     hidden_points=oncoming_vehicle_points(), road_bounds=ROAD_BOUNDS,
                     perception=RoadPerception(points_per_bound=10), time_limit_s=20.0,
                     description="oncoming car avoided through an auxiliary setpoint")

@@ -1,0 +1,146 @@
+"""Independent verification of closed-loop results (not the planner's collision code).
+
+For every stored run (``DIR/NAME/seeds/seed_K.csv``) and its scenario:
+
+* **collisions** with shapely: the chassis polygon at every recorded pose *and* at poses
+  interpolated between consecutive records (linear in x, y, phi) so densely that no point of
+  the chassis moves more than ``max_gap`` (5 cm) between two checks, against every true obstacle
+  point (moving points at their true positions, hidden points included) and the road bounds;
+* **success re-derived** from the states: the waypoints are reached in order within tolerance
+  (:func:`nnsample.features.reached`), and the run ends at the last one;
+* **limits**: ``|a| <= 1``, the per-step steering-rate limit, and the plant equation
+  ``z_{t+1} = f(z_t, a_t)`` at every step.
+
+``python -m nnsample verify DIR [NAME ...]`` prints one line per run with its minimum clearance.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+import shapely
+from shapely.geometry import LineString, Polygon
+
+from . import scenarios
+from .features import Tolerances, reached
+from .mission import Scenario
+from .model import VehicleParams, chassis_world, step
+
+
+@dataclass
+class Verdict:
+    name: str
+    seed: int
+    ok: bool
+    success: bool
+    min_clearance_m: float
+    problems: list[str]
+
+    def line(self) -> str:
+        state = "OK " if self.ok else "BAD"
+        return (f"{state} {self.name} seed {self.seed}: success={self.success} "
+                f"min_clearance={self.min_clearance_m:.3f} m"
+                + ("" if self.ok else " | " + "; ".join(self.problems)))
+
+
+def _chassis_reach(vp: VehicleParams) -> float:
+    return float(np.max(np.hypot(*np.asarray(vp.chassis).T)))
+
+
+def verify_steps(sc: Scenario, df: pd.DataFrame, ts: float = 0.1,
+                 tol: Tolerances = Tolerances(), claimed_success: bool | None = None,
+                 max_gap: float = 0.05) -> tuple[bool, float, list[str]]:
+    """(re-derived success, min clearance, problems) for one run's step records."""
+    vp = sc.vehicle
+    problems: list[str] = []
+    z = df[["x", "y", "phi", "v"]].to_numpy(float)
+    a = df[["a0", "a1"]].to_numpy(float)[:-1]
+    if not np.all(np.isfinite(z)):
+        problems.append("non-finite state")
+    if np.any(np.abs(a) > 1 + 1e-12):
+        problems.append(f"control outside [-1, 1]: max |a| = {np.abs(a).max():.6f}")
+    a0 = np.r_[0.0, a[:, 0]]
+    rate = vp.rate_limit(ts)
+    if np.any(np.abs(np.diff(a0)) > rate + 1e-9):
+        problems.append(f"steering rate {np.abs(np.diff(a0)).max():.6f} > {rate:.6f} per step")
+    if len(a):
+        nxt = step(z[:-1], a, vp, ts)
+        err = np.abs(nxt - z[1:]).max()
+        if err > 1e-6:
+            problems.append(f"states do not follow the model (max error {err:.2e})")
+    # success, re-derived: waypoints in order
+    wps = sc.mission.waypoints
+    wp = 0
+    for k in range(1, len(z)):
+        if wp < len(wps) and reached(z[k], wps[wp], tol):
+            wp += 1
+    success = wp == len(wps)
+    if claimed_success is not None and bool(claimed_success) != success:
+        problems.append(f"claimed success={claimed_success} but states say {success}")
+    # geometry
+    reach_r = _chassis_reach(vp)
+    bounds = [] if sc.road_bounds is None else [LineString([(p, q), (r, s)])
+                                                for p, q, r, s in sc.road_bounds]
+    min_clear = math.inf
+    for k in range(len(z)):
+        nsub = 1
+        if k + 1 < len(z):
+            move = np.hypot(*(z[k + 1, :2] - z[k, :2])) + abs(z[k + 1, 2] - z[k, 2]) * reach_r
+            nsub = max(1, int(math.ceil(move / max_gap)))
+        for j in range(nsub if k + 1 < len(z) else 1):
+            f = j / nsub
+            pose = z[k, :3] if f == 0 else (1 - f) * z[k, :3] + f * z[k + 1, :3]
+            t = (k + f) * ts
+            poly = Polygon(chassis_world(pose, vp))
+            pts = sc.points_at(t, hidden=True)
+            if len(pts):
+                geoms = shapely.points(pts[:, :2])
+                d = shapely.distance(poly, geoms)
+                min_clear = min(min_clear, float(d.min()))
+                if np.any(shapely.contains_properly(poly, geoms)):
+                    problems.append(f"collision with an obstacle point at t = {t:.2f} s")
+            for line in bounds:
+                min_clear = min(min_clear, poly.distance(line))
+                if poly.intersects(line) and not poly.touches(line):
+                    problems.append(f"crosses a road bound at t = {t:.2f} s")
+    # keep the first few problems only
+    uniq = list(dict.fromkeys(problems))
+    return success, min_clear, uniq[:5] + ([f"... {len(uniq) - 5} more"] if len(uniq) > 5 else [])
+
+
+def verify_dir(dirpath: Path) -> list[Verdict]:
+    dirpath = Path(dirpath)
+    meta = json.loads((dirpath / "run.json").read_text())
+    name = meta["settings"]["scenario"]
+    sc = scenarios.get(name)
+    cfg = meta["settings"].get("config") or {}
+    ts = float(cfg.get("ts", 0.1))
+    out = []
+    for js in sorted((dirpath / "seeds").glob("seed_*.json"), key=lambda p: int(p.stem[5:])):
+        row = json.loads(js.read_text())
+        df = pd.read_csv(js.with_suffix(".csv"))
+        success, clear, problems = verify_steps(sc, df, ts, claimed_success=row["success"])
+        out.append(Verdict(name, int(row["seed"]), not problems, success, clear, problems))
+    return out
+
+
+def main(root: Path, names: list[str] | None = None) -> int:
+    root = Path(root)
+    if (root / "run.json").exists():
+        dirs = [root]
+    else:
+        dirs = sorted(p for p in root.iterdir() if (p / "run.json").exists()
+                      and (not names or p.name in names))
+    if not dirs:
+        raise ValueError(f"no results (run.json) under {str(root)!r}")
+    bad = 0
+    for d in dirs:
+        for v in verify_dir(d):
+            print(v.line())
+            bad += not v.ok
+    return 1 if bad else 0
