@@ -31,7 +31,7 @@ from .rng import C1, C2, C3, C4, C5
 
 # prm layout (float32)
 P_Z0, P_AP, P_GOAL, P_TS, P_L, P_KR, P_DMAX, P_RATE, P_UVMIN, P_UVMAX = 0, 4, 5, 9, 10, 11, 12, 13, 14, 15
-P_TOL, P_INORM, P_SMIN, P_SMAX, P_SECB, P_TDMAX, N_PRM = 16, 20, 24, 25, 26, 27, 28
+P_TOL, P_INORM, P_SMIN, P_SMAX, P_SECB, P_TDMAX, P_RANK, N_PRM = 16, 20, 24, 25, 26, 27, 28, 29
 
 
 @ti.func
@@ -314,7 +314,7 @@ def build(layers: tuple[int, ...], lanes: int, hp: tuple[tuple[float, float, flo
                     steps[i] = nstep[l]
                     vcode = ti.i64(0)
                     if sl == REACHED:
-                        vcode = ti.cast(vl, ti.i64)
+                        vcode = ti.cast(vl, ti.i64) * ti.cast(prm[P_RANK], ti.i64)
                     elif sl == FREE:
                         vcode = ti.cast(ti.bit_cast(vl, ti.i32), ti.i64)
                     elif sl == COLLIDED:

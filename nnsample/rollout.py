@@ -20,6 +20,9 @@ collision; ties go to the lower candidate index (the incumbent is index 0).  The
 into one int64 so that ``argmin`` (or an atomic min on the device) selects the winner exactly:
 ``status << 60 | value << 24 | index``.
 
+With ``reach_rank="any"`` (an option, measured in notebook 04) all REACHED candidates tie and
+the lowest index wins, so a reaching incumbent cannot be beaten and the batch is skipped.
+
 Exact early termination (``bound``): when the incumbent reached at step k*, no candidate can beat
 it unless it reaches at a step < k*, so candidates run at most ``bound = k* - 1`` steps and stop
 as PRUNED (ranked last) as soon as they can no longer reach the goal in the steps left: the
@@ -47,14 +50,18 @@ PRUNE_MARGIN_REL = 1e-3
 PRUNE_MARGIN_ABS = 1e-3
 
 
-def pack_key(status: np.ndarray, value: np.ndarray, index: np.ndarray) -> np.ndarray:
-    """int64 ranking key: smaller is better; exact lexicographic order with index tie-break."""
+def pack_key(status: np.ndarray, value: np.ndarray, index: np.ndarray,
+             reach_rank: str = "earliest") -> np.ndarray:
+    """int64 ranking key: smaller is better; exact lexicographic order with index tie-break.
+
+    ``reach_rank="any"`` makes every REACHED candidate tie (the sparse reading: reaching is all
+    that counts), so the lowest index wins -- the incumbent, when it reaches."""
     status = np.asarray(status, dtype=np.int64)
     value = np.asarray(value)
     vcode = np.zeros(np.broadcast(status, value).shape, dtype=np.int64)
     steps = np.asarray(np.rint(value), dtype=np.int64) if value.dtype.kind == "f" else value
     fbits = np.asarray(value, dtype=np.float32).view(np.int32).astype(np.int64)
-    vcode = np.where(status == REACHED, steps, vcode)
+    vcode = np.where(status == REACHED, steps if reach_rank == "earliest" else 0, vcode)
     vcode = np.where(status == FREE, fbits, vcode)
     vcode = np.where(status == COLLIDED, COLLIDED_BASE - steps, vcode)
     return (status << 60) | (vcode << INDEX_BITS) | np.asarray(index, dtype=np.int64)
@@ -112,6 +119,7 @@ def rollout_numpy(
     bound: int | None = None,
     first_index: int = 0,
     record: bool = False,
+    reach_rank: str = "earliest",
 ) -> RolloutResult:
     """Roll out every row of ``theta`` (n x |theta|); see the module docstring."""
     theta = np.asarray(theta, dtype=np.float64)
@@ -186,7 +194,7 @@ def rollout_numpy(
     if bound is not None:
         status[active] = PRUNED
     value = np.where(status == PRUNED, 0.0, value)
-    keys = pack_key(status, value, first_index + np.arange(n))
+    keys = pack_key(status, value, first_index + np.arange(n), reach_rank)
     return RolloutResult(status, value, steps, keys, traj, ctrl)
 
 

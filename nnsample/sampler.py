@@ -49,6 +49,7 @@ class PlannerConfig:
     normalisation: Normalisation = field(default_factory=Normalisation)
     restart_init: str = "chain"
     warm_start: str = "last_reached"
+    reach_rank: str = "earliest"
     early_exit: bool = True
     lanes: int | None = None  # candidates per kernel thread; None: 8 for |theta| <= 32, else 2
     backend: str = "taichi"
@@ -80,6 +81,10 @@ class PlannerConfig:
             raise ValueError(
                 f"PlannerConfig.warm_start must be 'last_reached' or 'last_best', got "
                 f"{self.warm_start!r}"
+            )
+        if self.reach_rank not in ("earliest", "any"):
+            raise ValueError(
+                f"PlannerConfig.reach_rank must be 'earliest' or 'any', got {self.reach_rank!r}"
             )
         if self.backend not in ("taichi", "numpy"):
             raise ValueError(f"PlannerConfig.backend must be 'taichi' or 'numpy', got {self.backend!r}")
@@ -134,7 +139,7 @@ def _decode(key: int) -> tuple[int, int, int]:
 
 
 def _value_of(status: int, vcode: int) -> float:
-    if status == REACHED:
+    if status == REACHED:  # the reach step (0 under reach_rank="any")
         return float(vcode)
     if status == COLLIDED:
         from .rollout import COLLIDED_BASE
@@ -222,6 +227,7 @@ class Planner:
         p[K.P_SMAX] = cfg.sigma_max
         p[K.P_SECB] = vp.max_sec_beta
         p[K.P_TDMAX] = math.tan(vp.delta_max)
+        p[K.P_RANK] = 1.0 if cfg.reach_rank == "earliest" else 0.0
         return p
 
     # ----------------------------------------------------------------- planning
@@ -275,7 +281,9 @@ class Planner:
                 # the incumbent first: its result bounds the batch (resets the accumulators)
                 roll(self.cand, prm, self.obsv, m, 0, 1, H, H, *tail, 1, self.dummy3, self.dummy2)
                 s0, v0, _ = _decode(int(acc[0]))
-                bound = v0 - 1 if (cfg.early_exit and s0 == REACHED) else H
+                bound = H
+                if cfg.early_exit and s0 == REACHED:
+                    bound = v0 - 1 if cfg.reach_rank == "earliest" else 0
                 if n > 1 and bound > 0:
                     roll(self.cand, prm, self.obsv, m, 1, n - 1, H, bound, *tail, 0, self.dummy3,
                          self.dummy2)
@@ -315,14 +323,17 @@ class Planner:
             for it in range(cfg.n_iter_max):
                 key = rng.step_key(seed, step, r, it)
                 cand = rng.candidates(key, theta_inc, n, cfg.sigma_min, cfg.sigma_max)
-                inc = rollout_numpy(cand[:1], **common)
+                inc = rollout_numpy(cand[:1], **common, reach_rank=cfg.reach_rank)
                 k0 = int(inc.key[0])
                 work += int(inc.steps[0])
                 s0, v0, _ = _decode(k0)
-                bound = v0 - 1 if (cfg.early_exit and s0 == REACHED) else None
+                bound = None
+                if cfg.early_exit and s0 == REACHED:
+                    bound = v0 - 1 if cfg.reach_rank == "earliest" else 0
                 kb = k0
                 if n > 1 and (bound is None or bound > 0):
-                    res = rollout_numpy(cand[1:], bound=bound, first_index=1, **common)
+                    res = rollout_numpy(cand[1:], bound=bound, first_index=1, **common,
+                                        reach_rank=cfg.reach_rank)
                     work += int(res.steps.sum())
                     kb = min(kb, int(res.key.min()))
                 keys.append(kb)
