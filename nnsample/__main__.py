@@ -42,6 +42,9 @@ def build_parser() -> argparse.ArgumentParser:
     r.add_argument("--out", type=Path)
     r.add_argument("--force", action="store_true")
     r.add_argument("--planner", choices=["nn", "mppi"], default="nn")
+    r.add_argument("--set", action="append", default=[], metavar="FIELD=VALUE",
+                   help="override a PlannerConfig field, e.g. --set reach_rank=any --set n=4096; "
+                        "results go to DIR/NAME--FIELD-VALUE")
     sub.add_parser("list", help="list the scenarios")
     rl = sub.add_parser("replay", help="rerun one stored seed and compare with its records")
     rl.add_argument("dir", type=Path)
@@ -78,10 +81,11 @@ def main(argv: list[str] | None = None) -> int:
             from . import runner, scenarios
 
             names = scenarios.names() if args.name == "all" else [args.name]
+            overrides = runner.parse_overrides(args.set)
             for name in names:
                 d = runner.run_experiment(name, seeds=args.seeds, quick=args.quick, arch=args.arch,
                                           out=args.out, force=args.force, planner=args.planner,
-                                          threads=args.threads)
+                                          threads=args.threads, overrides=overrides)
                 print(d)
             return 0
         if args.cmd == "replay":

@@ -28,13 +28,13 @@ def validate_layers(layers: Sequence[int]) -> tuple[int, ...]:
 
 def n_params(layers: Sequence[int]) -> int:
     layers = validate_layers(layers)
-    return sum(i * o + o for i, o in zip(layers[:-1], layers[1:]))
+    return sum(i * o + o for i, o in zip(layers[:-1], layers[1:], strict=False))
 
 
 def layer_slices(layers: Sequence[int]) -> list[tuple[int, int, int, int]]:
     """(weight offset, bias offset, n_in, n_out) for each layer."""
     out, off = [], 0
-    for i, o in zip(layers[:-1], layers[1:]):
+    for i, o in zip(layers[:-1], layers[1:], strict=False):
         out.append((off, off + i * o, i, o))
         off += i * o + o
     return out

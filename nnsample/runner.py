@@ -101,11 +101,49 @@ def rebuild(dirpath: Path) -> pd.DataFrame:
     return summary
 
 
+def parse_overrides(items: list[str]) -> dict[str, Any]:
+    """``["reach_rank=any", "n=4096", "layers=5,10,2"]`` -> PlannerConfig field overrides."""
+    from dataclasses import fields
+
+    known = {f.name for f in fields(PlannerConfig)} - {"tolerances", "normalisation"}
+    out: dict[str, Any] = {}
+    for item in items:
+        if "=" not in item:
+            raise ValueError(f"--set expects FIELD=VALUE, got {item!r}")
+        k, v = (s.strip() for s in item.split("=", 1))
+        if k not in known:
+            raise ValueError(f"--set: unknown PlannerConfig field {k!r}; known: {sorted(known)}")
+        if k == "layers":
+            out[k] = tuple(int(x) for x in v.split(","))
+        elif v in ("True", "False", "true", "false"):
+            out[k] = v.lower() == "true"
+        else:
+            for cast in (int, float):
+                try:
+                    out[k] = cast(v)
+                    break
+                except ValueError:
+                    continue
+            else:
+                out[k] = v
+    return out
+
+
+def variant_name(name: str, overrides: dict[str, Any] | None) -> str:
+    if not overrides:
+        return name
+    parts = [f"{k}-{'-'.join(map(str, v)) if isinstance(v, tuple) else v}"
+             for k, v in sorted(overrides.items())]
+    return name + "--" + "--".join(parts)
+
+
 def run_experiment(name: str, seeds: int = 10, quick: bool = False, arch: str | None = None,
                    out: Path | None = None, force: bool = False, planner: str = "nn",
                    threads: int | None = None, progress: bool = True,
-                   config: PlannerConfig | None = None) -> Path:
-    """Run ``seeds`` seeds of scenario ``name``; returns ``out/name``."""
+                   config: PlannerConfig | None = None,
+                   overrides: dict[str, Any] | None = None) -> Path:
+    """Run ``seeds`` seeds of scenario ``name``; returns ``out/name`` (``out/name--field-value``
+    with config ``overrides``)."""
     if isinstance(seeds, bool) or not isinstance(seeds, int) or seeds <= 0:
         raise ValueError(f"--seeds must be a positive integer, got {seeds!r}")
     scenario = scenarios.get(name)
@@ -116,7 +154,7 @@ def run_experiment(name: str, seeds: int = 10, quick: bool = False, arch: str | 
         if planner == "mppi":
             out = out / "mppi"
     out = check_out_dir(Path(out))
-    dirpath = out / name
+    dirpath = out / variant_name(name, overrides)
     dirpath.mkdir(parents=True, exist_ok=True)
     from .runtime import current, init
 
@@ -127,6 +165,8 @@ def run_experiment(name: str, seeds: int = 10, quick: bool = False, arch: str | 
     cfg = config or (quick_config() if quick else paper_config())
     if scenario.layers is not None:
         cfg = cfg.with_(layers=tuple(scenario.layers))
+    if overrides:
+        cfg = cfg.with_(**overrides)
     settings = dict(scenario=name, planner=planner, quick=quick, seeds=seeds,
                     config=config_dict(cfg) if planner == "nn" else None)
     run_json = dirpath / "run.json"

@@ -87,7 +87,8 @@ def verify_steps(sc: Scenario, df: pd.DataFrame, ts: float = 0.1,
     bounds = [] if sc.road_bounds is None else [LineString([(p, q), (r, s)])
                                                 for p, q, r, s in sc.road_bounds]
     min_clear = math.inf
-    for k in range(len(z)):
+    nothing = not len(sc.points_at(0.0, hidden=True)) and not bounds
+    for k in range(0 if nothing else len(z)):
         nsub = 1
         if k + 1 < len(z):
             move = np.hypot(*(z[k + 1, :2] - z[k, :2])) + abs(z[k + 1, 2] - z[k, 2]) * reach_r

@@ -16,7 +16,6 @@ settings.load_profile("nnsample")
 @pytest.fixture(scope="session")
 def ti_cpu():
     import nnsample as ns
-
     from nnsample.runtime import current
 
     info = current()

@@ -6,7 +6,14 @@ from hypothesis import given
 from hypothesis import strategies as st
 
 from nnsample import network
-from nnsample.features import Normalisation, Tolerances, deviations, feature_vector, reached, wrap_angle
+from nnsample.features import (
+    Normalisation,
+    Tolerances,
+    deviations,
+    feature_vector,
+    reached,
+    wrap_angle,
+)
 
 
 @given(st.floats(-100, 100))

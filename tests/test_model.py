@@ -5,7 +5,12 @@ from hypothesis import given
 from hypothesis import strategies as st
 
 from nnsample.model import (
-    VehicleParams, chassis_world, map_controls, rate_limit_steering, step, vehicle_to_world,
+    VehicleParams,
+    chassis_world,
+    map_controls,
+    rate_limit_steering,
+    step,
+    vehicle_to_world,
     world_to_vehicle,
 )
 

@@ -536,12 +536,12 @@ def sweep(out_csv: str | Path | None = None, experiments=("exp1", "exp5-3wp"), K
 
 def pick(df: pd.DataFrame) -> dict[str, float]:
     """Rule: most experiments solved, then fewest collisions, then most waypoints reached, then
-    the smallest total time to complete."""
+    the smallest total time to complete; remaining ties keep the grid order (first wins)."""
     keys = [k for k in SWEEP_GRID if k in df.columns]
     g = df.groupby(keys).agg(solved=("success", "sum"), coll=("collisions", "sum"),
                              wps=("waypoints_reached", "sum"), t=("sim_time_s", "sum"))
     g = g.reset_index().sort_values(["solved", "coll", "wps", "t"],
-                                    ascending=[False, True, False, True])
+                                    ascending=[False, True, False, True], kind="stable")
     best = g.iloc[0]
     return {k: float(best[k]) for k in keys}
 

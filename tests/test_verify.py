@@ -1,0 +1,107 @@
+"""Independent verification: committed results and quick runs pass the shapely verifier, replays
+are bit-identical, an interrupted run resumes without losing or half-reading a seed."""
+
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+import pytest
+
+import nnsample as ns
+from nnsample import replay, runner, verify
+
+REPO = Path(__file__).resolve().parent.parent
+PY = sys.executable
+ENV = dict(os.environ, TI_SKIP_VERSION_CHECK="ON")
+COMMITTED = sorted(p for p in (REPO / "data").glob("exp*") if (p / "run.json").exists())
+
+
+@pytest.fixture(scope="module")
+def quick_dir(tmp_path_factory, ti_cpu):
+    out = tmp_path_factory.mktemp("runs")
+    return runner.run_experiment("exp5-3wp", seeds=2, quick=True, out=out, progress=False)
+
+
+@pytest.mark.parametrize("d", COMMITTED, ids=[p.name for p in COMMITTED])
+def test_committed_results_verify(d):
+    verdicts = verify.verify_dir(d)
+    assert verdicts, f"no seeds under {d}"
+    for v in verdicts:
+        print(v.line())
+        assert v.ok, v.line()
+
+
+def test_quick_run_verifies(quick_dir):
+    for v in verify.verify_dir(quick_dir):
+        assert v.ok, v.line()
+        assert v.min_clearance_m > 0
+
+
+def test_verifier_catches_a_collision_and_a_false_claim():
+    sc = ns.scenarios.get("exp5-3wp")
+    # drive straight through the lot's left row of points (y = -2) at 2 m/s
+    t = np.arange(0, 4.01, 0.1)
+    df = pd.DataFrame(dict(t=t, x=-4.5 + 0 * t, y=2 - 2 * t, phi=-np.pi / 2 + 0 * t,
+                           v=np.full_like(t, 2.0), a0=0.0, a1=ns.VehicleParams().a_idle))
+    success, clear, problems = verify.verify_steps(sc, df, claimed_success=True)
+    assert not success and clear == 0.0
+    assert any("collision" in p for p in problems)
+    assert any("claimed success=True" in p for p in problems)
+
+
+def test_swept_check_between_poses():
+    # a point the chassis passes over between two recorded poses 3 m apart
+    pts = np.array([[1.5, 0.0, 0.0, 0.0]])
+    sc = ns.Scenario("gap", ns.Mission([-10, 0, 0, 0], [[20, 0, 0, 0]]), obstacle_points=pts)
+    df = pd.DataFrame(dict(t=[0, 0.1], x=[-2.5, 5.5], y=[0.0, 0.0], phi=[0.0, 0.0],
+                           v=[0.0, 0.0], a0=[0.0, np.nan], a1=[0.0, np.nan]))
+    _, _, problems = verify.verify_steps(sc, df)
+    assert any("collision" in p for p in problems)
+
+
+def test_replay_is_bit_identical(quick_dir):
+    ok, msg = replay.replay(quick_dir, 1)
+    assert ok, msg
+
+
+def test_replay_reports_a_tampered_record(quick_dir, tmp_path):
+    import shutil
+
+    d = tmp_path / "exp5-3wp"
+    shutil.copytree(quick_dir, d)
+    f = d / "seeds" / "seed_0.csv"
+    df = pd.read_csv(f)
+    df.loc[7, "x"] += 1e-9
+    df.to_csv(f, index=False)
+    ok, msg = replay.replay(d, 0)
+    assert not ok and "differs from step 7" in msg
+
+
+def test_interrupted_run_resumes(tmp_path):
+    out = tmp_path / "out"
+    cmd = [PY, "-m", "nnsample", "run", "exp2-nn522-25m", "--quick", "--seeds", "6", "--out",
+           str(out)]
+    p = subprocess.Popen(cmd, env=ENV, stdout=subprocess.PIPE, stderr=subprocess.PIPE)
+    seeds = out / "exp2-nn522-25m" / "seeds"
+    deadline = time.time() + 120
+    while time.time() < deadline and len(list(seeds.glob("seed_*.json"))) < 2:
+        time.sleep(0.2)
+    p.send_signal(signal.SIGINT)
+    p.wait(timeout=60)
+    done = {f.stem for f in seeds.glob("seed_*.json")}
+    assert done and not list(seeds.glob("*.tmp*"))
+    for s in done:  # every finished seed is complete and readable
+        json.loads((seeds / f"{s}.json").read_text())
+        assert len(pd.read_csv(seeds / f"{s}.csv")) > 1
+    mtimes = {s: (seeds / f"{s}.json").stat().st_mtime for s in done}
+    r = subprocess.run(cmd, env=ENV, capture_output=True, text=True)
+    assert r.returncode == 0, r.stderr
+    summary = pd.read_csv(out / "exp2-nn522-25m" / "summary.csv")
+    assert sorted(summary["seed"]) == list(range(6))
+    assert all((seeds / f"{s}.json").stat().st_mtime == m for s, m in mtimes.items())
