@@ -15,13 +15,9 @@ os.environ.setdefault("TI_SKIP_VERSION_CHECK", "ON")
 
 
 def _positive_int(s: str) -> int:
-    try:
-        v = int(s)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"must be a positive integer, got {s!r}") from None
-    if v <= 0:
-        raise argparse.ArgumentTypeError(f"must be a positive integer, got {s!r}")
-    return v
+    from .bench import _pos
+
+    return _pos(s)
 
 
 class _Parser(argparse.ArgumentParser):

@@ -27,24 +27,23 @@ C_REF = REPO.parent / "shared" / "reference" / "roll_bench.c"
 NETS = {"522": (5, 2, 2), "5102": (5, 10, 2), "510102": (5, 10, 10, 2)}
 
 
-def _pos(s: str) -> int:
+def _int_arg(s: str, minimum: int) -> int:
+    what = "a positive" if minimum > 0 else "a non-negative"
     try:
         v = int(s)
     except ValueError:
-        raise argparse.ArgumentTypeError(f"must be a positive integer, got {s!r}") from None
-    if v <= 0:
-        raise argparse.ArgumentTypeError(f"must be a positive integer, got {s!r}")
+        raise argparse.ArgumentTypeError(f"must be {what} integer, got {s!r}") from None
+    if v < minimum:
+        raise argparse.ArgumentTypeError(f"must be {what} integer, got {s!r}")
     return v
+
+
+def _pos(s: str) -> int:
+    return _int_arg(s, 1)
 
 
 def _nonneg(s: str) -> int:
-    try:
-        v = int(s)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"must be a non-negative integer, got {s!r}") from None
-    if v < 0:
-        raise argparse.ArgumentTypeError(f"must be a non-negative integer, got {s!r}")
-    return v
+    return _int_arg(s, 0)
 
 
 def add_parser(sub) -> None:

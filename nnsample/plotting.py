@@ -457,3 +457,45 @@ def closed_loop_diagram(ax: Axes | None = None) -> Figure:
     ax.set_aspect("equal")
     ax.axis("off")
     return fig
+
+
+# ----------------------------------------------------------------------------- performance
+def tau_comparison(tau: pd.DataFrame) -> Figure:
+    """Our mean tau_a per experiment beside the paper's (log scale), both machines named."""
+    fig, ax = plt_figure(figsize=(7.5, 3.2))
+    x = np.arange(len(tau))
+    ax.bar(x - 0.2, tau["paper_tau_a_s"], 0.4, label=f"paper ({PAPER_MACHINE})", color="0.6")
+    ours = tau["ours_machine"].iloc[0] if len(tau) else "ours"
+    ax.bar(x + 0.2, tau["ours_tau_a_s"], 0.4, label=f"ours ({ours}, CPU)", color="tab:blue")
+    ax.axhline(0.1, color="k", lw=0.8, ls="--", label="T_s = 0.1 s (real time)")
+    ax.set_xticks(x, tau["experiment"], rotation=30, ha="right", fontsize=8)
+    ax.set_yscale("log")
+    ax.set_ylabel("mean tau_a [s]")
+    ax.legend(fontsize=7, loc="upper left")
+    return fig
+
+
+def scaling_figure(scaling: pd.DataFrame) -> Figure:
+    """tau_a against each knob of ``bench scaling`` (n, H, obstacle points, network)."""
+    knobs = [k for k in ("n", "horizon", "obstacles", "nn") if k in set(scaling["knob"])]
+    fig, axes = plt_figure(figsize=(3.0 * len(knobs), 2.8), ncols=len(knobs))
+    axes = np.atleast_1d(axes)
+    labels = {"n": "candidates n", "horizon": "horizon H", "obstacles": "obstacle points",
+              "nn": "network"}
+    for ax, knob in zip(axes, knobs):
+        s = scaling[scaling["knob"] == knob]
+        xs = s["value"].astype(str) if knob == "nn" else s["value"].astype(float)
+        ax.plot(xs, s["tau_a_mean_s"], "o-", color="tab:blue")
+        ax.set_xlabel(labels[knob])
+        ax.set_ylabel("mean tau_a [s]")
+        if knob in ("n", "obstacles") and (s["value"].astype(float) > 0).all():
+            ax.set_xscale("log")
+    return fig
+
+
+def plt_figure(figsize: tuple[float, float], ncols: int = 1):
+    from matplotlib.figure import Figure as _F
+
+    fig = _F(figsize=figsize, layout="constrained")
+    axes = fig.subplots(1, ncols)
+    return fig, axes

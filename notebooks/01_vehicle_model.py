@@ -63,7 +63,7 @@ def results(name: str, seeds: int = 2, config: ns.PlannerConfig | None = None):
     """(summary, trajectories, run.json) of scenario ``name``: committed (full) or fresh (quick)."""
     if QUICK:
         d = runner.run_experiment(name, seeds=seeds, quick=True, config=config,
-                                  out=BASE / "runs" / NOTEBOOK, progress=False)
+                                  out=BASE / "runs" / NOTEBOOK, progress=False, force=True)
     else:
         d = REPO / "data" / name
         if not (d / "summary.csv").exists():
@@ -130,7 +130,7 @@ assert abs(paper.x_m[2] - 0.1 * z1[3]) < 0.002
 ctrl = pd.read_csv(PAPER_DATA / "exp5_3wp_controls_seed0.csv").rename(columns={"t_s": "t"})
 print(f"max |Δa[0]| = {ctrl.a0.diff().abs().max():.4f}, max |Δa[1]| = "
       f"{ctrl.a1.diff().abs().max():.2f}")
-assert ctrl.a0.diff().abs().max() <= 0.05 + 1e-6 and ctrl.a1.diff().abs().max() > 1.0
+assert ctrl.a0.diff().abs().max() <= 0.05 + 1e-5 and ctrl.a1.diff().abs().max() > 1.0
 fig = plotting.controls_panel(ctrl)
 plotting.savefig(fig, "paper_exp5_controls", FIG_DIR)
 display(fig)

@@ -67,7 +67,7 @@ def results(name: str, seeds: int = 2, config: ns.PlannerConfig | None = None):
     """(summary, trajectories, run.json) of scenario ``name``: committed (full) or fresh (quick)."""
     if QUICK:
         d = runner.run_experiment(name, seeds=seeds, quick=True, config=config,
-                                  out=BASE / "runs" / NOTEBOOK, progress=False)
+                                  out=BASE / "runs" / NOTEBOOK, progress=False, force=True)
     else:
         d = REPO / "data" / name
         if not (d / "summary.csv").exists():

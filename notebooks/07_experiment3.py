@@ -22,8 +22,8 @@
 # centred at (40, 0), heading π; its 4 perceived points are the centre of its front edge and three
 # points 1.9 m apart along the side the EV passes. Road bounds are perceived as points spaced
 # 1.9 m (< the 2 m chassis width) from 3.8 m behind the EV (8 per bound in (a), 10 in (b)). The
-# auxiliary setpoint of (b) is [30, 3.5, 0, 50 km/h] (left-lane centre, where the two vehicles
-# meet), before the goal [50, 0, 0, 50 km/h]. In (b) the oncoming car is not given to the planner,
+# auxiliary setpoint of (b) lies in the left-lane centre (y = 3.5 m) before the goal
+# [50, 0, 0, 50 km/h]; its exact value is printed below from `nnsample.scenarios.exp3_auxiliary`. In (b) the oncoming car is not given to the planner,
 # but our collision count checks it ("hidden points"). *Smoothness* is measured as
 # `smoothness_per_m` = $\sum |\Delta a[0]| + |\Delta a[1]|$ per metre driven (smaller: smoother).
 
@@ -73,7 +73,7 @@ def results(name: str, seeds: int = 2, config: ns.PlannerConfig | None = None):
     """(summary, trajectories, run.json) of scenario ``name``: committed (full) or fresh (quick)."""
     if QUICK:
         d = runner.run_experiment(name, seeds=seeds, quick=True, config=config,
-                                  out=BASE / "runs" / NOTEBOOK, progress=False)
+                                  out=BASE / "runs" / NOTEBOOK, progress=False, force=True)
     else:
         d = REPO / "data" / name
         if not (d / "summary.csv").exists():
@@ -102,6 +102,9 @@ print(f"QUICK={QUICK}  repo={REPO}  outputs under {BASE}  backend={info.arch} ({
 # %%
 NAMES = ["exp3-explicit", "exp3-auxiliary"]
 runs = {name: results(name, seeds=2) for name in NAMES}
+aux = scenarios.get("exp3-auxiliary").mission.waypoints[0]
+print(f"auxiliary setpoint: x = {aux[0]:g} m, y = {aux[1]:g} m, phi = {aux[2]:g}, "
+      f"v = {aux[3] * 3.6:g} km/h")
 for name, run in runs.items():
     print(f"{name}: {problems(run[0])}")
     display(run[0][["seed", "success", "collisions", "min_clearance_m", "y_abs_max_m",

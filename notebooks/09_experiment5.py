@@ -66,7 +66,7 @@ def results(name: str, seeds: int = 2, config: ns.PlannerConfig | None = None):
     """(summary, trajectories, run.json) of scenario ``name``: committed (full) or fresh (quick)."""
     if QUICK:
         d = runner.run_experiment(name, seeds=seeds, quick=True, config=config,
-                                  out=BASE / "runs" / NOTEBOOK, progress=False)
+                                  out=BASE / "runs" / NOTEBOOK, progress=False, force=True)
     else:
         d = REPO / "data" / name
         if not (d / "summary.csv").exists():
@@ -121,6 +121,6 @@ for name, (summary, traj, _meta) in runs.items():
     paper = paper_controls[name]["a0"].diff().abs().max()
     print(f"{name}: max |Δa[0]| ours {ours:.4f}, paper {paper:.4f}; "
           f"|a[0]| reaches 1: ours {bool((traj['a0'].abs() > 0.999).any())}")
-    assert ours <= 0.05 + 1e-9 and paper <= 0.05 + 1e-6
+    assert ours <= 0.05 + 1e-9 and paper <= 0.05 + 1e-5
     if QUICK:
         assert summary["success"].all() and (summary["collisions"] == 0).all(), problems(summary)

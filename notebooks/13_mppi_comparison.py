@@ -80,8 +80,9 @@ BASE = Path(OUT or tempfile.mkdtemp(prefix="nnsample-")) if QUICK else REPO
 FIG_DIR = BASE / "figures"
 MPPI_DIR = (BASE / "data" / "mppi") if QUICK else (REPO / "data" / "mppi")
 EXPERIMENTS = list(mppi.EXPERIMENTS)
-BUDGETS = ["equal-steps", "equal-time"]
-QUICK_SEEDS, QUICK_LIMIT_S, QUICK_K = 2, 3.0, 64
+# quick mode: both budgets would be the same tiny K, so only one is run
+BUDGETS = ["equal-time"] if QUICK else ["equal-steps", "equal-time"]
+QUICK_SEEDS, QUICK_LIMIT_S, QUICK_K = 2, 2.0, 64
 
 try:
     from nnsample.plotting import mission_panel, savefig
@@ -144,6 +145,11 @@ else:
 display(sweep)
 picked = mppi.pick(sweep)
 print("picked:", picked)
+keys = ["success", "collisions", "waypoints_reached", "sim_time_s"]
+per_setting = sweep.groupby(["lambda_", "sigma_rate"])[keys].sum()
+if len(per_setting.drop_duplicates()) == 1:
+    print("the sweep did not discriminate: every setting scored the same on the rule "
+          f"({per_setting.iloc[0].to_dict()}), so the pick is the grid's first setting")
 assert picked["lambda_"] in set(sweep["lambda_"]) and picked["sigma_rate"] in set(sweep["sigma_rate"])
 
 # %% [markdown]
@@ -153,16 +159,18 @@ assert picked["lambda_"] in set(sweep["lambda_"]) and picked["sigma_rate"] in se
 NN_LABEL = "NN sampler"
 
 
-def nn_results(name: str, seeds: list[int]) -> tuple[pd.DataFrame, pd.DataFrame, str]:
-    """The NN sampler's committed results, or fresh n = 512 runs when there are none."""
+def nn_results(name: str, seeds: list[int], cap_s: float) -> tuple[pd.DataFrame, pd.DataFrame, str]:
+    """The NN sampler's committed results, or fresh n = 512 runs when there are none; a mission
+    counts as solved only within MPPI's time limit ``cap_s`` (the same for both planners)."""
     d = REPO / "data" / name
     if not QUICK and (d / "summary.csv").exists() and (d / "trajectories.csv").exists():
         run = json.loads((d / "run.json").read_text()) if (d / "run.json").exists() else {}
         n = (run.get("settings", {}).get("config") or {}).get("n", "?")
-        return pd.read_csv(d / "summary.csv"), pd.read_csv(d / "trajectories.csv"), f"n={n}"
+        s = pd.read_csv(d / "summary.csv")
+        s["success"] = s["success"].astype(bool) & (s["sim_time_s"] <= cap_s + 1e-9)
+        return s, pd.read_csv(d / "trajectories.csv"), f"n={n}"
     sc = scenarios.get(name)
-    if QUICK:
-        sc = sc.with_(time_limit_s=QUICK_LIMIT_S)
+    sc = sc.with_(time_limit_s=min(sc.time_limit_s, cap_s))
     rows, trajs = [], []
     for k in seeds:
         r = ns.simulate(sc, ns.PlannerConfig(n=512), seed=k)
@@ -218,7 +226,8 @@ for name in EXPERIMENTS:
         print(f"{name}: no MPPI results")
         continue
     seeds = sorted(set().union(*(set(r[0]["seed"]) for r in results.values())))
-    nn_sum, nn_traj, nn_tag = nn_results(name, seeds)
+    cap = min(r[2]["settings"]["time_limit_s"] for r in results.values())
+    nn_sum, nn_traj, nn_tag = nn_results(name, seeds, cap)
     table.append(dict(experiment=name, **row(f"{NN_LABEL} ({nn_tag})", nn_sum, nn_traj)))
     fig, ax = plt.subplots(figsize=(6.5, 5.0))
     if mission_panel is not None:
@@ -264,10 +273,11 @@ for name, g in table.groupby("experiment", sort=False):
     for _, m in g[g["planner"].str.startswith("MPPI")].iterrows():
         key_nn = (-nn.success_rate, nn.collisions, np.nan_to_num(nn.time_to_complete_s, nan=1e9))
         key_m = (-m.success_rate, m.collisions, np.nan_to_num(m.time_to_complete_s, nan=1e9))
-        win = "NN sampler" if key_nn < key_m else ("MPPI" if key_m < key_nn else "tie")
+        win = "NN sampler wins" if key_nn < key_m else ("MPPI wins" if key_m < key_nn else
+                                                         "neither wins (tie)")
         smooth = "NN" if nn.smoothness_per_m < m.smoothness_per_m else "MPPI"
         lines.append(
-            f"{name}, {m.planner}: {win} wins — success {nn.success_rate:.0%} (NN) vs "
+            f"{name}, {m.planner}: {win} — success {nn.success_rate:.0%} (NN) vs "
             f"{m.success_rate:.0%} (MPPI), collisions {nn.collisions} vs {m.collisions}, time "
             f"to complete {nn.time_to_complete_s:.1f} s vs {m.time_to_complete_s:.1f} s, path "
             f"{nn.path_len_m:.1f} m vs {m.path_len_m:.1f} m; smoother: {smooth} "
@@ -286,7 +296,7 @@ print("\n".join(lines))
 
 # %%
 if QUICK:  # real properties at tiny K
-    assert len(table) >= 2 * len(EXPERIMENTS)
+    assert len(table) == (1 + len(BUDGETS)) * len(EXPERIMENTS)
     for name in EXPERIMENTS:
         for budget in BUDGETS:
             tr = pd.read_csv(MPPI_DIR / budget / name / "trajectories.csv")

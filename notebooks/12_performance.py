@@ -1,0 +1,174 @@
+# ---
+# jupyter:
+#   jupytext:
+#     formats: ipynb,py:percent
+#   kernelspec:
+#     display_name: Python 3
+#     language: python
+#     name: python3
+# ---
+
+# %% [markdown]
+# # Performance: the paper's hyperparameters on a 2-core CPU
+#
+# The paper needs a Titan V for $n \cdot N_\text{restarts} \cdot H = 20480 \cdot 15 \cdot 200 =
+# 61$ million rollout-steps per 0.1 s control step, and reports $\bar\tau_a = 0.034$–$0.036$ s
+# without obstacles and $0.088$–$0.090$ s with 20 obstacle points (i7-7700K + Titan V).
+#
+# Two levers bring this to a 2-core CPU (see `nnsample.kernels`, `nnsample.sampler`):
+#
+# 1. **a fast kernel**: several candidates per thread (static lanes), call-free float32 math
+#    (`nnsample.fastmath`), `sin/cos(phi)` once per step shared by the model, the features and
+#    the collision check, no `atan` (the identity $\cos(\varphi+\beta)/\cos\beta = \cos\varphi -
+#    \tan\beta\sin\varphi$), candidates drawn on the device from the counter-based RNG;
+# 2. **exact early termination**: the incumbent is evaluated first; when it reaches the goal at
+#    step $k^\star$ no candidate needs to run past $k^\star - 1$, and a candidate stops as soon as
+#    a conservative reachability bound shows it cannot reach the goal in the steps left. The
+#    result is identical (tested: `tests/test_sampler.py::test_early_exit_changes_nothing`).
+#
+# Every kernel figure is stated as a ratio to the hand-vectorised C reference
+# (`../shared/reference/roll_bench.c`, 8 samples per SIMD lane group, 2 threads) measured in the
+# same run, because absolute figures drift by ±30 % on this shared machine.
+
+# %% tags=["parameters"]
+import os
+
+QUICK = os.environ.get("NNSAMPLE_QUICK", "0") == "1"
+OUT = os.environ.get("NNSAMPLE_OUT")
+
+# %%
+import argparse
+import tempfile
+from pathlib import Path
+
+import pandas as pd
+from IPython.display import display
+
+import nnsample as ns
+from nnsample import bench, plotting
+
+
+def find_repo() -> Path:
+    if os.environ.get("NNSAMPLE_REPO"):
+        return Path(os.environ["NNSAMPLE_REPO"])
+    for p in [Path.cwd(), *Path.cwd().parents]:
+        if (p / "pyproject.toml").exists():
+            return p
+    raise FileNotFoundError("no pyproject.toml above the working directory: set NNSAMPLE_REPO")
+
+
+REPO = find_repo()
+BASE = Path(OUT or tempfile.mkdtemp(prefix="nnsample-")) if QUICK else REPO
+FIG_DIR, TAB_DIR = BASE / "figures", BASE / "data"
+BENCH = REPO / "data" / "bench"
+info = ns.init(arch="cpu")
+print(info)
+
+# %% [markdown]
+# ## The benchmark data
+#
+# Full mode reads what `python -m nnsample bench all` (part of `make reproduce`) committed under
+# `data/bench/`. Quick mode (CI) measures small configurations now, so the code paths run and the
+# properties below are checked, but its numbers are not the paper-scale ones.
+
+# %%
+if QUICK:
+    a = argparse.Namespace(n=2048, horizon=100, lanes=None, nn="522", reps=2, no_reference=True,
+                           restarts=3, seeds=1, no_early_exit=False, max_steps=15, steps=5,
+                           arch=None, threads=None)
+    rows = []
+    for m in (0, 20):
+        a.obstacles = m
+        rows += bench.kernel(a, info)
+    kernel = pd.DataFrame(rows)
+    closed = pd.DataFrame(bench.closed_loop(a, info, experiment="exp2-nn522", early_exit=True)
+                          + bench.closed_loop(a, info, experiment="exp2-nn522", early_exit=False))
+    scaling = None
+    numpy_b = None
+else:
+    kernel = pd.read_csv(BENCH / "kernel.csv")
+    closed = pd.read_csv(BENCH / "closed_loop.csv")
+    scaling = pd.read_csv(BENCH / "scaling.csv")
+    numpy_b = pd.read_csv(BENCH / "numpy.csv")
+
+# %% [markdown]
+# ## The kernel: rollout-steps per second, and the ratio to the C reference
+
+# %%
+cols = [c for c in ["device", "threads", "commit", "lanes", "n", "horizon", "obstacles",
+                    "rollout_steps_per_s", "c_reference_steps_per_s", "ratio_to_c"]
+        if c in kernel]
+display(kernel[cols])
+assert (kernel["rollout_steps_per_s"] > 0).all()
+assert (kernel["rollout_steps"] == kernel["n"] * kernel["horizon"]).all()  # no early stop here
+
+# %% [markdown]
+# ## Closed loop: $\bar\tau_a$ and the work early termination saves
+#
+# `work_fraction` is the rollout-steps actually simulated per control step over the nominal
+# $n \cdot N_\text{restarts} \cdot H$.
+
+# %%
+cols = [c for c in ["experiment", "seed", "early_exit", "n", "steps", "success", "tau_a_mean_s",
+                    "tau_a_median_s", "tau_a_max_s", "work_fraction", "device"] if c in closed]
+display(closed[cols])
+ee = closed[closed["early_exit"].astype(str) == "True"]
+ne = closed[closed["early_exit"].astype(str) == "False"]
+assert (closed["work_fraction"] <= 1.0 + 1e-12).all()
+if len(ee) and len(ne):
+    m = ee.merge(ne, on=["experiment", "seed"], suffixes=("", "_full"))
+    assert (m["work_mean"] <= m["work_mean_full"]).all()
+    print("early termination: work", (m["work_mean"] / m["work_mean_full"]).round(3).tolist(),
+          "of the full search; tau_a", (m["tau_a_mean_s"] / m["tau_a_mean_s_full"]).round(3).tolist())
+
+# %% [markdown]
+# ## Our $\bar\tau_a$ beside the paper's, per experiment
+#
+# From the committed experiment runs (`data/<scenario>/summary.csv`, paper hyperparameters,
+# 10 seeds). The two machines differ: the paper's i7-7700K + Titan V against ours (below).
+
+# %%
+PAPER_TAU = {"exp1": 0.034, "exp2-nn522": 0.036, "exp2-nn5102": 0.047, "exp2-nn510102": 0.130,
+             "exp2-nn522-25m": 0.036, "exp3-explicit": 0.090, "exp3-auxiliary": 0.085,
+             "exp4": 0.035, "exp5-3wp": 0.088, "exp5-2wp": 0.088}
+rows = []
+for name, paper in PAPER_TAU.items():
+    d = REPO / "data" / name
+    if QUICK or not (d / "summary.csv").exists():
+        continue
+    s = pd.read_csv(d / "summary.csv")
+    meta = pd.read_json(d / "run.json", typ="series")
+    rows.append(dict(experiment=name, paper_tau_a_s=paper, ours_tau_a_s=s["tau_a_mean_s"].mean(),
+                     ours_tau_a_median_s=s["tau_a_median_s"].mean(),
+                     ratio=s["tau_a_mean_s"].mean() / paper,
+                     ours_machine=(meta.get("backend") or {}).get("device", "?"),
+                     paper_machine="i7-7700K + Titan V"))
+tau = pd.DataFrame(rows)
+display(tau)
+if len(tau):
+    fig = plotting.tau_comparison(tau)
+    plotting.savefig(fig, "performance_tau", FIG_DIR)
+    TAB_DIR.mkdir(parents=True, exist_ok=True)
+    tau.to_csv(TAB_DIR / "performance_tau.csv", index=False)
+
+# %% [markdown]
+# ## Scaling: $\bar\tau_a$ against $n$, $H$, $N_\text{obstPts}$ and the network size
+#
+# The trends of Table II: more candidates, a longer horizon, more obstacle points and larger
+# networks all cost time (measured over the first closed-loop steps of experiment 2).
+
+# %%
+if scaling is not None and len(scaling):
+    display(scaling[["knob", "value", "tau_a_mean_s", "work_fraction"]])
+    fig = plotting.scaling_figure(scaling)
+    plotting.savefig(fig, "performance_scaling", FIG_DIR)
+    for knob in ("n", "horizon", "obstacles"):
+        s = scaling[scaling["knob"] == knob].sort_values("value")
+        print(knob, "tau_a grows:", bool(s["tau_a_mean_s"].iloc[-1] > s["tau_a_mean_s"].iloc[0]))
+
+# %% [markdown]
+# ## The NumPy twin against the Taichi planner (same inputs, same run)
+
+# %%
+if numpy_b is not None:
+    display(numpy_b)
