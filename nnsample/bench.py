@@ -83,6 +83,8 @@ def add_parser(sub) -> None:
     a.add_argument("--threads", type=_pos)
     a.add_argument("--out", type=Path, default=REPO / "data" / "bench")
     a.add_argument("--quick", action="store_true")
+    a.add_argument("--skip-kernel", action="store_true", help="only closed-loop and scaling")
+    a.add_argument("--only-kernel", action="store_true", help="only kernel and numpy")
 
 
 def _init(args):
@@ -103,8 +105,8 @@ def _meta(info, **settings) -> dict:
 
 
 def _emit(rows: list[dict], out: Path | None) -> None:
-    keys = list(rows[0])
-    w = csv.DictWriter(__import__("sys").stdout, fieldnames=keys)
+    keys = list(dict.fromkeys(k for r in rows for k in r))
+    w = csv.DictWriter(__import__("sys").stdout, fieldnames=keys, restval="")
     w.writeheader()
     w.writerows(rows)
     if out is not None:
@@ -122,7 +124,7 @@ def _emit(rows: list[dict], out: Path | None) -> None:
         rows_all += rows
         tmp = out.with_name(out.name + ".tmp")
         with open(tmp, "w", newline="") as f:
-            w = csv.DictWriter(f, fieldnames=keys)
+            w = csv.DictWriter(f, fieldnames=keys, restval="")
             w.writeheader()
             w.writerows(rows_all)
         os.replace(tmp, out)
@@ -304,16 +306,20 @@ def main(args) -> int:
         check_out_dir(out)
         ns = argparse.Namespace(n=20480, horizon=200, lanes=8, nn="522", arch=args.arch,
                                 threads=args.threads, reps=5, no_reference=False, restarts=15,
-                                seeds=1 if args.quick else 3, no_early_exit=False, steps=15,
-                                max_steps=20 if args.quick else None)
-        for m in (0, 20):
-            for lanes in (4, 8, 16):
-                ns.obstacles, ns.lanes = m, lanes
-                _emit(kernel(ns, info), out / "kernel.csv")
-        ns.lanes, ns.obstacles = 8, 20
-        _emit(numpy_bench(ns, info), out / "numpy.csv")
-        for exp in ("exp1", "exp2-nn522", "exp4", "exp3-explicit", "exp5-3wp"):
-            for ee in (True, False) if exp in ("exp2-nn522",) else (True,):
+                                seeds=1, no_early_exit=False, steps=10 if args.quick else 15,
+                                max_steps=20 if args.quick else 60)
+        if not args.skip_kernel:
+            for m in (0, 20):
+                for lanes in (1, 4, 8, 16):
+                    ns.obstacles, ns.lanes = m, lanes
+                    _emit(kernel(ns, info), out / "kernel.csv")
+            ns.lanes, ns.obstacles = None, 20
+            _emit(numpy_bench(ns, info), out / "numpy.csv")
+        ns.lanes = None
+        if args.only_kernel:
+            return 0
+        for exp in ("exp2-nn522", "exp1", "exp3-explicit", "exp5-3wp"):
+            for ee in (True, False) if exp in ("exp2-nn522", "exp1") else (True,):
                 _emit(closed_loop(ns, info, experiment=exp, early_exit=ee), out / "closed_loop.csv")
         _emit(scaling(ns, info), out / "scaling.csv")
         return 0

@@ -38,30 +38,16 @@ OUT = os.environ.get("NNSAMPLE_OUT")
 
 # %%
 import argparse
-import tempfile
-from pathlib import Path
 
 import pandas as pd
 from IPython.display import display
 
 import nnsample as ns
-from nnsample import bench, plotting
+from nnsample import bench, notebook, plotting
 
-
-def find_repo() -> Path:
-    if os.environ.get("NNSAMPLE_REPO"):
-        return Path(os.environ["NNSAMPLE_REPO"])
-    for p in [Path.cwd(), *Path.cwd().parents]:
-        if (p / "pyproject.toml").exists():
-            return p
-    raise FileNotFoundError("no pyproject.toml above the working directory: set NNSAMPLE_REPO")
-
-
-REPO = find_repo()
-BASE = Path(OUT or tempfile.mkdtemp(prefix="nnsample-")) if QUICK else REPO
-FIG_DIR, TAB_DIR = BASE / "figures", BASE / "data"
+ctx = notebook.setup("12_performance", QUICK, OUT)
+REPO, BASE, FIG_DIR, TAB_DIR, info = ctx.repo, ctx.base, ctx.fig_dir, ctx.tab_dir, ctx.info
 BENCH = REPO / "data" / "bench"
-info = ns.init(arch="cpu")
 print(info)
 
 # %% [markdown]
