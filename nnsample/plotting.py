@@ -482,7 +482,7 @@ def scaling_figure(scaling: pd.DataFrame) -> Figure:
     axes = np.atleast_1d(axes)
     labels = {"n": "candidates n", "horizon": "horizon H", "obstacles": "obstacle points",
               "nn": "network"}
-    for ax, knob in zip(axes, knobs):
+    for ax, knob in zip(axes, knobs, strict=False):
         s = scaling[scaling["knob"] == knob]
         xs = s["value"].astype(str) if knob == "nn" else s["value"].astype(float)
         ax.plot(xs, s["tau_a_mean_s"], "o-", color="tab:blue")

@@ -31,63 +31,16 @@ OUT = os.environ.get("NNSAMPLE_OUT")
 # writes everything under `NNSAMPLE_OUT` (a temporary folder if unset), never into tracked files.
 
 # %%
-import tempfile
-from pathlib import Path
-
-import numpy as np
 import pandas as pd
 from IPython.display import display
 
 import nnsample as ns
-from nnsample import metrics, plotting, runner, scenarios
+from nnsample import metrics, notebook, plotting
 
-NOTEBOOK = "11_paper_vs_ours"  # quick-mode runs go to OUT/runs/<notebook>: no clash between notebooks
-
-
-def find_repo() -> Path:
-    if os.environ.get("NNSAMPLE_REPO"):
-        return Path(os.environ["NNSAMPLE_REPO"])
-    for p in [Path.cwd(), *Path.cwd().parents]:
-        if (p / "pyproject.toml").exists():
-            return p
-    raise FileNotFoundError("no pyproject.toml above the working directory: set NNSAMPLE_REPO")
-
-
-REPO = find_repo()
-BASE = Path(OUT or tempfile.mkdtemp(prefix="nnsample-")) if QUICK else REPO
-FIG_DIR, TAB_DIR = BASE / "figures", BASE / "data"
-PAPER_DATA = scenarios.DATA_PAPER
-info = ns.init(arch="cpu")
-
-
-def results(name: str, seeds: int = 2, config: ns.PlannerConfig | None = None):
-    """(summary, trajectories, run.json) of scenario ``name``: committed (full) or fresh (quick)."""
-    if QUICK:
-        d = runner.run_experiment(name, seeds=seeds, quick=True, config=config,
-                                  out=BASE / "runs" / NOTEBOOK, progress=False, force=True)
-    else:
-        d = REPO / "data" / name
-        if not (d / "summary.csv").exists():
-            print(f"{d} holds no committed results: running 10 seeds at the paper's settings now")
-            d = runner.run_experiment(name, seeds=10)
-    return runner.load(d)
-
-
-def machine(meta: dict) -> str:
-    b = meta.get("backend") or {}
-    return f"{b.get('arch', '?')}: {b.get('device') or meta['machine']['node']}"
-
-
-def problems(summary: pd.DataFrame) -> str:
-    """Seeds that did not solve the mission or collided, in words (computed)."""
-    bad = summary[(~summary["success"].astype(bool)) | (summary["collisions"] > 0)]
-    if bad.empty:
-        return f"all {len(summary)} seeds solved the mission without collision"
-    return "NOT all seeds succeeded:\n" + bad[["seed", "success", "collisions", "reason"]].to_string(
-        index=False)
-
-
-print(f"QUICK={QUICK}  repo={REPO}  outputs under {BASE}  backend={info.arch} ({info.device})")
+ctx = notebook.setup("11_paper_vs_ours", QUICK, OUT)  # quick-mode runs go to OUT/runs/<notebook>
+TAB_DIR = ctx.tab_dir
+results, machine = ctx.results, notebook.machine
+print(ctx.banner())
 
 
 # %%
@@ -140,8 +93,7 @@ claims_df = pd.DataFrame(claims, columns=["experiment", "quantity", "holds", "ou
 claims_df["kind"] = "claim"
 numbers["kind"] = "number"
 table = pd.concat([numbers, claims_df], ignore_index=True)
-TAB_DIR.mkdir(parents=True, exist_ok=True)
-table.to_csv(TAB_DIR / "paper_vs_ours.csv", index=False)
+ctx.save_table(table, "paper_vs_ours.csv")
 display(claims_df)
 display(numbers)
 

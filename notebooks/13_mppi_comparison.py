@@ -50,7 +50,6 @@ OUT = os.environ.get("NNSAMPLE_OUT")
 
 # %%
 import json
-import tempfile
 from pathlib import Path
 
 import matplotlib.pyplot as plt
@@ -60,23 +59,13 @@ import torch
 from IPython.display import display
 
 import nnsample as ns
-from nnsample import metrics, scenarios
+from nnsample import metrics, notebook, scenarios
 from nnsample.baselines import mppi
 
 torch.set_num_threads(1)
 
-
-def find_repo() -> Path:
-    if os.environ.get("NNSAMPLE_REPO"):
-        return Path(os.environ["NNSAMPLE_REPO"])
-    for p in [Path.cwd(), *Path.cwd().parents]:
-        if (p / "pyproject.toml").exists():
-            return p
-    raise FileNotFoundError("no pyproject.toml above the working directory: set NNSAMPLE_REPO")
-
-
-REPO = find_repo()
-BASE = Path(OUT or tempfile.mkdtemp(prefix="nnsample-")) if QUICK else REPO
+REPO = notebook.find_repo()
+BASE = notebook.output_base(QUICK, OUT, REPO)
 FIG_DIR = BASE / "figures"
 MPPI_DIR = (BASE / "data" / "mppi") if QUICK else (REPO / "data" / "mppi")
 EXPERIMENTS = list(mppi.EXPERIMENTS)
@@ -167,8 +156,10 @@ def nn_results(name: str, seeds: list[int], cap_s: float) -> tuple[pd.DataFrame,
         run = json.loads((d / "run.json").read_text()) if (d / "run.json").exists() else {}
         n = (run.get("settings", {}).get("config") or {}).get("n", "?")
         s = pd.read_csv(d / "summary.csv")
+        s = s[s["seed"].isin(seeds)].reset_index(drop=True)  # the seeds MPPI ran
         s["success"] = s["success"].astype(bool) & (s["sim_time_s"] <= cap_s + 1e-9)
-        return s, pd.read_csv(d / "trajectories.csv"), f"n={n}"
+        tr = pd.read_csv(d / "trajectories.csv")
+        return s, tr[tr["seed"].isin(seeds)], f"n={n}"
     sc = scenarios.get(name)
     sc = sc.with_(time_limit_s=min(sc.time_limit_s, cap_s))
     rows, trajs = [], []
