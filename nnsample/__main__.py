@@ -38,6 +38,8 @@ def build_parser() -> argparse.ArgumentParser:
     r.add_argument("--out", type=Path)
     r.add_argument("--force", action="store_true")
     r.add_argument("--planner", choices=["nn", "mppi"], default="nn")
+    r.add_argument("--budget", choices=["equal-time", "equal-steps"], default="equal-time",
+                   help="MPPI's budget (with --planner mppi): data/mppi/<budget>/NAME")
     r.add_argument("--set", action="append", default=[], metavar="FIELD=VALUE",
                    help="override a PlannerConfig field, e.g. --set reach_rank=any --set n=4096; "
                         "results go to DIR/NAME--FIELD-VALUE")
@@ -81,7 +83,8 @@ def main(argv: list[str] | None = None) -> int:
             for name in names:
                 d = runner.run_experiment(name, seeds=args.seeds, quick=args.quick, arch=args.arch,
                                           out=args.out, force=args.force, planner=args.planner,
-                                          threads=args.threads, overrides=overrides)
+                                          threads=args.threads, overrides=overrides,
+                                          budget=args.budget)
                 print(d)
             return 0
         if args.cmd == "replay":

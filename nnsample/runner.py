@@ -141,7 +141,7 @@ def run_experiment(name: str, seeds: int = 10, quick: bool = False, arch: str | 
                    out: Path | None = None, force: bool = False, planner: str = "nn",
                    threads: int | None = None, progress: bool = True,
                    config: PlannerConfig | None = None,
-                   overrides: dict[str, Any] | None = None) -> Path:
+                   overrides: dict[str, Any] | None = None, budget: str = "equal-time") -> Path:
     """Run ``seeds`` seeds of scenario ``name``; returns ``out/name`` (``out/name--field-value``
     with config ``overrides``)."""
     if isinstance(seeds, bool) or not isinstance(seeds, int) or seeds <= 0:
@@ -152,7 +152,7 @@ def run_experiment(name: str, seeds: int = 10, quick: bool = False, arch: str | 
     if out is None:
         out = REPO / ("tmp/quick" if quick else "data")
         if planner == "mppi":
-            out = out / "mppi"
+            out = out / "mppi" / budget
     out = check_out_dir(Path(out))
     dirpath = out / variant_name(name, overrides)
     dirpath.mkdir(parents=True, exist_ok=True)
@@ -168,6 +168,7 @@ def run_experiment(name: str, seeds: int = 10, quick: bool = False, arch: str | 
     if overrides:
         cfg = cfg.with_(**overrides)
     settings = dict(scenario=name, planner=planner, quick=quick, seeds=seeds,
+                    budget=budget if planner == "mppi" else None,
                     config=config_dict(cfg) if planner == "nn" else None)
     run_json = dirpath / "run.json"
     if run_json.exists() and not force:
@@ -200,7 +201,7 @@ def run_experiment(name: str, seeds: int = 10, quick: bool = False, arch: str | 
         else:  # pragma: no cover - needs the optional torch extra
             from .baselines import mppi
 
-            res = mppi.simulate(scenario, seed=k, quick=quick)
+            res = mppi.simulate(scenario, seed=k, quick=quick, budget=budget)
         save_seed(dirpath, res, dict(wall_s=time.perf_counter() - t0))
         rebuild(dirpath)
         if bar is not None:
