@@ -173,7 +173,10 @@ def run_experiment(name: str, seeds: int = 10, quick: bool = False, arch: str | 
     run_json = dirpath / "run.json"
     if run_json.exists() and not force:
         old = json.loads(run_json.read_text())
-        if old.get("settings") != json.loads(json.dumps(settings, default=str)):
+        def _norm(d):
+            return {k: v for k, v in (d or {}).items() if v is not None}
+
+        if _norm(old.get("settings")) != _norm(json.loads(json.dumps(settings, default=str))):
             if any((dirpath / "seeds").glob("seed_*.json")):
                 raise ValueError(
                     f"{dirpath} holds results with other settings; pass --force to overwrite "
