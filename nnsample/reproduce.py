@@ -1,10 +1,12 @@
 """``make reproduce``: every experiment at the paper's hyperparameters, then every notebook.
 
 1. ``python -m nnsample run all --seeds 10`` into ``data/`` (resumes per seed after a stop);
-2. the benchmarks of the performance issue into ``data/bench/`` (appended, with machine and
-   commit);
-3. every notebook executed in full mode (papermill), regenerating ``figures/`` and the tables
-   under ``data/`` from the committed runs.
+2. the RRT baseline (``python -m nnsample rrt``) for experiments 1 and 5 into ``data/rrt/``,
+   skipped where its ``summary.csv`` exists;
+3. the benchmarks (``bench all``) into ``data/bench/``, skipped where ``kernel.csv`` exists;
+4. every notebook executed in full mode (papermill), regenerating ``figures/`` and the tables
+   under ``data/`` from the committed runs (notebook 13 resumes MPPI's runs under
+   ``data/mppi/``).
 """
 
 from __future__ import annotations
@@ -26,6 +28,15 @@ def main(seeds: int = 10, skip_runs: bool = False, skip_bench: bool = False) -> 
         for name in scenarios.names():
             runner.run_experiment(name, seeds=seeds, quick=False)
         print(f"runs done in {time.perf_counter() - t0:.0f} s", flush=True)
+    if not skip_runs:
+        from .baselines import rrt
+
+        for exp in rrt.EXPERIMENTS:
+            if not (REPO / "data" / "rrt" / exp / "summary.csv").exists():
+                rrt.run_experiment(exp, seeds=seeds, out_dir=REPO / "data", progress=True)
+    if not skip_bench and not (REPO / "data" / "bench" / "kernel.csv").exists():
+        subprocess.run([sys.executable, "-m", "nnsample", "bench", "all", "--out",
+                        str(REPO / "data" / "bench")], check=True)
     env = dict(os.environ, NNSAMPLE_QUICK="0", NNSAMPLE_REPO=str(REPO),
                TI_SKIP_VERSION_CHECK="ON", MPLBACKEND="Agg")
     env.pop("NNSAMPLE_OUT", None)
