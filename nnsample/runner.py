@@ -198,14 +198,30 @@ def run_experiment(name: str, seeds: int = 10, quick: bool = False, arch: str | 
 
         bar = tqdm(total=seeds, initial=seeds - len(todo), desc=f"{name}", unit="seed")
     for k in todo:
-        t0 = time.perf_counter()
-        if planner == "nn":
-            res = simulate(scenario, cfg, seed=k)
-        else:  # pragma: no cover - needs the optional torch extra
-            from .baselines import mppi
+        lock = dirpath / "seeds" / f"seed_{k}.lock"
+        (dirpath / "seeds").mkdir(parents=True, exist_ok=True)
+        try:  # another process running the same experiment takes other seeds
+            fd = os.open(lock, os.O_CREAT | os.O_EXCL | os.O_WRONLY)
+            os.write(fd, str(os.getpid()).encode())
+            os.close(fd)
+        except FileExistsError:
+            if _lock_alive(lock):
+                continue
+            lock.write_text(str(os.getpid()))
+        if (dirpath / "seeds" / f"seed_{k}.json").exists() and not force:
+            lock.unlink(missing_ok=True)
+            continue
+        try:
+            t0 = time.perf_counter()
+            if planner == "nn":
+                res = simulate(scenario, cfg, seed=k)
+            else:  # pragma: no cover - needs the optional torch extra
+                from .baselines import mppi
 
-            res = mppi.simulate(scenario, seed=k, quick=quick, budget=budget)
-        save_seed(dirpath, res, dict(wall_s=time.perf_counter() - t0))
+                res = mppi.simulate(scenario, seed=k, quick=quick, budget=budget)
+            save_seed(dirpath, res, dict(wall_s=time.perf_counter() - t0))
+        finally:
+            lock.unlink(missing_ok=True)
         rebuild(dirpath)
         if bar is not None:
             bar.update(1)
@@ -213,6 +229,15 @@ def run_experiment(name: str, seeds: int = 10, quick: bool = False, arch: str | 
         bar.close()
     rebuild(dirpath)
     return dirpath
+
+
+def _lock_alive(lock: Path) -> bool:
+    try:
+        pid = int(lock.read_text().strip() or 0)
+        os.kill(pid, 0)
+        return pid != os.getpid()
+    except (ValueError, OSError):
+        return False
 
 
 def load(dirpath: Path) -> tuple[pd.DataFrame, pd.DataFrame, dict]:
