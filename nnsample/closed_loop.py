@@ -13,9 +13,13 @@
 
 Choices the paper leaves open: theta is 0 at t = 0; the warm start ``theta*_ws`` is the last theta*
 that reached the goal in prediction (``warm_start="last_reached"``, the paper's words) or the
-last collision-free theta* (``"last_best"``).  Fallback (no collision-free candidate): hold the
-steering ``a[0] = a_{t-1}[0]`` and brake towards standstill, ``u_v = clip(-v / T_s, u_min,
-u_max)``; the step is flagged.
+last collision-free theta* (``"last_best"``).  Fallback (no collision-free candidate; the step is
+flagged): an *evasive* control -- the first control of the candidate whose collision comes
+latest (the ranking's best among colliding candidates), so that the next replanning, with the
+points then in view, can find a free way; if even that collides at once (the pose is already in
+collision), hold the steering ``a[0] = a_{t-1}[0]`` and brake towards standstill,
+``u_v = clip(-v / T_s, u_min, u_max)``.  (Hold-and-brake alone was tried first: at 50 km/h in
+experiment 3 it kept turning into the road bound while braking.)
 """
 
 from __future__ import annotations
@@ -99,8 +103,10 @@ def simulate(scenario: Scenario, config: PlannerConfig | None = None, seed: int 
         res = planner.plan(z, a_prev[0], goal, pts, theta_ws, seed, t)
         tau = time.perf_counter() - t0
         fallback = res.status == COLLIDED
-        if fallback:
+        if fallback and res.value < 1:
             a = fallback_control(z, a_prev, vp, ts)
+        elif fallback:
+            a = applied_control(z, goal, a_prev, res.theta, config, vp)
         else:
             a = applied_control(z, goal, a_prev, res.theta, config, vp)
             if res.reached or config.warm_start == "last_best":

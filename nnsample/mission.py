@@ -71,7 +71,7 @@ class RoadPerception:
 
     points_per_bound: int = 8
     spacing: float = 1.9
-    behind: float = 3.8
+    behind: float = 1.0
 
     def __post_init__(self) -> None:
         check_positive_int("RoadPerception.points_per_bound", self.points_per_bound)

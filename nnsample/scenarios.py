@@ -12,8 +12,9 @@ Choices where the paper is silent are stated in each docstring (and in the exper
   (they close at 70 km/h from 40 m apart: t = 2.06 s, x = 28.6 m), before the goal
   [50, 0, 0, 50 km/h].  (At x = 30 m, measured with n = 512, the 20 m left for the lane change
   back were too short to reach the goal within tolerance and the run failed.)
-  Road-bound points are spaced 1.9 m (< the 2 m chassis width) from 3.8 m behind the vehicle
-  (:class:`~nnsample.mission.RoadPerception`).
+  Road-bound points are spaced 1.9 m (< the 2 m chassis width) from 1 m behind the vehicle
+  (:class:`~nnsample.mission.RoadPerception`).  When no candidate is collision-free the closed
+  loop applies the evasive fallback (:mod:`nnsample.closed_loop`).
 """
 
 from __future__ import annotations

@@ -54,15 +54,22 @@ def test_boxed_in_car_falls_back_cleanly(ti_cpu):
     ang = np.linspace(0, 2 * math.pi, 24, endpoint=False)
     pts = np.column_stack([3.0 * np.cos(ang), 3.0 * np.sin(ang), ang + math.pi, np.full(24, 1.0)])
     sc = ns.Scenario("boxed", ns.Mission([0, 0, 0, 0], [[10, 0, 0, 0]]), obstacle_points=pts,
-                     time_limit_s=1.5)
+                     time_limit_s=3.0)
     r = ns.simulate(sc, ns.PlannerConfig(n=64, n_restarts=2), seed=0)
     assert not r.success and "time limit" in r.reason
-    fb = r.steps["fallback"].iloc[:-1]
-    assert fb.any()
-    # the fallback holds the steering and brakes towards standstill
-    rows = r.steps.iloc[:-1][fb]
-    assert np.all(np.abs(rows["v"] + 0.1 * ns.model.map_controls(rows[["a0", "a1"]].to_numpy(),
-                                                                  sc.vehicle)[1]) < 1e-9)
+    steps = r.steps.iloc[:-1]
+    fb = steps["fallback"]
+    assert fb.any() and (steps.loc[fb, "plan_status"] == "collided").all()
+    # evasive while the collision is still ahead; once the pose itself collides: hold the
+    # steering and brake towards standstill
+    now = steps[fb & (steps["plan_value"] == 0)]
+    assert len(now) and len(steps[fb & (steps["plan_value"] > 0)])
+    a = now[["a0", "a1"]].to_numpy()
+    vp = sc.vehicle
+    want = np.clip(-now["v"].to_numpy() / 0.1, vp.uv_min, vp.uv_max)
+    assert np.allclose(ns.model.map_controls(a, vp)[1], want, atol=1e-9)
+    prev_a0 = steps["a0"].shift(1).fillna(0.0)[now.index]
+    assert np.allclose(now["a0"], prev_a0)
 
 
 def test_custom_mission_from_a_notebook_cell(ti_cpu):
