@@ -50,10 +50,12 @@ def build_parser() -> argparse.ArgumentParser:
     vf = sub.add_parser("verify", help="check stored runs with independent geometry (shapely)")
     vf.add_argument("dir", type=Path)
     vf.add_argument("names", nargs="*")
+    vf.add_argument("--write", type=Path, help="store the verdicts as CSV")
     rp = sub.add_parser("reproduce", help="every experiment at the paper's hyperparameters, then "
                         "the notebooks")
     rp.add_argument("--seeds", type=_positive_int, default=10)
-    rp.add_argument("--skip-runs", action="store_true")
+    rp.add_argument("--skip-runs", action="store_true", help="only execute the notebooks")
+    rp.add_argument("--only", nargs="*", default=None, help="notebooks whose name contains one of these")
     from . import bench
 
     bench.add_parser(sub)
@@ -96,11 +98,11 @@ def main(argv: list[str] | None = None) -> int:
         if args.cmd == "verify":
             from . import verify
 
-            return verify.main(args.dir, args.names)
+            return verify.main(args.dir, args.names, args.write)
         if args.cmd == "reproduce":
             from . import reproduce
 
-            return reproduce.main(seeds=args.seeds, skip_runs=args.skip_runs)
+            return reproduce.main(seeds=args.seeds, skip_runs=args.skip_runs, only=args.only)
         if args.cmd == "bench":
             from . import bench
 

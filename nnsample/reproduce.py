@@ -22,7 +22,8 @@ from . import runner, scenarios
 REPO = Path(__file__).resolve().parent.parent
 
 
-def main(seeds: int = 10, skip_runs: bool = False, skip_bench: bool = False) -> int:
+def main(seeds: int = 10, skip_runs: bool = False, skip_bench: bool = False,
+         only: list[str] | None = None) -> int:
     t0 = time.perf_counter()
     if not skip_runs:
         for name in scenarios.names():
@@ -34,7 +35,7 @@ def main(seeds: int = 10, skip_runs: bool = False, skip_bench: bool = False) -> 
         for exp in rrt.EXPERIMENTS:
             if not (REPO / "data" / "rrt" / exp / "summary.csv").exists():
                 rrt.run_experiment(exp, seeds=seeds, out_dir=REPO / "data", progress=True)
-    if not skip_bench and not (REPO / "data" / "bench" / "kernel.csv").exists():
+    if not skip_bench and not skip_runs and not (REPO / "data" / "bench" / "kernel.csv").exists():
         subprocess.run([sys.executable, "-m", "nnsample", "bench", "all", "--out",
                         str(REPO / "data" / "bench")], check=True)
     env = dict(os.environ, NNSAMPLE_QUICK="0", NNSAMPLE_REPO=str(REPO),
@@ -45,6 +46,8 @@ def main(seeds: int = 10, skip_runs: bool = False, skip_bench: bool = False) -> 
     work = Path(tempfile.mkdtemp(prefix="nnsample-reproduce-"))
     failed = []
     for nb in sorted((REPO / "notebooks").glob("[0-9][0-9]_*.py")):
+        if only and not any(o in nb.stem for o in only):
+            continue
         ipynb = work / (nb.stem + ".ipynb")
         subprocess.run([sys.executable, "-m", "jupytext", "--quiet", "--to", "ipynb", "--output",
                         str(ipynb), str(nb)], check=True)

@@ -11,7 +11,9 @@ For every stored run (``DIR/NAME/seeds/seed_K.csv``) and its scenario:
 * **limits**: ``|a| <= 1``, the per-step steering-rate limit, and the plant equation
   ``z_{t+1} = f(z_t, a_t)`` at every step.
 
-``python -m nnsample verify DIR [NAME ...]`` prints one line per run with its minimum clearance.
+``python -m nnsample verify DIR [NAME ...] [--write FILE]`` prints one line per run with its
+minimum clearance (``--write`` also stores the verdicts as CSV: ``data/verification.csv`` is the
+committed record that ``make test`` checks the committed results against).
 """
 
 from __future__ import annotations
@@ -130,7 +132,15 @@ def verify_dir(dirpath: Path) -> list[Verdict]:
     return out
 
 
-def main(root: Path, names: list[str] | None = None) -> int:
+LIMIT_WORDS = ("non-finite", "outside [-1, 1]", "steering rate", "do not follow", "claimed")
+
+
+def verdict_row(v: Verdict) -> dict:
+    return dict(scenario=v.name, seed=v.seed, ok=v.ok, success=v.success,
+                min_clearance_m=round(v.min_clearance_m, 9), problems=" | ".join(v.problems))
+
+
+def main(root: Path, names: list[str] | None = None, write: Path | None = None) -> int:
     root = Path(root)
     if (root / "run.json").exists():
         dirs = [root]
@@ -140,8 +150,12 @@ def main(root: Path, names: list[str] | None = None) -> int:
     if not dirs:
         raise ValueError(f"no results (run.json) under {str(root)!r}")
     bad = 0
+    rows = []
     for d in dirs:
         for v in verify_dir(d):
             print(v.line())
             bad += not v.ok
+            rows.append(verdict_row(v))
+    if write is not None:
+        pd.DataFrame(rows).to_csv(write, index=False)
     return 1 if bad else 0

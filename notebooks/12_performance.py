@@ -72,21 +72,27 @@ if QUICK:
     scaling = None
     numpy_b = None
 else:
-    kernel = pd.read_csv(BENCH / "kernel.csv")
-    closed = pd.read_csv(BENCH / "closed_loop.csv")
-    scaling = pd.read_csv(BENCH / "scaling.csv")
-    numpy_b = pd.read_csv(BENCH / "numpy.csv")
+    def _read(name: str) -> pd.DataFrame | None:
+        f = BENCH / name
+        if not f.exists():
+            print(f"{f} is missing: run `python -m nnsample bench all` to measure it")
+            return None
+        return pd.read_csv(f)
+
+    kernel, closed = _read("kernel.csv"), _read("closed_loop.csv")
+    scaling, numpy_b = _read("scaling.csv"), _read("numpy.csv")
 
 # %% [markdown]
 # ## The kernel: rollout-steps per second, and the ratio to the C reference
 
 # %%
-cols = [c for c in ["device", "threads", "commit", "lanes", "n", "horizon", "obstacles",
-                    "rollout_steps_per_s", "c_reference_steps_per_s", "ratio_to_c"]
-        if c in kernel]
-display(kernel[cols])
-assert (kernel["rollout_steps_per_s"] > 0).all()
-assert (kernel["rollout_steps"] == kernel["n"] * kernel["horizon"]).all()  # no early stop here
+if kernel is not None:
+    cols = [c for c in ["device", "threads", "commit", "lanes", "n", "horizon", "obstacles",
+                        "rollout_steps_per_s", "c_reference_steps_per_s", "ratio_to_c"]
+            if c in kernel]
+    display(kernel[cols])
+    assert (kernel["rollout_steps_per_s"] > 0).all()
+    assert (kernel["rollout_steps"] == kernel["n"] * kernel["horizon"]).all()  # no early stop
 
 # %% [markdown]
 # ## Closed loop: $\bar\tau_a$ and the work early termination saves
@@ -95,13 +101,15 @@ assert (kernel["rollout_steps"] == kernel["n"] * kernel["horizon"]).all()  # no 
 # $n \cdot N_\text{restarts} \cdot H$.
 
 # %%
-cols = [c for c in ["experiment", "seed", "early_exit", "n", "steps", "success", "tau_a_mean_s",
-                    "tau_a_median_s", "tau_a_max_s", "work_fraction", "device"] if c in closed]
-display(closed[cols])
-ee = closed[closed["early_exit"].astype(str) == "True"]
-ne = closed[closed["early_exit"].astype(str) == "False"]
-assert (closed["work_fraction"] <= 1.0 + 1e-12).all()
-if len(ee) and len(ne):
+if closed is not None:
+    cols = [c for c in ["experiment", "seed", "early_exit", "n", "steps", "success",
+                        "tau_a_mean_s", "tau_a_median_s", "tau_a_max_s", "work_fraction", "device"]
+            if c in closed]
+    display(closed[cols])
+    ee = closed[closed["early_exit"].astype(str) == "True"]
+    ne = closed[closed["early_exit"].astype(str) == "False"]
+    assert (closed["work_fraction"] <= 1.0 + 1e-12).all()
+if closed is not None and len(ee) and len(ne):
     m = ee.merge(ne, on=["experiment", "seed"], suffixes=("", "_full"))
     assert (m["work_mean"] <= m["work_mean_full"]).all()
     print("early termination: work", (m["work_mean"] / m["work_mean_full"]).round(3).tolist(),
