@@ -51,7 +51,8 @@ def main(seeds: int = 10, skip_runs: bool = False, skip_bench: bool = False,
         ipynb = work / (nb.stem + ".ipynb")
         subprocess.run([sys.executable, "-m", "jupytext", "--quiet", "--to", "ipynb", "--output",
                         str(ipynb), str(nb)], check=True)
-        r = subprocess.run([sys.executable, "-m", "papermill", "--cwd", str(REPO / "notebooks"),
+        r = subprocess.run([sys.executable, "-m", "papermill", "-k", "python3", "--cwd",
+                            str(REPO / "notebooks"),
                             "-p", "QUICK", "False", str(ipynb), str(work / ("out-" + ipynb.name))],
                            env=env, check=False)
         print(f"{nb.name}: {'ok' if r.returncode == 0 else 'FAILED'}", flush=True)
