@@ -29,7 +29,7 @@ from .mission import Mission, RoadPerception, Scenario
 
 KMH = 1 / 3.6
 _REGISTRY: dict[str, Callable[[], Scenario]] = {}
-DATA_PAPER = Path(__file__).resolve().parent / "paper_data"
+DATA_PAPER = Path(__file__).resolve().parent.parent / "data" / "paper"  # the paper's plotted data
 
 
 def register(name: str) -> Callable:

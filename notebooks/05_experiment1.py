@@ -57,7 +57,7 @@ display(summary[["seed", "success", "sim_time_s", "reversals", "three_point_turn
 # %% [markdown]
 # The paper's layout: mission (left), the planar grid of all seeds with the chassis every 0.5 s,
 # darker later (centre), and the states of the top-left seed beside the paper's own seed-0 curve
-# (right, dashed; `paper_data/exp1_states_seed0.csv`). The paper's φ is wrapped to [0°, 360°),
+# (right, dashed; `data/paper/exp1_states_seed0.csv`). The paper's φ is wrapped to [0°, 360°),
 # ours is continuous (a goal heading of π is reached at any π + 2kπ).
 
 # %%

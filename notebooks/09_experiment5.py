@@ -11,7 +11,7 @@
 # %% [markdown]
 # # Experiment 5: reverse parking among static obstacle points
 #
-# Start $[0, 2, 0, 0]$, 20 static obstacle points (`paper_data/exp5_obstacle_points.csv`, read
+# Start $[0, 2, 0, 0]$, 20 static obstacle points (`data/paper/exp5_obstacle_points.csv`, read
 # off the paper's figure). (a) `exp5-3wp`: waypoints (5, 2, 0), auxiliary (0, 0, π/2),
 # (0, −5, π/2); (b) `exp5-2wp`: auxiliary (0, 0, π/2), (0, −5, π/2). The paper: 10/10 in both;
 # (a) $\bar\tau_a = 0.088$ s, v −17.3/−1.2/16.2 km/h, P 13.8/14.3/15.2 m; (b) 0.088 s,
