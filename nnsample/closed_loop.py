@@ -54,6 +54,28 @@ class SimResult:
         return float(self.steps["t"].iloc[-1])
 
 
+def step_row(t: float, z: np.ndarray, a: np.ndarray, wp: int, tau: float, reached_pred: bool,
+             fallback: bool, status: str, value: float, work: int) -> dict:
+    """One step record (a row of ``SimResult.steps``): state, applied control, planner report."""
+    return dict(t=t, x=z[0], y=z[1], phi=z[2], v=z[3], a0=a[0], a1=a[1], waypoint=wp,
+                tau_a_s=tau, reached_in_prediction=reached_pred, fallback=fallback,
+                plan_status=status, plan_value=value, work=work)
+
+
+def final_row(z: np.ndarray, wp: int, n_waypoints: int, t: float) -> dict:
+    """The last step record: the final state, no control."""
+    return step_row(t, z, (np.nan, np.nan), min(wp, n_waypoints - 1), np.nan, False, False, "",
+                    np.nan, 0)
+
+
+def next_waypoint(z: np.ndarray, waypoints: np.ndarray, wp: int, tol) -> tuple[int, bool]:
+    """Step 7 of Algorithm 1: the active waypoint after state ``z``, and whether the mission is
+    complete."""
+    if bool(reached(z, waypoints[wp], tol)):
+        wp += 1
+    return wp, wp == len(waypoints)
+
+
 def fallback_control(z: np.ndarray, a_prev: np.ndarray, vp, ts: float) -> np.ndarray:
     uv = min(max(-z[3] / ts, vp.uv_min), vp.uv_max)
     a1 = 2.0 * (uv - vp.uv_min) / (vp.uv_max - vp.uv_min) - 1.0
@@ -111,23 +133,18 @@ def simulate(scenario: Scenario, config: PlannerConfig | None = None, seed: int 
             a = applied_control(z, goal, a_prev, res.theta, config, vp)
             if res.reached or config.warm_start == "last_best":
                 theta_ws = res.theta.copy()
-        rows.append(dict(t=t * ts, x=z[0], y=z[1], phi=z[2], v=z[3], a0=a[0], a1=a[1],
-                         waypoint=wp, tau_a_s=tau, reached_in_prediction=res.reached,
-                         fallback=fallback, plan_status=STATUS_NAMES[res.status],
-                         plan_value=res.value, work=res.work))
+        rows.append(step_row(t * ts, z, a, wp, tau, res.reached, fallback,
+                             STATUS_NAMES[res.status], res.value, res.work))
         z = step(z, a, vp, ts)
         a_prev = a
         if bar is not None:
             bar.update(1)
-        if bool(reached(z, wps[wp], config.tolerances)):
-            wp += 1
-            if wp == len(wps):
-                success, reason = True, "all waypoints reached"
-                break
+        wp, done = next_waypoint(z, wps, wp, config.tolerances)
+        if done:
+            success, reason = True, "all waypoints reached"
+            break
     if bar is not None:
         bar.close()
-    rows.append(dict(t=len(rows) * ts, x=z[0], y=z[1], phi=z[2], v=z[3], a0=np.nan, a1=np.nan,
-                     waypoint=min(wp, len(wps) - 1), tau_a_s=np.nan, reached_in_prediction=False,
-                     fallback=False, plan_status="", plan_value=np.nan, work=0))
+    rows.append(final_row(z, wp, len(wps), len(rows) * ts))
     df = pd.DataFrame(rows)
     return SimResult(scenario, config, int(seed), success, reason, df)

@@ -73,12 +73,17 @@ def feature_vector(
     return np.concatenate([d * scale, a0_prev[..., None]], axis=-1)
 
 
-def reached(z: np.ndarray, goal: np.ndarray, tol: Tolerances = Tolerances()) -> np.ndarray:
-    """True where every EV-aligned deviation is within its tolerance."""
-    d = np.abs(deviations(z, goal))
+def within_tolerance(dev: np.ndarray, tol: Tolerances = Tolerances()) -> np.ndarray:
+    """True where every deviation ``dev[..., 4]`` is within its tolerance."""
+    d = np.abs(dev)
     return (d[..., 0] <= tol.xi) & (d[..., 1] <= tol.eta) & (d[..., 2] <= tol.phi) & (
         d[..., 3] <= tol.v
     )
+
+
+def reached(z: np.ndarray, goal: np.ndarray, tol: Tolerances = Tolerances()) -> np.ndarray:
+    """True where every EV-aligned deviation is within its tolerance."""
+    return within_tolerance(deviations(z, goal), tol)
 
 
 def goal_distance(dev: np.ndarray, norm: Normalisation = Normalisation()) -> np.ndarray:

@@ -21,11 +21,9 @@ from typing import Any
 
 import numpy as np
 import pandas as pd
-import shapely
-from shapely.geometry import LineString, Polygon
 
 from .closed_loop import SimResult
-from .model import chassis_world
+from .verify import chassis_contact, road_lines
 
 KMH = 3.6
 REVERSAL_EPS = 0.01
@@ -53,23 +51,13 @@ def clearance_profile(result: SimResult) -> tuple[np.ndarray, np.ndarray]:
     sc = result.scenario
     df = result.steps
     ts = result.config.ts if hasattr(result.config, "ts") else 0.1
-    n = len(df)
-    dist = np.full(n, np.inf)
-    hit = np.zeros(n, dtype=bool)
-    bounds = [] if sc.road_bounds is None else [LineString([(a, b), (c, d)])
-                                                for a, b, c, d in sc.road_bounds]
+    bounds = road_lines(sc)
+    dist = np.full(len(df), np.inf)
+    hit = np.zeros(len(df), dtype=bool)
     for k, row in enumerate(df.itertuples(index=False)):
-        poly = Polygon(chassis_world(np.array([row.x, row.y, row.phi]), sc.vehicle))
-        pts = sc.points_at(k * ts, hidden=True)
-        if len(pts):
-            geoms = shapely.points(pts[:, :2])
-            d = shapely.distance(poly, geoms)
-            dist[k] = min(dist[k], float(np.min(d)))
-            inside = shapely.contains_properly(poly, geoms)
-            hit[k] |= bool(np.any(inside))
-        for line in bounds:
-            dist[k] = min(dist[k], poly.distance(line))
-            hit[k] |= poly.intersects(line) and not poly.touches(line)
+        clear, point_hit, bound_hit = chassis_contact(sc, np.array([row.x, row.y, row.phi]),
+                                                      k * ts, bounds)
+        dist[k], hit[k] = clear, point_hit or bound_hit
     return dist, hit
 
 

@@ -39,7 +39,7 @@ import numpy as np
 
 from . import network
 from .collision import collides, extrapolate, halfplanes
-from .features import Normalisation, Tolerances, deviations, wrap_angle
+from .features import Normalisation, Tolerances, deviations, goal_distance, within_tolerance
 from .model import VehicleParams, rate_limit_steering, step
 
 REACHED, FREE, COLLIDED, PRUNED = 0, 1, 2, 3
@@ -65,12 +65,6 @@ def pack_key(status: np.ndarray, value: np.ndarray, index: np.ndarray,
     vcode = np.where(status == FREE, fbits, vcode)
     vcode = np.where(status == COLLIDED, COLLIDED_BASE - steps, vcode)
     return (status << 60) | (vcode << INDEX_BITS) | np.asarray(index, dtype=np.int64)
-
-
-def unpack_key(key: int) -> tuple[int, int]:
-    """(status, candidate index) of a packed key."""
-    key = int(key)
-    return key >> 60, key & ((1 << INDEX_BITS) - 1)
 
 
 def cannot_reach(
@@ -169,13 +163,8 @@ def rollout_numpy(
             hit = collides(z, pts[None], hp).any(axis=1)
         else:
             hit = np.zeros(n, dtype=bool)
-        reach = (
-            (np.abs(dev[:, 0]) <= tol.xi)
-            & (np.abs(dev[:, 1]) <= tol.eta)
-            & (np.abs(dev[:, 2]) <= tol.phi)
-            & (np.abs(dev[:, 3]) <= tol.v)
-        )
-        d = np.sum((dev * scale) ** 2, axis=1)
+        reach = within_tolerance(dev, tol)
+        d = goal_distance(dev, norm)
         new_hit = active & hit
         status[new_hit] = COLLIDED
         value[new_hit] = h + 1
@@ -183,7 +172,7 @@ def rollout_numpy(
         status[new_reach] = REACHED
         value[new_reach] = h + 1
         cont = active & ~hit & ~reach
-        value[cont] = np.minimum(np.where(np.isfinite(value[cont]), value[cont], np.inf), d[cont])
+        value[cont] = np.minimum(value[cont], d[cont])
         active = cont
         if bound is not None:
             m = last - (h + 1)
@@ -196,7 +185,3 @@ def rollout_numpy(
     value = np.where(status == PRUNED, 0.0, value)
     keys = pack_key(status, value, first_index + np.arange(n), reach_rank)
     return RolloutResult(status, value, steps, keys, traj, ctrl)
-
-
-def wrap_for_kernel(d: np.ndarray) -> np.ndarray:  # re-exported for tests of the kernel's wrap
-    return wrap_angle(d)

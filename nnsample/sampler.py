@@ -30,7 +30,6 @@ from .rollout import COLLIDED, INDEX_BITS, REACHED, rollout_numpy
 from .validation import check_array, check_positive, check_positive_int
 
 _KERNELS: dict = {}
-INT64_MAX = np.iinfo(np.int64).max
 
 
 @dataclass(frozen=True)

@@ -50,6 +50,28 @@ class Verdict:
                 + ("" if self.ok else " | " + "; ".join(self.problems)))
 
 
+def road_lines(sc: Scenario) -> list[LineString]:
+    return [] if sc.road_bounds is None else [LineString([(p, q), (r, s)])
+                                              for p, q, r, s in sc.road_bounds]
+
+
+def chassis_contact(sc: Scenario, pose: np.ndarray, t: float,
+                    bounds: list[LineString]) -> tuple[float, bool, bool]:
+    """The chassis at ``pose`` and time ``t`` against the scenario's true points (hidden ones
+    included) and road bounds: (clearance, a point strictly inside, a bound crossing it)."""
+    poly = Polygon(chassis_world(pose, sc.vehicle))
+    clear, point_hit, bound_hit = math.inf, False, False
+    pts = sc.points_at(t, hidden=True)
+    if len(pts):
+        geoms = shapely.points(pts[:, :2])
+        clear = float(np.min(shapely.distance(poly, geoms)))
+        point_hit = bool(np.any(shapely.contains_properly(poly, geoms)))
+    for line in bounds:
+        clear = min(clear, poly.distance(line))
+        bound_hit |= poly.intersects(line) and not poly.touches(line)
+    return clear, point_hit, bound_hit
+
+
 def _chassis_reach(vp: VehicleParams) -> float:
     return float(np.max(np.hypot(*np.asarray(vp.chassis).T)))
 
@@ -86,8 +108,7 @@ def verify_steps(sc: Scenario, df: pd.DataFrame, ts: float = 0.1,
         problems.append(f"claimed success={claimed_success} but states say {success}")
     # geometry
     reach_r = _chassis_reach(vp)
-    bounds = [] if sc.road_bounds is None else [LineString([(p, q), (r, s)])
-                                                for p, q, r, s in sc.road_bounds]
+    bounds = road_lines(sc)
     min_clear = math.inf
     nothing = not len(sc.points_at(0.0, hidden=True)) and not bounds
     for k in range(0 if nothing else len(z)):
@@ -99,18 +120,12 @@ def verify_steps(sc: Scenario, df: pd.DataFrame, ts: float = 0.1,
             f = j / nsub
             pose = z[k, :3] if f == 0 else (1 - f) * z[k, :3] + f * z[k + 1, :3]
             t = (k + f) * ts
-            poly = Polygon(chassis_world(pose, vp))
-            pts = sc.points_at(t, hidden=True)
-            if len(pts):
-                geoms = shapely.points(pts[:, :2])
-                d = shapely.distance(poly, geoms)
-                min_clear = min(min_clear, float(d.min()))
-                if np.any(shapely.contains_properly(poly, geoms)):
-                    problems.append(f"collision with an obstacle point at t = {t:.2f} s")
-            for line in bounds:
-                min_clear = min(min_clear, poly.distance(line))
-                if poly.intersects(line) and not poly.touches(line):
-                    problems.append(f"crosses a road bound at t = {t:.2f} s")
+            clear, point_hit, bound_hit = chassis_contact(sc, pose, t, bounds)
+            min_clear = min(min_clear, clear)
+            if point_hit:
+                problems.append(f"collision with an obstacle point at t = {t:.2f} s")
+            if bound_hit:
+                problems.append(f"crosses a road bound at t = {t:.2f} s")
     # keep the first few problems only
     uniq = list(dict.fromkeys(problems))
     return success, min_clear, uniq[:5] + ([f"... {len(uniq) - 5} more"] if len(uniq) > 5 else [])

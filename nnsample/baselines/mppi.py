@@ -53,9 +53,9 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
-from ..closed_loop import SimResult, fallback_control
+from ..closed_loop import SimResult, fallback_control, final_row, next_waypoint, step_row
 from ..collision import extrapolate, halfplanes
-from ..features import Normalisation, Tolerances, reached, wrap_angle
+from ..features import Normalisation, Tolerances, wrap_angle
 from ..mission import Scenario
 from ..model import VehicleParams, rate_limit_steering, step
 from ..validation import check_array
@@ -379,24 +379,19 @@ def simulate(scenario: Scenario, seed: int = 0, budget: str | int = "equal-time"
                 a0 = float(rate_limit_steering(a_prev[0] + model.rate * float(u[0]), a_prev[0],
                                                model.rate))
                 a = np.array([a0, float(np.clip(u[1], -1.0, 1.0))])
-            rows.append(dict(t=t * ts, x=z[0], y=z[1], phi=z[2], v=z[3], a0=a[0], a1=a[1],
-                             waypoint=wp, tau_a_s=tau,
-                             reached_in_prediction=status == STATUS_REACHED,
-                             fallback=fallback, plan_status=status, plan_value=value, work=work))
+            rows.append(step_row(t * ts, z, a, wp, tau, status == STATUS_REACHED, fallback, status,
+                                 value, work))
             z = step(z, a, vp, ts)
             a_prev = a
             if bar is not None:
                 bar.update(1)
-            if bool(reached(z, wps[wp], cfg.tolerances)):
-                wp += 1
-                if wp == len(wps):
-                    success, reason = True, "all waypoints reached"
-                    break
+            wp, done = next_waypoint(z, wps, wp, cfg.tolerances)
+            if done:
+                success, reason = True, "all waypoints reached"
+                break
     if bar is not None:
         bar.close()
-    rows.append(dict(t=len(rows) * ts, x=z[0], y=z[1], phi=z[2], v=z[3], a0=np.nan, a1=np.nan,
-                     waypoint=min(wp, len(wps) - 1), tau_a_s=np.nan, reached_in_prediction=False,
-                     fallback=False, plan_status="", plan_value=np.nan, work=0))
+    rows.append(final_row(z, wp, len(wps), len(rows) * ts))
     return SimResult(scenario, cfg, int(seed), success, reason, pd.DataFrame(rows))
 
 
