@@ -9,6 +9,25 @@ the boundary does not.
 Obstacle points are 4-D ``(x, y, heading, speed)`` and move at constant velocity over the horizon:
 ``p_j(t + h) = p_j(t) + h T_s speed_j [cos heading_j, sin heading_j]`` (the paper's (ii)-(iv):
 extrapolated once per control step from ``m_t`` alone, never refreshed inside the horizon).
+
+**Swept check** (not in the paper; :func:`collides_swept`).  Eq. (3) is evaluated at the samples
+``h T_s`` only, so a point that closes on the chassis faster than the chassis is wide can pass
+through it between two samples (the oncoming car of experiment 3 closes at 1.9 m per step).  The
+swept check also covers the motion between the samples, with the poses interpolated linearly in
+``(x, y, phi)`` and the points moving linearly (the interpolation the independent verifier uses).
+In the vehicle frame a point then moves on ``q(s) = R(-s dphi) (Q_0 + s dQ)``, ``s in [0, 1]``,
+which differs from the chord ``q(0) -> q(1)`` by at most ``M / 8`` with
+``M = dphi^2 max_s |Q_0 + s dQ| + 2 |dphi| |dQ|`` (the bound on ``|q''|``).  A point touches
+the chassis only at an ``s*`` with ``|q(s*)| <= r_c`` (the chassis radius), and then
+``|Q_0 + s dQ| <= r_c + |dQ|`` for every ``s``; with ``D >= |dQ|`` (the L1 norm of the relative
+displacement, with the largest point speed taken for every point) the margin
+
+    m = (dphi^2 (r_c + D) + 2 |dphi| D) / 8
+
+is a rigorous bound.  The chord is clipped against the chassis half-planes inflated by ``m``
+(Cyrus-Beck); the sample check at ``s = 1`` is kept as it is, so the swept check only adds
+collisions.  Per step the margin is millimetres when driving straight and a few centimetres in
+tight turns.
 """
 
 from __future__ import annotations
@@ -77,6 +96,55 @@ def collides(pose: np.ndarray, points_xy: np.ndarray, hp: np.ndarray) -> np.ndar
     for nx, ny, cc in hp:
         inside &= nx * lx + ny * ly < cc
     return inside
+
+
+def swept_margin(dphi: np.ndarray, disp_l1: np.ndarray, radius: float) -> np.ndarray:
+    """Margin ``(dphi^2 (r_c + D) + 2 |dphi| D) / 8`` of the chord test (module docstring)."""
+    dphi = np.asarray(dphi, dtype=float)
+    return (dphi * dphi * (radius + disp_l1) + 2.0 * np.abs(dphi) * disp_l1) / 8.0
+
+
+def chassis_radius(polygon: Sequence[Sequence[float]]) -> float:
+    """Largest distance of a chassis vertex from the reference point (the CoG)."""
+    p = np.asarray(polygon, dtype=float)
+    return float(np.max(np.hypot(p[:, 0], p[:, 1])))
+
+
+def collides_swept(pose0: np.ndarray, pose1: np.ndarray, pts0: np.ndarray, pts1: np.ndarray,
+                   hp: np.ndarray, radius: float) -> np.ndarray:
+    """Per point: does it touch the chassis between ``pose0`` (points at ``pts0``) and
+    ``pose1`` (points at ``pts1``), or lie strictly inside it at ``pose1``?  (``[..., N]``)
+
+    The chord test of the module docstring; ``radius`` is :func:`chassis_radius`.  The margin is
+    one per pose pair: ``D = |dx| + |dy| + max_j (|dpx_j| + |dpy_j|)``.
+    """
+    pose0, pose1 = np.asarray(pose0, dtype=float), np.asarray(pose1, dtype=float)
+    pts0, pts1 = np.asarray(pts0, dtype=float), np.asarray(pts1, dtype=float)
+
+    def body(pose, pts):
+        x, y, phi = pose[..., 0, None], pose[..., 1, None], pose[..., 2, None]
+        c, s = np.cos(phi), np.sin(phi)
+        dx, dy = pts[..., 0] - x, pts[..., 1] - y
+        return c * dx + s * dy, -s * dx + c * dy
+
+    lx0, ly0 = body(pose0, pts0)
+    lx1, ly1 = body(pose1, pts1)
+    move = np.abs(pose1[..., 0] - pose0[..., 0]) + np.abs(pose1[..., 1] - pose0[..., 1])
+    dpts = np.abs(pts1 - pts0).sum(-1)
+    vmax = dpts.max(-1) if dpts.shape[-1] else np.zeros(dpts.shape[:-1])
+    m = swept_margin(pose1[..., 2] - pose0[..., 2], move + vmax, radius)[..., None]
+    lo = np.zeros(np.broadcast(lx0, lx1).shape)
+    hi = np.ones_like(lo)
+    for nx, ny, cc in hp:
+        a0 = nx * lx0 + ny * ly0 - cc
+        a1 = nx * lx1 + ny * ly1 - cc
+        num = m - a0  # s * den < num  <=>  inside the inflated half-plane at s
+        den = a1 - a0
+        r = num / np.where(den == 0.0, 1.0, den)
+        hi = np.where(den > 0.0, np.minimum(hi, r), hi)
+        lo = np.where(den < 0.0, np.maximum(lo, r), lo)
+        lo = np.where((den == 0.0) & (num <= 0.0), 2.0, lo)
+    return (lo < hi) | collides(pose1, pts1, hp)
 
 
 def clearance(pose: np.ndarray, points_xy: np.ndarray, polygon: Sequence[Sequence[float]]) -> float:

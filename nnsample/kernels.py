@@ -31,7 +31,7 @@ from .rng import C1, C2, C3, C4, C5
 
 # prm layout (float32)
 P_Z0, P_AP, P_GOAL, P_TS, P_L, P_KR, P_DMAX, P_RATE, P_UVMIN, P_UVMAX = 0, 4, 5, 9, 10, 11, 12, 13, 14, 15
-P_TOL, P_INORM, P_SMIN, P_SMAX, P_SECB, P_TDMAX, P_RANK, N_PRM = 16, 20, 24, 25, 26, 27, 28, 29
+P_TOL, P_INORM, P_SMIN, P_SMAX, P_SECB, P_TDMAX, P_RANK, P_RC, N_PRM = 16, 20, 24, 25, 26, 27, 28, 29, 30
 
 
 @ti.func
@@ -75,8 +75,10 @@ def _normal_pair(key, cand, q):
 
 
 def build(layers: tuple[int, ...], lanes: int, hp: tuple[tuple[float, float, float], ...],
-          record: bool = False) -> dict:
-    """Compile-time specialised kernels for one network shape, lane count and chassis."""
+          record: bool = False, swept: bool = True) -> dict:
+    """Compile-time specialised kernels for one network shape, lane count and chassis;
+    ``swept`` adds the chord test between samples (:func:`nnsample.collision.collides_swept`)."""
+    SWEPT = bool(swept)
     P = network.n_params(layers)
     KEY_MAX = (1 << 63) - 1
     slices = network.layer_slices(layers)
@@ -168,6 +170,11 @@ def build(layers: tuple[int, ...], lanes: int, hp: tuple[tuple[float, float, flo
             rtol = ti.sqrt(exi * exi + eeta * eeta)
             bounded = bound < horizon
             last = ti.min(bound, horizon)
+            rc = prm[P_RC]
+            vob1 = 0.0  # largest point speed (L1), for the swept margin
+            for j in range(n_obs):
+                vob1 = ti.max(vob1, ti.abs(obsv[j, 2]) + ti.abs(obsv[j, 3]))
+            dmv = ts * vob1
             # collision of the start pose (common to every candidate)
             x0 = prm[P_Z0 + 0]
             y0 = prm[P_Z0 + 1]
@@ -240,9 +247,14 @@ def build(layers: tuple[int, ...], lanes: int, hp: tuple[tuple[float, float, flo
                 tb = kr * td
                 uv = uvmin + (a1 + 1.0) * uvh
                 tv = ts * v
+                xp = x
+                yp = y
+                cp = c
+                sp = s
+                dps = tv * td / wb
                 x += tv * (c - tb * s)
                 y += tv * (s + tb * c)
-                ph += tv * td / wb
+                ph += dps
                 v += ts * uv
                 ap = a0
                 s, c = sincos_fast(ph)
@@ -264,6 +276,9 @@ def build(layers: tuple[int, ...], lanes: int, hp: tuple[tuple[float, float, flo
                 dist = f0 * f0 + f1 * f1 + f2 * f2 + f3 * f3
                 hit = ti.Vector([0 for _ in ti.static(range(L))])
                 tt = ts * ti.cast(h + 1, ti.f32)
+                tt0 = ts * ti.cast(h, ti.f32)
+                dsp = ti.abs(x - xp) + ti.abs(y - yp) + dmv
+                mg = (dps * dps * (rc + dsp) + 2.0 * ti.abs(dps) * dsp) * 0.125
                 for j in range(n_obs):
                     ox = obsv[j, 0] + tt * obsv[j, 2]
                     oy = obsv[j, 1] + tt * obsv[j, 3]
@@ -276,6 +291,36 @@ def build(layers: tuple[int, ...], lanes: int, hp: tuple[tuple[float, float, flo
                         for l in ti.static(range(L)):
                             inside[l] &= ti.select(HP[k][0] * lx[l] + HP[k][1] * ly[l] < HP[k][2], 1, 0)
                     hit |= inside
+                    if ti.static(SWEPT):
+                        # the chord from the pose (and point) at h to those at h + 1, against the
+                        # chassis inflated by mg; first the cheap rejection: both ends outside the
+                        # same inflated half-plane
+                        dx0 = obsv[j, 0] + tt0 * obsv[j, 2] - xp
+                        dy0 = obsv[j, 1] + tt0 * obsv[j, 3] - yp
+                        lx0 = cp * dx0 + sp * dy0
+                        ly0 = -sp * dx0 + cp * dy0
+                        rej = ti.Vector([0 for _ in ti.static(range(L))])
+                        for k in ti.static(range(len(HP))):
+                            for l in ti.static(range(L)):
+                                e0 = HP[k][0] * lx0[l] + HP[k][1] * ly0[l] - HP[k][2]
+                                e1 = HP[k][0] * lx[l] + HP[k][1] * ly[l] - HP[k][2]
+                                rej[l] |= ti.select((e0 >= mg[l]) & (e1 >= mg[l]), 1, 0)
+                        need = (1 - rej) & (1 - hit) & active
+                        if need.sum() > 0:
+                            lo = ti.Vector([0.0 for _ in ti.static(range(L))])
+                            hi = ti.Vector([1.0 for _ in ti.static(range(L))])
+                            for k in ti.static(range(len(HP))):
+                                for l in ti.static(range(L)):
+                                    e0 = HP[k][0] * lx0[l] + HP[k][1] * ly0[l] - HP[k][2]
+                                    e1 = HP[k][0] * lx[l] + HP[k][1] * ly[l] - HP[k][2]
+                                    num = mg[l] - e0
+                                    den = e1 - e0
+                                    r = num / ti.select(den == 0.0, 1.0, den)
+                                    hi[l] = ti.select(den > 0.0, ti.min(hi[l], r), hi[l])
+                                    lo[l] = ti.select(den < 0.0, ti.max(lo[l], r), lo[l])
+                                    lo[l] = ti.select((den == 0.0) & (num <= 0.0), 2.0, lo[l])
+                            for l in ti.static(range(L)):
+                                hit[l] |= ti.select((need[l] == 1) & (lo[l] < hi[l]), 1, 0)
                 for l in ti.static(range(L)):
                     if ti.static(record):
                         if active[l]:

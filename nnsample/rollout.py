@@ -9,6 +9,8 @@ For every candidate theta, starting from the measured state ``z_t`` and the last
     a_h[1]   = o[1]
     z_{h+1}  = f(z_h, a_h)                                 forward Euler
     check z_{h+1}: collision with the points extrapolated to h+1  -> stop, COLLIDED at h+1
+                   (collision="swept", the default: also between z_h and z_{h+1},
+                   :func:`nnsample.collision.collides_swept`; "samples": eq. (3) at h+1 only)
                    goal within all four tolerances               -> stop, REACHED at h+1
                    keep min_h sum_k (dev_k / D_k)^2              (the distance of FREE rollouts)
 
@@ -38,7 +40,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from . import network
-from .collision import collides, extrapolate, halfplanes
+from .collision import chassis_radius, collides, collides_swept, extrapolate, halfplanes
 from .features import Normalisation, Tolerances, deviations, goal_distance, within_tolerance
 from .model import VehicleParams, rate_limit_steering, step
 
@@ -48,6 +50,7 @@ INDEX_BITS = 24
 COLLIDED_BASE = 1 << 20
 PRUNE_MARGIN_REL = 1e-3
 PRUNE_MARGIN_ABS = 1e-3
+COLLISION_CHECKS = ("swept", "samples")
 
 
 def pack_key(status: np.ndarray, value: np.ndarray, index: np.ndarray,
@@ -114,8 +117,12 @@ def rollout_numpy(
     first_index: int = 0,
     record: bool = False,
     reach_rank: str = "earliest",
+    collision: str = "swept",
 ) -> RolloutResult:
     """Roll out every row of ``theta`` (n x |theta|); see the module docstring."""
+    if collision not in COLLISION_CHECKS:
+        raise ValueError(f"collision must be one of {COLLISION_CHECKS}, got {collision!r}")
+    radius = chassis_radius(vp.chassis)
     theta = np.asarray(theta, dtype=np.float64)
     n = theta.shape[0]
     obstacles = np.asarray(obstacles, dtype=float).reshape(-1, 4)
@@ -150,6 +157,7 @@ def rollout_numpy(
         a0 = rate_limit_steering(o[:, 0], ap, rate)
         a = np.stack([a0, o[:, 1]], 1)
         znew = step(z, a, vp, ts)
+        zprev = z.copy()
         idx = np.nonzero(active)[0]
         z[idx] = znew[idx]
         ap[idx] = a0[idx]
@@ -160,7 +168,11 @@ def rollout_numpy(
         dev = deviations(z, goal)
         if len(obstacles):
             pts = extrapolate(obstacles, h + 1, ts)
-            hit = collides(z, pts[None], hp).any(axis=1)
+            if collision == "swept":
+                pts0 = extrapolate(obstacles, h, ts)
+                hit = collides_swept(zprev, z, pts0[None], pts[None], hp, radius).any(axis=1)
+            else:
+                hit = collides(z, pts[None], hp).any(axis=1)
         else:
             hit = np.zeros(n, dtype=bool)
         reach = within_tolerance(dev, tol)

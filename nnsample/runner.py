@@ -174,7 +174,13 @@ def run_experiment(name: str, seeds: int = 10, quick: bool = False, arch: str | 
     if run_json.exists() and not force:
         old = json.loads(run_json.read_text())
         def _norm(d):
-            return {k: v for k, v in (d or {}).items() if v is not None}
+            d = {k: v for k, v in (d or {}).items() if v is not None}
+            if isinstance(d.get("config"), dict) and planner == "nn":
+                # a field added to PlannerConfig after a run was made takes its default
+                # (only "collision" so far: it makes no difference without obstacle points)
+                d["config"] = {**json.loads(json.dumps(config_dict(PlannerConfig()), default=str)),
+                               **d["config"]}
+            return d
 
         if _norm(old.get("settings")) != _norm(json.loads(json.dumps(settings, default=str))):
             if any((dirpath / "seeds").glob("seed_*.json")):

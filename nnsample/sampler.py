@@ -23,10 +23,10 @@ from dataclasses import dataclass, field, replace
 import numpy as np
 
 from . import network, rng
-from .collision import halfplanes
+from .collision import chassis_radius, halfplanes
 from .features import Normalisation, Tolerances
 from .model import VehicleParams
-from .rollout import COLLIDED, INDEX_BITS, REACHED, rollout_numpy
+from .rollout import COLLIDED, COLLISION_CHECKS, INDEX_BITS, REACHED, rollout_numpy
 from .validation import check_array, check_positive, check_positive_int
 
 _KERNELS: dict = {}
@@ -50,6 +50,9 @@ class PlannerConfig:
     warm_start: str = "last_reached"
     reach_rank: str = "earliest"
     early_exit: bool = True
+    # "swept" (default): collisions between the samples too (chord test with a rigorous margin,
+    # nnsample.collision.collides_swept); "samples": eq. (3) at the samples only, as in the paper
+    collision: str = "swept"
     lanes: int | None = None  # candidates per kernel thread; None: 8 for |theta| <= 32, else 2
     backend: str = "taichi"
 
@@ -84,6 +87,10 @@ class PlannerConfig:
         if self.reach_rank not in ("earliest", "any"):
             raise ValueError(
                 f"PlannerConfig.reach_rank must be 'earliest' or 'any', got {self.reach_rank!r}"
+            )
+        if self.collision not in COLLISION_CHECKS:
+            raise ValueError(
+                f"PlannerConfig.collision must be 'swept' or 'samples', got {self.collision!r}"
             )
         if self.backend not in ("taichi", "numpy"):
             raise ValueError(f"PlannerConfig.backend must be 'taichi' or 'numpy', got {self.backend!r}")
@@ -170,9 +177,11 @@ class Planner:
 
         self.runtime = ensure_init()
         cfg = self.config
-        k = (cfg.layers, cfg.lane_count, tuple(map(tuple, self.hp)), False)
+        swept = cfg.collision == "swept"
+        k = (cfg.layers, cfg.lane_count, tuple(map(tuple, self.hp)), False, swept)
         if k not in _KERNELS:
-            _KERNELS[k] = kernels.build(cfg.layers, cfg.lane_count, self.hp, record=False)
+            _KERNELS[k] = kernels.build(cfg.layers, cfg.lane_count, self.hp, record=False,
+                                        swept=swept)
         self.k = _KERNELS[k]
         n, P = cfg.n, self.P
         self.cand = ti.ndarray(ti.f32, shape=(P, n))
@@ -227,6 +236,7 @@ class Planner:
         p[K.P_SECB] = vp.max_sec_beta
         p[K.P_TDMAX] = math.tan(vp.delta_max)
         p[K.P_RANK] = 1.0 if cfg.reach_rank == "earliest" else 0.0
+        p[K.P_RC] = chassis_radius(vp.chassis)
         return p
 
     # ----------------------------------------------------------------- planning
@@ -311,7 +321,7 @@ class Planner:
         n, H = cfg.n, cfg.horizon
         common = dict(z0=z, a0_prev=a0_prev, goal=goal, obstacles=obstacles, layers=cfg.layers,
                       horizon=H, vp=self.vehicle, ts=cfg.ts, tol=cfg.tolerances,
-                      norm=cfg.normalisation)
+                      norm=cfg.normalisation, collision=cfg.collision)
         theta_inc = theta_ws.astype(np.float32)
         work = 0
         keys: list[int] = []
@@ -361,9 +371,11 @@ def rollout_taichi(theta: np.ndarray, z0: np.ndarray, a0_prev: float, goal: np.n
     ensure_init()
     vp = vehicle or VehicleParams()
     hp = halfplanes(vp.chassis)
-    kk = (config.layers, config.lane_count, tuple(map(tuple, hp)), record)
+    swept = config.collision == "swept"
+    kk = (config.layers, config.lane_count, tuple(map(tuple, hp)), record, swept)
     if kk not in _KERNELS:
-        _KERNELS[kk] = kernels.build(config.layers, config.lane_count, hp, record=record)
+        _KERNELS[kk] = kernels.build(config.layers, config.lane_count, hp, record=record,
+                                     swept=swept)
     k = _KERNELS[kk]
     theta = np.asarray(theta, dtype=np.float32)
     n, P = theta.shape

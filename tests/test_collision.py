@@ -6,7 +6,16 @@ from hypothesis import given
 from hypothesis import strategies as st
 from shapely.geometry import Point, Polygon
 
-from nnsample.collision import A_b, clearance, collides, extrapolate, halfplanes
+from nnsample.collision import (
+    A_b,
+    chassis_radius,
+    clearance,
+    collides,
+    collides_swept,
+    extrapolate,
+    halfplanes,
+    swept_margin,
+)
 from nnsample.model import VehicleParams, chassis_world
 
 VP = VehicleParams()
@@ -78,3 +87,57 @@ def test_clearance_matches_shapely():
     poly = Polygon(chassis_world(pose, VP))
     ref = min(poly.distance(Point(p)) for p in pts)
     assert clearance(pose, pts, VP.chassis) == pytest.approx(ref, abs=1e-9)
+
+
+# --------------------------------------------------------------------------- swept check
+def _dense_contact(pose0, pose1, p0, p1, n=400):
+    """Ground truth by shapely: poses and the point interpolated linearly, n + 1 instants.
+    Returns (contact at some instant, min distance over the instants)."""
+    hit, dmin = False, math.inf
+    for f in np.linspace(0.0, 1.0, n + 1):
+        pose = (1 - f) * pose0 + f * pose1
+        poly = Polygon(chassis_world(pose, VP))
+        pt = Point(*((1 - f) * p0 + f * p1))
+        dmin = min(dmin, poly.distance(pt))
+        hit |= poly.contains(pt) and poly.exterior.distance(pt) > 1e-7
+    return hit, dmin
+
+
+RADIUS = chassis_radius(VP.chassis)
+
+
+@given(st.floats(-2, 2), st.floats(-2, 2), st.floats(-3, 3), st.floats(-2.5, 2.5),
+       st.floats(-2.5, 2.5), st.floats(-0.5, 0.5), coord, coord, st.floats(-3, 3), st.floats(-3, 3))
+def test_swept_check_against_dense_shapely(x, y, phi, dx, dy, dphi, px, py, vx, vy):
+    """No false negative (a contact anywhere between the samples is found), and a reported
+    contact is at most the margin away from the chassis at some instant."""
+    pose0 = np.array([x, y, phi])
+    pose1 = np.array([x + dx, y + dy, phi + dphi])
+    p0, p1 = np.array([px, py]), np.array([px + vx, py + vy])
+    ours = bool(collides_swept(pose0, pose1, p0[None], p1[None], HP, RADIUS)[0])
+    truth, dmin = _dense_contact(pose0, pose1, p0, p1)
+    if truth:
+        assert ours
+    if ours:
+        m = float(swept_margin(dphi, abs(dx) + abs(dy) + abs(vx) + abs(vy), RADIUS))
+        # the dense sampling itself can miss by up to half a sampling gap
+        gap = (math.hypot(dx, dy) + abs(dphi) * RADIUS + math.hypot(vx, vy)) / 400
+        assert dmin <= m + gap + 1e-9, (dmin, m)
+
+
+def test_swept_check_catches_what_the_samples_miss():
+    """The oncoming car of experiment 3 closes at about 1.9 m per step: a point in front of the
+    chassis at one sample and behind it at the next passes through it in between."""
+    pose0, pose1 = np.array([0.0, 0.0, 0.0]), np.array([1.4, 0.0, 0.0])
+    p0, p1 = np.array([[2.5, 0.5]]), np.array([[2.0, 0.5]])  # point moving at -5 m/s
+    p1 = p1 - [[2.9, 0.0]]  # ... plus the car's own 1.4 m: ends up behind the rear at x = -0.9 +
+    assert not collides(pose0, p0, HP).any() and not collides(pose1, p1, HP).any()
+    assert collides_swept(pose0, pose1, p0, p1, HP, RADIUS).all()
+    # straight driving past a point 5 cm beside the chassis is not a contact (margin ~0)
+    q = np.array([[1.0, 1.05]])
+    assert not collides_swept(pose0, pose1, q, q, HP, RADIUS).any()
+
+
+def test_swept_margin_is_zero_without_rotation():
+    assert swept_margin(0.0, 3.0, RADIUS) == 0.0
+    assert swept_margin(0.1, 1.0, RADIUS) == pytest.approx((0.01 * (RADIUS + 1.0) + 0.2) / 8)

@@ -173,3 +173,25 @@ def test_start_pose_in_collision_marks_everything(cfg):
     obs = np.array([[0.5, 0.0, 0.0, 0.0]])
     t = rollout_taichi(theta, np.zeros(4), 0.0, np.array([5.0, 0, 0, 0]), obs, cfg)
     assert np.all(t.status == COLLIDED) and np.all(t.steps == 0)
+
+
+@pytest.mark.parametrize("collision", ["swept", "samples"])
+def test_fast_obstacles_swept_and_samples_match_numpy(cfg, collision):
+    """Points crossing at 20-30 m/s (2-3 m per step, more than the chassis is wide): the swept
+    check finds contacts between the samples that eq. (3) at the samples misses; the kernel and
+    the twin agree in both modes."""
+    c = cfg.with_(collision=collision, n=128, horizon=60)
+    r = np.random.default_rng(14)
+    theta = r.normal(size=(c.n, 18)) * 0.5
+    m = 12  # crossing the road at 20-30 m/s (2-3 m per step; the chassis is 2 m wide)
+    obs = np.column_stack([r.uniform(3, 30, m), r.uniform(-30, -5, m), np.full(m, math.pi / 2),
+                           r.uniform(20, 30, m)])
+    z0, goal = np.array([0.0, 0.0, 0.0, 8.0]), np.array([30.0, 0.0, 0.0, 8.0])
+    t = rollout_taichi(theta, z0, 0.0, goal, obs, c)
+    n = _numpy(theta, z0, 0.0, goal, obs, c, collision=collision)
+    assert np.array_equal(t.status, n.status) and np.array_equal(t.steps, n.steps)
+    if collision == "swept":
+        d = _numpy(theta, z0, 0.0, goal, obs, c, collision="samples")
+        hit_s, hit_d = n.status == COLLIDED, d.status == COLLIDED
+        assert np.all(hit_s | ~hit_d | (n.value <= d.value))  # never later than at the samples
+        assert (hit_s & ~hit_d).sum() > 10
