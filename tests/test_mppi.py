@@ -11,7 +11,7 @@ pytest.importorskip("pytorch_mppi")
 from nnsample import metrics, scenarios  # noqa: E402
 from nnsample.baselines import mppi  # noqa: E402
 from nnsample.closed_loop import simulate as nn_simulate  # noqa: E402
-from nnsample.collision import collides, halfplanes  # noqa: E402
+from nnsample.collision import chassis_radius, collides, collides_swept, extrapolate, halfplanes  # noqa: E402
 from nnsample.mission import Mission, Scenario  # noqa: E402
 from nnsample.model import VehicleParams, step  # noqa: E402
 
@@ -33,7 +33,8 @@ def test_model_dynamics_rate_limit_and_collision_match_reference():
     cfg = mppi.MPPIConfig(K=64, horizon=5, dtype="float64")
     m = mppi._Model(cfg, VP)
     rng = np.random.default_rng(1)
-    pts = np.column_stack([rng.uniform(-4, 4, (30, 2)), rng.uniform(-3, 3, 30), np.zeros(30)])
+    pts = np.column_stack([rng.uniform(-7, 7, (10, 2)), rng.uniform(-3, 3, 10),
+                           rng.uniform(0, 25, 10)])  # up to 2.5 m per step: swept contacts
     m.set_step(np.array([5.0, 2.0, 0.0, 0.0]), pts)
     s = torch.zeros(64, 8, dtype=torch.float64)
     s[:, 2] = torch.tensor(rng.uniform(-3, 3, 64))
@@ -46,9 +47,14 @@ def test_model_dynamics_rate_limit_and_collision_match_reference():
     assert np.all(np.abs(a0) <= 1.0)
     a = np.column_stack([a0, u[:, 1].numpy()])
     np.testing.assert_allclose(nxt[:, :4].numpy(), step(s[:, :4].numpy(), a, VP, 0.1), atol=1e-12)
-    ref = collides(nxt[:, :3].numpy(), pts[:, :2], halfplanes(VP.chassis)).any(-1)
+    hp = halfplanes(VP.chassis)
+    p0, p1 = extrapolate(pts, 0, 0.1), extrapolate(pts, 1, 0.1)
+    ref = collides_swept(s[:, :3].numpy(), nxt[:, :3].numpy(), p0[None], p1[None], hp,
+                         chassis_radius(VP.chassis)).any(-1)
     np.testing.assert_array_equal(nxt[:, 6].numpy() > 0, ref)
     assert ref.any() and not ref.all()
+    at_samples = collides(nxt[:, :3].numpy(), p1, hp).any(-1)
+    assert np.all(ref >= at_samples) and (ref & ~at_samples).any()  # swept adds contacts
 
 
 def test_sampled_controls_respect_bounds_and_rate_limit():

@@ -15,7 +15,9 @@ planning contract and closed loop as :func:`nnsample.closed_loop.simulate`:
   to ``[-1, 1]``).  The augmented rollout state is ``[x, y, phi, v, a0, reached, collided, d]``.
 * **obstacles**: the perceived 4-D points are extrapolated at constant velocity over the horizon
   once per control step (:func:`nnsample.collision.extrapolate`) and checked against the chassis
-  half-planes at every ``h = 1 .. H`` (the strict inequality of eq. (3)).
+  half-planes at every ``h = 1 .. H`` (the strict inequality of eq. (3)) and, like the NN
+  sampler's default ``collision="swept"``, between the samples too: the chord test of
+  :func:`nnsample.collision.collides_swept`, here in batched torch (tested equal).
 * **mission as a cost** (the NN sampler ranks lexicographically; MPPI needs a scalar):
   running cost ``w_goal d_h (1 - reached_h) + collision_penalty collided_h`` with
   ``d_h = sum_k (dev_k / D_k)^2`` the squared norm of the normalised EV-aligned deviations of the
@@ -54,7 +56,7 @@ import numpy as np
 import pandas as pd
 
 from ..closed_loop import SimResult, fallback_control, final_row, next_waypoint, step_row
-from ..collision import extrapolate, halfplanes
+from ..collision import chassis_radius, collides_swept, extrapolate, halfplanes
 from ..features import Normalisation, Tolerances, wrap_angle
 from ..mission import Scenario
 from ..model import VehicleParams, rate_limit_steering, step
@@ -176,6 +178,7 @@ class _Model:
         self.dt = getattr(torch, cfg.dtype)
         self.rate = vp.rate_limit(cfg.ts)
         self.hp = halfplanes(vp.chassis)
+        self.radius = chassis_radius(vp.chassis)
         # axis-aligned rectangle (the paper's chassis): |lx - cx| < hx and |ly - cy| < hy
         poly = np.asarray(vp.chassis)
         lo, hi = poly.min(0), poly.max(0)
@@ -204,6 +207,9 @@ class _Model:
             h = np.arange(self.cfg.horizon + 1)
             self.track_np = extrapolate(pts, h, self.cfg.ts)
             self.track = self.torch.as_tensor(self.track_np, dtype=self.dt)
+            # largest L1 displacement of a point per step (the swept margin's point part)
+            self.vmax = float(np.abs(np.diff(self.track_np, axis=0)).sum(-1).max()) \
+                if self.cfg.horizon > 0 else 0.0
 
     def dev_dist(self, z):
         """Goal deviations (K, 4) in the frame of z and their normalised squared norm (K)."""
@@ -215,22 +221,45 @@ class _Model:
                            wrap_torch(gphi - z[:, 2]), gv - z[:, 3]], 1)
         return dev, (dev * self.inv).square().sum(1)
 
-    def collides(self, z, h: int):
-        """Any obstacle point strictly inside the chassis at pose z after h steps (K)."""
-        if self.track is None:
-            return None
-        p = self.track[h]  # (N, 2)
+    def _body(self, z, p):
         c, s = self.torch.cos(z[:, 2:3]), self.torch.sin(z[:, 2:3])
         dx, dy = p[None, :, 0] - z[:, 0:1], p[None, :, 1] - z[:, 1:2]
-        lx, ly = c * dx + s * dy, c * dy - s * dx
+        return c * dx + s * dy, c * dy - s * dx
+
+    def collides(self, z, h: int, z0=None):
+        """Any obstacle point strictly inside the chassis at pose z after h steps, or (with the
+        previous pose ``z0``) touching it on the way from step h - 1: the chord test of
+        :func:`nnsample.collision.collides_swept` (K)."""
+        if self.track is None:
+            return None
+        torch = self.torch
+        lx, ly = self._body(z, self.track[h])  # (K, N)
         if self.rect is not None:
             cx, hx, cy, hy = self.rect
-            return ((lx - cx).abs_() < hx).logical_and_((ly - cy).abs_() < hy).any(1)
-        inside = None
+            hit = ((lx - cx).abs() < hx).logical_and_((ly - cy).abs() < hy)
+        else:
+            hit = None
+            for nx, ny, cc in self.hp:
+                term = nx * lx + ny * ly < cc
+                hit = term if hit is None else hit & term
+        if z0 is None:
+            return hit.any(1)
+        lx0, ly0 = self._body(z0, self.track[h - 1])
+        move = (z[:, 0] - z0[:, 0]).abs() + (z[:, 1] - z0[:, 1]).abs() + self.vmax
+        dphi = z[:, 2] - z0[:, 2]  # swept_margin, in torch
+        m = ((dphi * dphi * (self.radius + move) + 2.0 * dphi.abs() * move) / 8.0)[:, None]
+        lo = torch.zeros_like(lx)
+        hi = torch.ones_like(lx)
         for nx, ny, cc in self.hp:
-            term = nx * lx + ny * ly < cc
-            inside = term if inside is None else inside & term
-        return inside.any(1)
+            a0 = nx * lx0 + ny * ly0 - cc
+            a1 = nx * lx + ny * ly - cc
+            num = m - a0
+            den = a1 - a0
+            r = num / torch.where(den == 0.0, torch.ones_like(den), den)
+            hi = torch.where(den > 0.0, torch.minimum(hi, r), hi)
+            lo = torch.where(den < 0.0, torch.maximum(lo, r), lo)
+            lo = torch.where((den == 0.0) & (num <= 0.0), torch.full_like(lo, 2.0), lo)
+        return (hit | (lo < hi)).any(1)
 
     def dynamics(self, state, u, t: int):
         """MPPI dynamics (step-dependent): u = [rho, a1] -> next augmented state."""
@@ -246,7 +275,7 @@ class _Model:
                          phi + tv * td / vp.wheelbase, v + self.k_uv0 + self.k_uv1 * u[:, 1]], 1)
         dev, d = self.dev_dist(z)
         coll = state[:, 6]
-        hit = self.collides(z, t + 1)
+        hit = self.collides(z, t + 1, state[:, :3])
         if hit is not None:
             coll = torch.maximum(coll, hit.to(self.dt))
         ok = (dev.abs() <= self.tol).all(1).to(self.dt)
@@ -279,16 +308,13 @@ class _Model:
         gx, gy, gphi, gv = self.goal
         for t in range(U.shape[0]):
             a0 = min(max(a0 + self.rate * U[t, 0], -1.0), 1.0)
+            zprev = zz
             zz = step(zz, np.array([a0, min(max(U[t, 1], -1.0), 1.0)]), vp, ts)
             x, y, phi, v = zz
-            if self.track_np is not None:
-                p = self.track_np[t + 1]
-                c, s = math.cos(phi), math.sin(phi)
-                lx = c * (p[:, 0] - x) + s * (p[:, 1] - y)
-                ly = c * (p[:, 1] - y) - s * (p[:, 0] - x)
-                q = np.stack([lx, ly], 1)
-                if np.any(np.all(q @ self.hp[:, :2].T < self.hp[:, 2], axis=1)):
-                    return STATUS_COLLIDED, float(t + 1)
+            if self.track_np is not None and collides_swept(
+                    zprev[:3], zz[:3], self.track_np[t], self.track_np[t + 1], self.hp,
+                    self.radius).any():
+                return STATUS_COLLIDED, float(t + 1)
             c, s = math.cos(phi), math.sin(phi)
             dx, dy = gx - x, gy - y
             dxi, deta = c * dx + s * dy, c * dy - s * dx
