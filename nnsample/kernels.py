@@ -75,7 +75,7 @@ def _normal_pair(key, cand, q):
 
 
 def build(layers: tuple[int, ...], lanes: int, hp: tuple[tuple[float, float, float], ...],
-          record: bool = False, swept: bool = True) -> dict:
+          record: bool = False, swept: bool = True, gen_lanes: int | None = None) -> dict:
     """Compile-time specialised kernels for one network shape, lane count and chassis;
     ``swept`` adds the chord test between samples (:func:`nnsample.collision.collides_swept`)."""
     SWEPT = bool(swept)
@@ -98,6 +98,10 @@ def build(layers: tuple[int, ...], lanes: int, hp: tuple[tuple[float, float, flo
 
     NPAIR = (P + 1) // 2
 
+    # candidates per thread in generate: 8 for the small networks (35 % faster than one at a
+    # time for NN-[5,2,2] on this CPU); one for the large ones, where 8 measured slower
+    GL = int(gen_lanes) if gen_lanes is not None else (8 if P <= 32 else 1)
+
     @ti.kernel
     def generate(cand: ti.types.ndarray(dtype=ti.f32, ndim=2),
                  theta_inc: ti.types.ndarray(dtype=ti.f32, ndim=1),
@@ -107,20 +111,27 @@ def build(layers: tuple[int, ...], lanes: int, hp: tuple[tuple[float, float, flo
         if commit_idx >= 0:
             for p in range(P):
                 theta_inc[p] = cand[p, commit_idx]
-        for i in range(n):
+        # GL candidates per thread: their independent hash and Box-Muller chains interleave
+        # (the same operations per candidate as one at a time, so the same bits)
+        for g in range((n + GL - 1) // GL):
             lo = ti.log(prm[P_SMIN])
             hi = ti.log(prm[P_SMAX])
-            if i == 0:
+            base = g * GL
+            sig = ti.Vector([0.0 for _ in ti.static(range(GL))])
+            for l in ti.static(range(GL)):
+                u = _uniform(key, base + l, P, 2)
+                sig[l] = ti.exp(lo + u * (hi - lo))
+            for q in range(NPAIR):
+                for l in ti.static(range(GL)):
+                    i = base + l
+                    n0, n1 = _normal_pair(key, i, q)
+                    if i < n and i > 0:
+                        cand[2 * q, i] = theta_inc[2 * q] + sig[l] * n0
+                        if 2 * q + 1 < P:
+                            cand[2 * q + 1, i] = theta_inc[2 * q + 1] + sig[l] * n1
+            if base == 0:
                 for p in range(P):
                     cand[p, 0] = theta_inc[p]
-            else:
-                u = _uniform(key, i, P, 2)
-                sig = ti.exp(lo + u * (hi - lo))
-                for q in range(NPAIR):
-                    n0, n1 = _normal_pair(key, i, q)
-                    cand[2 * q, i] = theta_inc[2 * q] + sig * n0
-                    if 2 * q + 1 < P:
-                        cand[2 * q + 1, i] = theta_inc[2 * q + 1] + sig * n1
 
     @ti.kernel
     def commit(cand: ti.types.ndarray(dtype=ti.f32, ndim=2),
