@@ -58,6 +58,8 @@ def add_parser(sub) -> None:
         p.add_argument("--lanes", type=_pos, default=None)
         p.add_argument("--nn", choices=list(NETS), default="522")
         p.add_argument("--out", type=Path)
+        p.add_argument("--collision", choices=["swept", "samples"], default="swept",
+                       help="collision check: also between the samples (default) or at them only")
 
     k = bs.add_parser("kernel", help="one batch of rollouts over fixed random theta")
     common(k)
@@ -162,7 +164,7 @@ def kernel(args, info) -> list[dict]:
     from .sampler import Planner, PlannerConfig
 
     cfg = PlannerConfig(n=args.n, horizon=args.horizon, lanes=args.lanes, layers=NETS[args.nn],
-                        early_exit=False)
+                        early_exit=False, collision=getattr(args, "collision", "swept"))
     p = Planner(cfg)
     theta = (np.random.default_rng(0).normal(size=(cfg.n_params, cfg.n)) * 0.5).astype(np.float32)
     p.cand.from_numpy(theta)
@@ -186,7 +188,7 @@ def kernel(args, info) -> list[dict]:
     ref = None if args.no_reference or info.arch != "cpu" else reference_c(
         cfg.n, cfg.horizon, m > 0)
     return [_meta(info, bench="kernel", lanes=cfg.lane_count, n=cfg.n, horizon=cfg.horizon,
-                  obstacles=m, nn=args.nn, reps=args.reps,
+                  obstacles=m, collision=cfg.collision, nn=args.nn, reps=args.reps,
                   seconds_median=statistics.median(times), seconds_min=min(times),
                   rollout_steps=work, rollout_steps_per_s=rate,
                   c_reference_steps_per_s=ref,
@@ -249,7 +251,8 @@ def closed_loop(args, info, experiment=None, seeds=None, early_exit=None) -> lis
     ee = (not args.no_early_exit) if early_exit is None else early_exit
     cfg = PlannerConfig(n=args.n, horizon=args.horizon, lanes=args.lanes,
                         n_restarts=getattr(args, "restarts", 15), early_exit=ee,
-                        layers=sc.layers or NETS[args.nn])
+                        layers=sc.layers or NETS[args.nn],
+                        collision=getattr(args, "collision", "swept"))
     rows = []
     for seed in range(seeds or args.seeds):
         r = simulate(sc, cfg, seed=seed)
@@ -257,8 +260,8 @@ def closed_loop(args, info, experiment=None, seeds=None, early_exit=None) -> lis
         rows.append(_meta(info, bench="closed-loop", experiment=name, seed=seed, early_exit=ee,
                           n=cfg.n, horizon=cfg.horizon, restarts=cfg.n_restarts,
                           nn="-".join(map(str, cfg.layers)), lanes=cfg.lane_count,
-                          obstacle_points=sc.n_obstacle_points, steps=len(df),
-                          success=r.success, tau_a_mean_s=df.tau_a_s.mean(),
+                          obstacle_points=sc.n_obstacle_points, collision=cfg.collision,
+                          steps=len(df), success=r.success, tau_a_mean_s=df.tau_a_s.mean(),
                           tau_a_median_s=df.tau_a_s.median(), tau_a_max_s=df.tau_a_s.max(),
                           work_mean=df.work.mean(), nominal_work=cfg.nominal_work,
                           work_fraction=df.work.mean() / cfg.nominal_work))
@@ -286,11 +289,12 @@ def scaling(args, info) -> list[dict]:
         pts = np.column_stack([np.linspace(-10, 80, m), np.full(m, 30.0), np.zeros(m),
                                np.zeros(m)]) if m else None
         sc = base.with_(obstacle_points=pts, layers=NETS[nn], time_limit_s=args.steps * 0.1)
-        cfg = PlannerConfig(n=n, horizon=h, lanes=args.lanes, layers=NETS[nn])
+        cfg = PlannerConfig(n=n, horizon=h, lanes=args.lanes, layers=NETS[nn],
+                            collision=getattr(args, "collision", "swept"))
         r = simulate(sc, cfg, seed=0)
         df = r.steps.iloc[:-1]
         rows.append(_meta(info, bench="scaling", knob=knob, value=val, n=n, horizon=h,
-                          obstacle_points=m, nn=nn, lanes=cfg.lane_count, steps=len(df),
+                          obstacle_points=m, collision=cfg.collision, nn=nn, lanes=cfg.lane_count, steps=len(df),
                           tau_a_mean_s=df.tau_a_s.mean(), tau_a_median_s=df.tau_a_s.median(),
                           work_fraction=df.work.mean() / cfg.nominal_work))
     return rows

@@ -32,6 +32,7 @@ from .rng import C1, C2, C3, C4, C5
 # prm layout (float32)
 P_Z0, P_AP, P_GOAL, P_TS, P_L, P_KR, P_DMAX, P_RATE, P_UVMIN, P_UVMAX = 0, 4, 5, 9, 10, 11, 12, 13, 14, 15
 P_TOL, P_INORM, P_SMIN, P_SMAX, P_SECB, P_TDMAX, P_RANK, P_RC, N_PRM = 16, 20, 24, 25, 26, 27, 28, 29, 30
+FILTER_SLACK = 0.05  # m, covers float32 rounding in the group filter of the collision check
 
 
 @ti.func
@@ -79,6 +80,10 @@ def build(layers: tuple[int, ...], lanes: int, hp: tuple[tuple[float, float, flo
     """Compile-time specialised kernels for one network shape, lane count and chassis;
     ``swept`` adds the chord test between samples (:func:`nnsample.collision.collides_swept`)."""
     SWEPT = bool(swept)
+    # inflating the half-planes by m moves a vertex by m / cos(alpha / 2), alpha the angle between
+    # the normals of its two edges (sqrt 2 for the paper's rectangle)
+    INFL = max(1.0 / math.sqrt(max((1.0 + hp[k][0] * hp[k - 1][0] + hp[k][1] * hp[k - 1][1]) / 2.0,
+                                   1e-12)) for k in range(len(hp)))
     P = network.n_params(layers)
     KEY_MAX = (1 << 63) - 1
     slices = network.layer_slices(layers)
@@ -290,9 +295,32 @@ def build(layers: tuple[int, ...], lanes: int, hp: tuple[tuple[float, float, flo
                 tt0 = ts * ti.cast(h, ti.f32)
                 dsp = ti.abs(x - xp) + ti.abs(y - yp) + dmv
                 mg = (dps * dps * (rc + dsp) + 2.0 * ti.abs(dps) * dsp) * 0.125
+                # group filter (exact, conservative): the box of the active lanes' positions at h
+                # and h + 1; a point whose path stays farther from it than the chassis radius plus
+                # the (corner-inflated) margin plus the chord's rotation error |dphi| |P_1| cannot
+                # touch any lane, so its per-lane checks are skipped
+                bx0, bx1, by0, by1 = 1e30, -1e30, 1e30, -1e30
+                mgmax, dpmax = 0.0, 0.0
+                for l in ti.static(range(L)):
+                    if active[l]:
+                        bx0 = ti.min(bx0, ti.min(x[l], xp[l]))
+                        bx1 = ti.max(bx1, ti.max(x[l], xp[l]))
+                        by0 = ti.min(by0, ti.min(y[l], yp[l]))
+                        by1 = ti.max(by1, ti.max(y[l], yp[l]))
+                        mgmax = ti.max(mgmax, mg[l])
+                        dpmax = ti.max(dpmax, ti.abs(dps[l]))
+                reach_r = rc + INFL * mgmax + FILTER_SLACK
                 for j in range(n_obs):
                     ox = obsv[j, 0] + tt * obsv[j, 2]
                     oy = obsv[j, 1] + tt * obsv[j, 3]
+                    oxa = obsv[j, 0] + tt0 * obsv[j, 2]
+                    oya = obsv[j, 1] + tt0 * obsv[j, 3]
+                    dinf = ti.max(ti.max(bx0 - ti.max(ox, oxa), ti.min(ox, oxa) - bx1),
+                                  ti.max(by0 - ti.max(oy, oya), ti.min(oy, oya) - by1))
+                    dfar = ti.max(ti.abs(ox - bx0), ti.abs(ox - bx1)) + ti.max(ti.abs(oy - by0),
+                                                                             ti.abs(oy - by1))
+                    if dinf > reach_r + dpmax * dfar:
+                        continue
                     dx = ox - x
                     dy = oy - y
                     lx = c * dx + s * dy
@@ -306,8 +334,8 @@ def build(layers: tuple[int, ...], lanes: int, hp: tuple[tuple[float, float, flo
                         # the chord from the pose (and point) at h to those at h + 1, against the
                         # chassis inflated by mg; first the cheap rejection: both ends outside the
                         # same inflated half-plane
-                        dx0 = obsv[j, 0] + tt0 * obsv[j, 2] - xp
-                        dy0 = obsv[j, 1] + tt0 * obsv[j, 3] - yp
+                        dx0 = oxa - xp
+                        dy0 = oya - yp
                         lx0 = cp * dx0 + sp * dy0
                         ly0 = -sp * dx0 + cp * dy0
                         rej = ti.Vector([0 for _ in ti.static(range(L))])

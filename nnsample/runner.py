@@ -170,6 +170,16 @@ def run_experiment(name: str, seeds: int = 10, quick: bool = False, arch: str | 
     settings = dict(scenario=name, planner=planner, quick=quick, seeds=seeds,
                     budget=budget if planner == "mppi" else None,
                     config=config_dict(cfg) if planner == "nn" else None)
+    extra_meta: dict[str, Any] = {}
+    if planner == "mppi":  # pragma: no cover - needs the optional torch extra
+        from .baselines import mppi
+
+        label, K = mppi.resolve_budget(budget, quick=quick)
+        mcfg = mppi.MPPIConfig(K=K, budget=label)
+        settings.update(K=K, time_limit_s=scenario.time_limit_s, config=config_dict(mcfg),
+                        nn_nominal_K=mppi.NN_NOMINAL_K)
+        extra_meta = mppi.versions()
+        extra_meta["threads"] = mcfg.threads
     run_json = dirpath / "run.json"
     if run_json.exists() and not force:
         old = json.loads(run_json.read_text())
@@ -195,7 +205,7 @@ def run_experiment(name: str, seeds: int = 10, quick: bool = False, arch: str | 
                              python=platform.python_version(), cpu_count=os.cpu_count()),
                 backend=None if info is None or planner != "nn" else dict(
                     arch=info.arch, threads=info.threads, device=info.device, source=info.source),
-                started=None)
+                started=None, **extra_meta)
     _atomic_write(run_json, json.dumps(json.loads(json.dumps(meta, default=str)), indent=1) + "\n")
     todo = [k for k in range(seeds) if force or not (dirpath / "seeds" / f"seed_{k}.json").exists()]
     bar = None

@@ -94,8 +94,15 @@ print(f"QUICK={QUICK}  repo={REPO}  outputs under {BASE}  torch {torch.__version
 
 # %% [markdown]
 # ## Budget calibration: what one MPPI control step costs here
-# Wall time of one control step against K at H = 200 (experiment 5, 20 obstacle points; the first
-# step is discarded). Full mode shows the committed measurement; quick mode re-measures two tiny K.
+# Wall time of one control step against K at H = 200 (experiment 1 without obstacles, experiment 5
+# with 20 obstacle points; the first step is discarded), measured with `mppi.calibrate` on the quiet
+# 2-core machine. Full mode shows the committed measurement; quick mode re-measures two tiny K.
+# Beside it, the NN sampler's τ̄_a from `python -m nnsample bench closed-loop` (paper
+# hyperparameters, same machine, quiet): *equal-time* is K = 1024, whose MPPI step (0.17–0.23 s)
+# costs about what the NN sampler's does (0.12–0.22 s); *equal-steps* is K = 4096 (0.28–0.47 s per
+# step), the largest K whose 100 closed loops fitted the session's CPU time — 1.3 % of the NN
+# sampler's nominal 307 200 rollouts per step, and 9–32 % of the rollout-steps it actually
+# simulates with early termination (the `work_mean` column).
 
 # %%
 if QUICK:
@@ -105,18 +112,21 @@ else:
 calib["share_of_nn_rollout_steps"] = calib["K"] / mppi.NN_NOMINAL_K
 display(calib)
 assert (calib["tau_a_mean_s"] > 0).all()
-nn_tau_file = MPPI_DIR / "nn_tau.json"
-if nn_tau_file.exists():
-    nn_tau = json.loads(nn_tau_file.read_text())
-    print("NN sampler (paper config, Taichi CPU) tau_a over the first steps, this machine:")
-    display(pd.DataFrame(nn_tau).T)
+bench_file = REPO / "data" / "bench" / "closed_loop.csv"
+if bench_file.exists():
+    nn_tau = pd.read_csv(bench_file)
+    nn_tau = nn_tau[nn_tau["early_exit"].astype(bool)]
+    print("NN sampler (paper hyperparameters, Taichi CPU, 2 threads), this machine:")
+    display(nn_tau[["experiment", "commit", "steps", "tau_a_mean_s", "tau_a_median_s",
+                    "work_mean", "work_fraction"]])
 
 # %% [markdown]
 # ## Tuning sweep (experiments 1 and 5 only)
-# Temperature λ and steering-rate noise σ_ρ (σ_a1 = 0.5) on experiment 1 and 5 (3 waypoints),
-# seed 0, a small K and a 20 s limit; the rule (`mppi.pick`): most missions solved, then fewest
-# collisions, most waypoints reached, shortest total time. Experiments 2 and 4 and the other seeds
-# are never used for tuning.
+# Temperature λ ∈ {1, 10} and steering-rate noise σ_ρ ∈ {0.3, 1} (σ_a1 = 0.5) on experiment 1 and
+# 5 (3 waypoints), seed 0, at the equal-time K = 1024 and a 20 s limit (`mppi.sweep`); the rule
+# (`mppi.pick`): most missions solved, then fewest collisions, most waypoints reached, shortest
+# total time. Experiments 2 and 4 and the other seeds are never used for tuning. (A sweep at
+# K = 256 did not discriminate: every setting failed both missions.)
 
 #
 # A first sweep with w_goal = 1, w_T = 10, collision penalty 10³ (λ ∈ {0.1, 1}) is kept beside it

@@ -567,6 +567,11 @@ def pick(df: pd.DataFrame) -> dict[str, float]:
     return {k: float(best[k]) for k in keys}
 
 
+def versions() -> dict[str, str]:
+    """torch and pytorch-mppi versions, for run.json."""
+    return dict(torch_version=_torch().__version__, pytorch_mppi_version=_mppi_version())
+
+
 def _mppi_version() -> str:
     from importlib.metadata import PackageNotFoundError, version
 
