@@ -417,6 +417,30 @@ def halfplane_panel(ax: Axes, pose: Sequence[float], points_xy: np.ndarray, insi
     return ax
 
 
+def swept_panel(ax: Axes, pose0: Sequence[float], pose1: Sequence[float], p0: np.ndarray,
+                p1: np.ndarray, scenario: Scenario, n_between: int = 6) -> Axes:
+    """Two consecutive samples of the chassis (and the poses in between, faint) and a moving
+    point's path: what eq. (3) at the samples sees, and what the swept check covers."""
+    pose0, pose1 = np.asarray(pose0, float), np.asarray(pose1, float)
+    for f in np.linspace(0.0, 1.0, n_between + 2)[1:-1]:
+        ax.add_patch(Polygon(chassis_world((1 - f) * pose0 + f * pose1, scenario.vehicle),
+                             closed=True, fc="none", ec="tab:blue", lw=0.5, alpha=0.35))
+    for pose, lab in ((pose0, "chassis at h"), (pose1, "chassis at h + 1")):
+        ax.add_patch(Polygon(chassis_world(pose, scenario.vehicle), closed=True, fc="tab:blue",
+                             alpha=0.2, ec="tab:blue", lw=1.5, label=lab))
+    p0, p1 = np.asarray(p0, float).reshape(-1, 2), np.asarray(p1, float).reshape(-1, 2)
+    for a, b in zip(p0, p1, strict=True):
+        ax.annotate("", xy=b, xytext=a, arrowprops=dict(arrowstyle="->", color="red", lw=1.2))
+    ax.plot(p0[:, 0], p0[:, 1], "o", color="red", ms=4, label="point at h")
+    ax.plot(p1[:, 0], p1[:, 1], "s", color="red", ms=4, label="point at h + 1")
+    ax.set_aspect("equal")
+    ax.autoscale_view()
+    ax.legend(fontsize=7, loc="upper center", bbox_to_anchor=(0.5, -0.12), ncol=4)
+    ax.set_title("between two samples: outside at both, through the chassis in between",
+                 fontsize=9)
+    return ax
+
+
 # ----------------------------------------------------------------------------- Fig. 1
 def closed_loop_diagram(ax: Axes | None = None) -> Figure:
     """The paper's Fig. 1: route selection -> Navi -> Filter -> s_t -> C -> a_t -> vehicle, with the

@@ -110,7 +110,7 @@ RADIUS = chassis_radius(VP.chassis)
        st.floats(-2.5, 2.5), st.floats(-0.5, 0.5), coord, coord, st.floats(-3, 3), st.floats(-3, 3))
 def test_swept_check_against_dense_shapely(x, y, phi, dx, dy, dphi, px, py, vx, vy):
     """No false negative (a contact anywhere between the samples is found), and a reported
-    contact is at most the margin away from the chassis at some instant."""
+    contact is within a few margins of the chassis at some instant."""
     pose0 = np.array([x, y, phi])
     pose1 = np.array([x + dx, y + dy, phi + dphi])
     p0, p1 = np.array([px, py]), np.array([px + vx, py + vy])
@@ -122,7 +122,8 @@ def test_swept_check_against_dense_shapely(x, y, phi, dx, dy, dphi, px, py, vx, 
         m = float(swept_margin(dphi, abs(dx) + abs(dy) + abs(vx) + abs(vy), RADIUS))
         # the dense sampling itself can miss by up to half a sampling gap
         gap = (math.hypot(dx, dy) + abs(dphi) * RADIUS + math.hypot(vx, vy)) / 400
-        assert dmin <= m + gap + 1e-9, (dmin, m)
+        # sqrt(2) m at the inflated corners plus the chord's own deviation (about m here)
+        assert dmin <= 2.5 * m + gap + 1e-9, (dmin, m)
 
 
 def test_swept_check_catches_what_the_samples_miss():

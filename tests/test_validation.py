@@ -20,6 +20,7 @@ ENV = dict(os.environ, TI_SKIP_VERSION_CHECK="ON")
     (dict(sigma_min=2.0, sigma_max=1.0), "sigma_min"), (dict(layers=(5, 3)), "layers"),
     (dict(backend="gpu"), "backend"), (dict(restart_init="x"), "restart_init"),
     (dict(lanes=0), "lanes"), (dict(n=1 << 25), "PlannerConfig.n"),
+    (dict(collision="continuous"), "PlannerConfig.collision"),
 ])
 def test_planner_config_validation(kw, match):
     with pytest.raises(ValueError, match=match):
@@ -110,6 +111,8 @@ def test_import_does_not_initialise_taichi():
     (["run", "exp1", "--out", "/proc/nope", "--quick"], "not writable"),
     (["run", "exp1", "--arch", "tpu"], "--arch"),
     (["bench", "kernel", "--n", "-4"], "--n"),
+    (["run", "exp1", "--quick", "--set", "collision=bogus"], "PlannerConfig.collision"),
+    (["run", "exp1", "--planner", "rrt"], "--planner"),
 ])
 def test_cli_errors_exit_2_with_one_line(args, match):
     r = subprocess.run([PY, "-m", "nnsample", *args], capture_output=True, text=True, env=ENV)

@@ -547,7 +547,8 @@ def sweep(out_csv: str | Path | None = None, experiments=("exp1", "exp5-3wp"), K
             rows.append(dict(**kw, scenario=name, K=int(K), success=m["success"],
                              sim_time_s=m["sim_time_s"], path_len_m=m["path_len_m"],
                              collisions=m["collisions"], fallbacks=m["fallbacks"],
-                             waypoints_reached=m.get("waypoints_reached", math.nan)))
+                             waypoints_reached=m.get("waypoints_reached", math.nan),
+                             final_distance=final_distance(res)))
     df = pd.DataFrame(rows)
     if out_csv is not None:
         Path(out_csv).parent.mkdir(parents=True, exist_ok=True)
@@ -555,14 +556,33 @@ def sweep(out_csv: str | Path | None = None, experiments=("exp1", "exp5-3wp"), K
     return df
 
 
+def final_distance(res: SimResult) -> float:
+    """Normalised distance (:func:`nnsample.features.goal_distance`) from the final state to the
+    waypoint still active at the end (0 when the mission was completed)."""
+    from ..features import deviations, goal_distance
+
+    if res.success:
+        return 0.0
+    last = res.steps.iloc[-1]
+    wps = res.scenario.mission.waypoints
+    wp = wps[min(int(last["waypoint"]), len(wps) - 1)]
+    z = last[["x", "y", "phi", "v"]].to_numpy(float)
+    return float(goal_distance(deviations(z[None], np.asarray(wp, float)),
+                               res.config.normalisation)[0])
+
+
 def pick(df: pd.DataFrame) -> dict[str, float]:
     """Rule: most experiments solved, then fewest collisions, then most waypoints reached, then
-    the smallest total time to complete; remaining ties keep the grid order (first wins)."""
+    the smallest total time to complete, then the smallest total final distance to the active
+    waypoint; remaining ties keep the grid order (first wins)."""
     keys = [k for k in SWEEP_GRID if k in df.columns]
+    if "final_distance" not in df.columns:
+        df = df.assign(final_distance=0.0)
     g = df.groupby(keys).agg(solved=("success", "sum"), coll=("collisions", "sum"),
-                             wps=("waypoints_reached", "sum"), t=("sim_time_s", "sum"))
-    g = g.reset_index().sort_values(["solved", "coll", "wps", "t"],
-                                    ascending=[False, True, False, True], kind="stable")
+                             wps=("waypoints_reached", "sum"), t=("sim_time_s", "sum"),
+                             dist=("final_distance", "sum"))
+    g = g.reset_index().sort_values(["solved", "coll", "wps", "t", "dist"],
+                                    ascending=[False, True, False, True, True], kind="stable")
     best = g.iloc[0]
     return {k: float(best[k]) for k in keys}
 
