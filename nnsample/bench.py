@@ -294,7 +294,8 @@ def scaling(args, info) -> list[dict]:
         r = simulate(sc, cfg, seed=0)
         df = r.steps.iloc[:-1]
         rows.append(_meta(info, bench="scaling", knob=knob, value=val, n=n, horizon=h,
-                          obstacle_points=m, collision=cfg.collision, nn=nn, lanes=cfg.lane_count, steps=len(df),
+                          obstacle_points=m, collision=cfg.collision, nn=nn,
+                          lanes=cfg.lane_count, steps=len(df),
                           tau_a_mean_s=df.tau_a_s.mean(), tau_a_median_s=df.tau_a_s.median(),
                           work_fraction=df.work.mean() / cfg.nominal_work))
     return rows
