@@ -4,9 +4,11 @@
 2. the RRT baseline (``python -m nnsample rrt``) for experiments 1 and 5 into ``data/rrt/``,
    skipped where its ``summary.csv`` exists;
 3. the benchmarks (``bench all``) into ``data/bench/``, skipped where ``kernel.csv`` exists;
-4. every notebook executed in full mode (papermill), regenerating ``figures/`` and the tables
-   under ``data/`` from the committed runs (notebook 13 resumes MPPI's runs under
-   ``data/mppi/``).
+4. the MPPI peer (``python -m nnsample run NAME --planner mppi --budget B``) for its five
+   experiments at both budgets into ``data/mppi/<budget>/`` (resumes per seed; needs the
+   ``mppi`` extra, which ``make`` installs);
+5. every notebook executed in full mode (papermill), regenerating ``figures/`` and the tables
+   under ``data/`` from the committed runs.
 """
 
 from __future__ import annotations
@@ -35,6 +37,12 @@ def main(seeds: int = 10, skip_runs: bool = False, skip_bench: bool = False,
         for exp in rrt.EXPERIMENTS:
             if not (REPO / "data" / "rrt" / exp / "summary.csv").exists():
                 rrt.run_experiment(exp, seeds=seeds, out_dir=REPO / "data", progress=True)
+    if not skip_runs:
+        from .baselines import mppi
+
+        for budget in mppi.BUDGETS:
+            for exp in mppi.EXPERIMENTS:
+                runner.run_experiment(exp, seeds=seeds, planner="mppi", budget=budget)
     if not skip_bench and not skip_runs and not (REPO / "data" / "bench" / "kernel.csv").exists():
         subprocess.run([sys.executable, "-m", "nnsample", "bench", "all", "--out",
                         str(REPO / "data" / "bench")], check=True)

@@ -46,8 +46,8 @@ QUICK = os.environ.get("NNSAMPLE_QUICK", "0") == "1"
 OUT = os.environ.get("NNSAMPLE_OUT")
 
 # %% [markdown]
-# **Data flow.** Full mode reads the committed MPPI results `data/mppi/` (made by
-# `python -m nnsample.baselines.mppi --budget B`, or `python -m nnsample run NAME --planner mppi`)
+# **Data flow.** Full mode reads the committed MPPI results `data/mppi/<budget>/<scenario>/` (made
+# by `python -m nnsample run NAME --planner mppi --budget B`, 10 seeds, per-seed files, resumable)
 # and the NN sampler's `data/<scenario>/`; it writes figures to `figures/mppi_*`. Quick mode
 # (`NNSAMPLE_QUICK=1`, CI) runs a tiny K, 2 seeds and short time limits for both planners and
 # writes everything under `NNSAMPLE_OUT` (a temporary folder if unset), never into tracked files.
@@ -123,10 +123,12 @@ if bench_file.exists():
 # %% [markdown]
 # ## Tuning sweep (experiments 1 and 5 only)
 # Temperature λ ∈ {1, 10} and steering-rate noise σ_ρ ∈ {0.3, 1} (σ_a1 = 0.5) on experiment 1 and
-# 5 (3 waypoints), seed 0, at the equal-time K = 1024 and a 20 s limit (`mppi.sweep`); the rule
-# (`mppi.pick`): most missions solved, then fewest collisions, most waypoints reached, shortest
-# total time. Experiments 2 and 4 and the other seeds are never used for tuning. (A sweep at
-# K = 256 did not discriminate: every setting failed both missions.)
+# 5 (3 waypoints), seed 0, at the equal-time K = 1024 and the scenarios' own 30 s limits
+# (`mppi.sweep`); the rule (`mppi.pick`): most missions solved, then fewest collisions, most
+# waypoints reached, shortest total time, smallest final distance to the active waypoint.
+# Experiments 2 and 4 and the other seeds are never used for tuning. An earlier sweep at K = 256
+# and a 15 s limit (`sweep_k256.csv`) did not discriminate: every setting failed both missions with
+# the same waypoint count. The pick is `MPPIConfig`'s default, used for every committed run.
 
 #
 # A first sweep with w_goal = 1, w_T = 10, collision penalty 10³ (λ ∈ {0.1, 1}) is kept beside it
@@ -154,6 +156,9 @@ if len(per_setting.drop_duplicates()) == 1:
     print("the sweep did not discriminate: every setting scored the same on the rule "
           f"({per_setting.iloc[0].to_dict()}), so the pick is the grid's first setting")
 assert picked["lambda_"] in set(sweep["lambda_"]) and picked["sigma_rate"] in set(sweep["sigma_rate"])
+if not QUICK:  # the committed runs use the pick
+    assert (mppi.MPPIConfig().lambda_, mppi.MPPIConfig().sigma_rate) == (picked["lambda_"],
+                                                                         picked["sigma_rate"])
 
 # %% [markdown]
 # ## Results: both planners, same missions

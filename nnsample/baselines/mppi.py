@@ -97,7 +97,7 @@ class MPPIConfig:
     horizon: int = 200
     ts: float = 0.1
     lambda_: float = 1.0
-    sigma_rate: float = 1.0  # std of rho (steering rate, units of the rate limit)
+    sigma_rate: float = 0.3  # std of rho (steering rate, units of the rate limit)
     sigma_a1: float = 0.5  # std of a[1]
     # the state cost must dominate MPPI's control-cost term lambda U' Sigma^-1 eps (order
     # lambda * 2 H per sequence); with w_goal = 1 it did not and MPPI drove off (notebook 13)
@@ -462,7 +462,9 @@ TRAJ_COLUMNS = ["seed", "t", "x", "y", "phi", "v", "a0", "a1", "waypoint"]
 def run_all(out_dir: str | Path | None = None, seeds: int = 10, budget: str | int = "equal-time",
             quick: bool = False, experiments=EXPERIMENTS, time_limit_s: float | None = None,
             progress: bool = False, resume: bool = False, **mppi_kw: Any) -> Path:
-    """Driver for the committed results: ``out_dir/<budget>/<scenario>/{summary,trajectories}.csv``
+    """Light driver for notebook 13's quick mode (the committed results come from
+    ``python -m nnsample run NAME --planner mppi --budget B``, per-seed files and resume included):
+    ``out_dir/<budget>/<scenario>/{summary,trajectories}.csv``
     and ``run.json`` (rewritten after every seed).  ``resume=True`` keeps the seeds already there
     when K, the time limit and the mode match, and runs only the missing ones.  ``time_limit_s``
     caps the scenario's time limit (stated in run.json).  Returns ``out_dir/<budget>``."""
@@ -599,17 +601,3 @@ def _mppi_version() -> str:
         return version("pytorch-mppi")
     except PackageNotFoundError:  # pragma: no cover
         return "unknown"
-
-
-if __name__ == "__main__":  # pragma: no cover - the committed results
-    import argparse
-
-    ap = argparse.ArgumentParser(description="MPPI peer: committed results under data/mppi/")
-    ap.add_argument("--budget", default="equal-time")
-    ap.add_argument("--seeds", type=int, default=10)
-    ap.add_argument("--experiments", nargs="*", default=list(EXPERIMENTS))
-    ap.add_argument("--out", default=None)
-    ap.add_argument("--quick", action="store_true")
-    a = ap.parse_args()
-    b: str | int = int(a.budget) if a.budget.isdigit() else a.budget
-    print(run_all(a.out, a.seeds, b, a.quick, tuple(a.experiments), progress=True))
