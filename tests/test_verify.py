@@ -33,17 +33,17 @@ RECORD = REPO / "data" / "verification.csv"
 
 @pytest.mark.parametrize("d", COMMITTED, ids=[p.name for p in COMMITTED])
 def test_committed_results_verify(d):
-    """Every committed run is re-verified with shapely: success re-derived from the states equals
-    the claim, limits and the plant equation hold, and the contacts the swept check finds are
-    exactly those of the committed record ``data/verification.csv`` (experiment 3(a) has some:
-    at a 70 km/h closing speed a point can pass through a chassis corner between two 0.1 s
-    checks; see the closing notes and notebook 07)."""
+    """Every committed run is re-verified with shapely and passes: success re-derived from the
+    states equals the claim, limits and the plant equation hold, and no obstacle point or road
+    bound touches the chassis, at the records or between them (the planner's swept check; with
+    eq. (3) at the samples only, 6 of 100 runs had contacts between two 0.1 s samples).  The
+    verdicts and minimum clearances equal the committed record ``data/verification.csv``."""
     verdicts = verify.verify_dir(d)
     assert verdicts, f"no seeds under {d}"
     record = pd.read_csv(RECORD).set_index(["scenario", "seed"])
     for v in verdicts:
         print(v.line())
-        assert not any(w in p for p in v.problems for w in verify.LIMIT_WORDS), v.line()
+        assert v.ok, v.line()
         rec = record.loc[(v.name, v.seed)]
         assert bool(rec["ok"]) == v.ok and bool(rec["success"]) == v.success, v.line()
         assert abs(float(rec["min_clearance_m"]) - v.min_clearance_m) < 1e-6 or (
