@@ -183,13 +183,19 @@ def run_experiment(name: str, seeds: int = 10, quick: bool = False, arch: str | 
     run_json = dirpath / "run.json"
     if run_json.exists() and not force:
         old = json.loads(run_json.read_text())
+        no_points = (len(scenario.obstacle_points) == 0 and len(scenario.hidden_points) == 0
+                     and scenario.road_bounds is None)
+
         def _norm(d):
             d = {k: v for k, v in (d or {}).items() if v is not None}
             if isinstance(d.get("config"), dict) and planner == "nn":
-                # a field added to PlannerConfig after a run was made takes its default
-                # (only "collision" so far: it makes no difference without obstacle points)
-                d["config"] = {**json.loads(json.dumps(config_dict(PlannerConfig()), default=str)),
-                               **d["config"]}
+                c = dict(d["config"])
+                # runs made before PlannerConfig.collision existed checked at the samples only;
+                # without obstacle points or road bounds the check makes no difference
+                c.setdefault("collision", "samples")
+                if no_points:
+                    c.pop("collision")
+                d["config"] = c
             return d
 
         if _norm(old.get("settings")) != _norm(json.loads(json.dumps(settings, default=str))):

@@ -118,3 +118,40 @@ def test_interrupted_run_resumes(tmp_path):
     summary = pd.read_csv(out / "exp2-nn522-25m" / "summary.csv")
     assert sorted(summary["seed"]) == list(range(6))
     assert all((seeds / f"{s}.json").stat().st_mtime == m for s, m in mtimes.items())
+
+
+MPPI_RECORD = REPO / "data" / "mppi" / "verification.csv"
+MPPI_COMMITTED = sorted(p for b in ("equal-time", "equal-steps")
+                        for p in (REPO / "data" / "mppi" / b).glob("exp*")
+                        if (p / "seeds").is_dir() and (p / "run.json").exists())
+
+
+@pytest.mark.skipif(not MPPI_RECORD.exists(), reason="no committed MPPI verification record")
+@pytest.mark.parametrize("d", MPPI_COMMITTED, ids=[f"{p.parent.name}-{p.name}" for p in MPPI_COMMITTED])
+def test_committed_mppi_results_verify(d):
+    """The MPPI peer's committed runs through the same verifier: claims, limits and the plant
+    equation hold everywhere; the verdicts (contacts included) equal ``data/mppi/verification.csv``."""
+    record = pd.read_csv(MPPI_RECORD).set_index(["budget", "scenario", "seed"])
+    for v in verify.verify_dir(d):
+        print(v.line())
+        assert not any(w in p for p in v.problems for w in verify.LIMIT_WORDS), v.line()
+        rec = record.loc[(d.parent.name, v.name, v.seed)]
+        assert bool(rec["ok"]) == v.ok and bool(rec["success"]) == v.success, v.line()
+
+
+@pytest.mark.parametrize("name,accepted", [("exp1", True), ("exp3-explicit", False)])
+def test_runs_made_before_the_collision_field(tmp_path, ti_cpu, name, accepted):
+    """A run.json without PlannerConfig.collision was made with the paper's check at the samples:
+    resuming it is fine without obstacle points (the check makes no difference there) and refused
+    with them (it would mix two collision checks in one result)."""
+    import shutil
+
+    shutil.copytree(REPO / "data" / name, tmp_path / name)
+    meta = json.loads((tmp_path / name / "run.json").read_text())
+    meta["settings"]["config"].pop("collision", None)
+    (tmp_path / name / "run.json").write_text(json.dumps(meta))
+    if accepted:
+        runner.run_experiment(name, seeds=10, out=tmp_path, progress=False)  # nothing left to run
+    else:
+        with pytest.raises(ValueError, match="other settings"):
+            runner.run_experiment(name, seeds=10, out=tmp_path, progress=False)
