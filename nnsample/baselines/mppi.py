@@ -248,18 +248,37 @@ class _Model:
         move = (z[:, 0] - z0[:, 0]).abs() + (z[:, 1] - z0[:, 1]).abs() + self.vmax
         dphi = z[:, 2] - z0[:, 2]  # swept_margin, in torch
         m = ((dphi * dphi * (self.radius + move) + 2.0 * dphi.abs() * move) / 8.0)[:, None]
-        lo = torch.zeros_like(lx)
-        hi = torch.ones_like(lx)
-        for nx, ny, cc in self.hp:
-            a0 = nx * lx0 + ny * ly0 - cc
-            a1 = nx * lx + ny * ly - cc
-            num = m - a0
-            den = a1 - a0
-            r = num / torch.where(den == 0.0, torch.ones_like(den), den)
-            hi = torch.where(den > 0.0, torch.minimum(hi, r), hi)
-            lo = torch.where(den < 0.0, torch.maximum(lo, r), lo)
-            lo = torch.where((den == 0.0) & (num <= 0.0), torch.full_like(lo, 2.0), lo)
-        return (hit | (lo < hi)).any(1)
+        # cheap rejection on the whole (K, N): both chord ends outside one inflated half-plane
+        # (the clip below agrees: such a chord has an empty interval); then the clip on the few
+        # pairs left
+        keep = ~hit
+        if self.rect is not None:  # the rectangle's four half-planes, two per axis
+            cx, hx, cy, hy = self.rect
+            for u0, u1, w in ((lx0 - cx, lx - cx, hx + m), (ly0 - cy, ly - cy, hy + m)):
+                keep &= (torch.minimum(u0, u1) < w) & (torch.maximum(u0, u1) > -w)
+        else:
+            for nx, ny, cc in self.hp:
+                a0 = nx * lx0 + ny * ly0 - cc
+                a1 = nx * lx + ny * ly - cc
+                keep &= (a0 < m) | (a1 < m)
+        idx = keep.nonzero(as_tuple=True)
+        if len(idx[0]):
+            q0x, q0y, q1x, q1y = lx0[idx], ly0[idx], lx[idx], ly[idx]
+            mk = m[idx[0], 0]
+            lo = torch.zeros_like(q0x)
+            hi = torch.ones_like(q0x)
+            for nx, ny, cc in self.hp:
+                a0 = nx * q0x + ny * q0y - cc
+                a1 = nx * q1x + ny * q1y - cc
+                num = mk - a0
+                den = a1 - a0
+                r = num / torch.where(den == 0.0, torch.ones_like(den), den)
+                hi = torch.where(den > 0.0, torch.minimum(hi, r), hi)
+                lo = torch.where(den < 0.0, torch.maximum(lo, r), lo)
+                lo = torch.where((den == 0.0) & (num <= 0.0), torch.full_like(lo, 2.0), lo)
+            hit = hit.clone()
+            hit[idx] = lo < hi
+        return hit.any(1)
 
     def dynamics(self, state, u, t: int):
         """MPPI dynamics (step-dependent): u = [rho, a1] -> next augmented state."""
