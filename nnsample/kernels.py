@@ -291,75 +291,76 @@ def build(layers: tuple[int, ...], lanes: int, hp: tuple[tuple[float, float, flo
                         & (ti.abs(dph[l]) <= ephi) & (ti.abs(dv[l]) <= ev), 1, 0)
                 dist = f0 * f0 + f1 * f1 + f2 * f2 + f3 * f3
                 hit = ti.Vector([0 for _ in ti.static(range(L))])
-                tt = ts * ti.cast(h + 1, ti.f32)
-                tt0 = ts * ti.cast(h, ti.f32)
-                dsp = ti.abs(x - xp) + ti.abs(y - yp) + dmv
-                mg = (dps * dps * (rc + dsp) + 2.0 * ti.abs(dps) * dsp) * 0.125
-                # group filter (exact, conservative): the box of the active lanes' positions at h
-                # and h + 1; a point whose path stays farther from it than the chassis radius plus
-                # the (corner-inflated) margin plus the chord's rotation error |dphi| |P_1| cannot
-                # touch any lane, so its per-lane checks are skipped
-                bx0, bx1, by0, by1 = 1e30, -1e30, 1e30, -1e30
-                mgmax, dpmax = 0.0, 0.0
-                for l in ti.static(range(L)):
-                    if active[l]:
-                        bx0 = ti.min(bx0, ti.min(x[l], xp[l]))
-                        bx1 = ti.max(bx1, ti.max(x[l], xp[l]))
-                        by0 = ti.min(by0, ti.min(y[l], yp[l]))
-                        by1 = ti.max(by1, ti.max(y[l], yp[l]))
-                        mgmax = ti.max(mgmax, mg[l])
-                        dpmax = ti.max(dpmax, ti.abs(dps[l]))
-                reach_r = rc + INFL * mgmax + FILTER_SLACK
-                for j in range(n_obs):
-                    ox = obsv[j, 0] + tt * obsv[j, 2]
-                    oy = obsv[j, 1] + tt * obsv[j, 3]
-                    oxa = obsv[j, 0] + tt0 * obsv[j, 2]
-                    oya = obsv[j, 1] + tt0 * obsv[j, 3]
-                    dinf = ti.max(ti.max(bx0 - ti.max(ox, oxa), ti.min(ox, oxa) - bx1),
-                                  ti.max(by0 - ti.max(oy, oya), ti.min(oy, oya) - by1))
-                    dfar = ti.max(ti.abs(ox - bx0), ti.abs(ox - bx1)) + ti.max(ti.abs(oy - by0),
-                                                                             ti.abs(oy - by1))
-                    if dinf > reach_r + dpmax * dfar:
-                        continue
-                    dx = ox - x
-                    dy = oy - y
-                    lx = c * dx + s * dy
-                    ly = -s * dx + c * dy
-                    inside = ti.Vector([1 for _ in ti.static(range(L))])
-                    for k in ti.static(range(len(HP))):
-                        for l in ti.static(range(L)):
-                            inside[l] &= ti.select(HP[k][0] * lx[l] + HP[k][1] * ly[l] < HP[k][2], 1, 0)
-                    hit |= inside
-                    if ti.static(SWEPT):
-                        # the chord from the pose (and point) at h to those at h + 1, against the
-                        # chassis inflated by mg; first the cheap rejection: both ends outside the
-                        # same inflated half-plane
-                        dx0 = oxa - xp
-                        dy0 = oya - yp
-                        lx0 = cp * dx0 + sp * dy0
-                        ly0 = -sp * dx0 + cp * dy0
-                        rej = ti.Vector([0 for _ in ti.static(range(L))])
+                if n_obs > 0:  # (the margin and the filter cost steps without obstacles)
+                    tt = ts * ti.cast(h + 1, ti.f32)
+                    tt0 = ts * ti.cast(h, ti.f32)
+                    dsp = ti.abs(x - xp) + ti.abs(y - yp) + dmv
+                    mg = (dps * dps * (rc + dsp) + 2.0 * ti.abs(dps) * dsp) * 0.125
+                    # group filter (exact, conservative): the box of the active lanes' positions at h
+                    # and h + 1; a point whose path stays farther from it than the chassis radius plus
+                    # the (corner-inflated) margin plus the chord's rotation error |dphi| |P_1| cannot
+                    # touch any lane, so its per-lane checks are skipped
+                    bx0, bx1, by0, by1 = 1e30, -1e30, 1e30, -1e30
+                    mgmax, dpmax = 0.0, 0.0
+                    for l in ti.static(range(L)):
+                        if active[l]:
+                            bx0 = ti.min(bx0, ti.min(x[l], xp[l]))
+                            bx1 = ti.max(bx1, ti.max(x[l], xp[l]))
+                            by0 = ti.min(by0, ti.min(y[l], yp[l]))
+                            by1 = ti.max(by1, ti.max(y[l], yp[l]))
+                            mgmax = ti.max(mgmax, mg[l])
+                            dpmax = ti.max(dpmax, ti.abs(dps[l]))
+                    reach_r = rc + INFL * mgmax + FILTER_SLACK
+                    for j in range(n_obs):
+                        ox = obsv[j, 0] + tt * obsv[j, 2]
+                        oy = obsv[j, 1] + tt * obsv[j, 3]
+                        oxa = obsv[j, 0] + tt0 * obsv[j, 2]
+                        oya = obsv[j, 1] + tt0 * obsv[j, 3]
+                        dinf = ti.max(ti.max(bx0 - ti.max(ox, oxa), ti.min(ox, oxa) - bx1),
+                                      ti.max(by0 - ti.max(oy, oya), ti.min(oy, oya) - by1))
+                        dfar = ti.max(ti.abs(ox - bx0), ti.abs(ox - bx1)) + ti.max(ti.abs(oy - by0),
+                                                                                 ti.abs(oy - by1))
+                        if dinf > reach_r + dpmax * dfar:
+                            continue
+                        dx = ox - x
+                        dy = oy - y
+                        lx = c * dx + s * dy
+                        ly = -s * dx + c * dy
+                        inside = ti.Vector([1 for _ in ti.static(range(L))])
                         for k in ti.static(range(len(HP))):
                             for l in ti.static(range(L)):
-                                e0 = HP[k][0] * lx0[l] + HP[k][1] * ly0[l] - HP[k][2]
-                                e1 = HP[k][0] * lx[l] + HP[k][1] * ly[l] - HP[k][2]
-                                rej[l] |= ti.select((e0 >= mg[l]) & (e1 >= mg[l]), 1, 0)
-                        need = (1 - rej) & (1 - hit) & active
-                        if need.sum() > 0:
-                            lo = ti.Vector([0.0 for _ in ti.static(range(L))])
-                            hi = ti.Vector([1.0 for _ in ti.static(range(L))])
+                                inside[l] &= ti.select(HP[k][0] * lx[l] + HP[k][1] * ly[l] < HP[k][2], 1, 0)
+                        hit |= inside
+                        if ti.static(SWEPT):
+                            # the chord from the pose (and point) at h to those at h + 1, against the
+                            # chassis inflated by mg; first the cheap rejection: both ends outside the
+                            # same inflated half-plane
+                            dx0 = oxa - xp
+                            dy0 = oya - yp
+                            lx0 = cp * dx0 + sp * dy0
+                            ly0 = -sp * dx0 + cp * dy0
+                            rej = ti.Vector([0 for _ in ti.static(range(L))])
                             for k in ti.static(range(len(HP))):
                                 for l in ti.static(range(L)):
                                     e0 = HP[k][0] * lx0[l] + HP[k][1] * ly0[l] - HP[k][2]
                                     e1 = HP[k][0] * lx[l] + HP[k][1] * ly[l] - HP[k][2]
-                                    num = mg[l] - e0
-                                    den = e1 - e0
-                                    r = num / ti.select(den == 0.0, 1.0, den)
-                                    hi[l] = ti.select(den > 0.0, ti.min(hi[l], r), hi[l])
-                                    lo[l] = ti.select(den < 0.0, ti.max(lo[l], r), lo[l])
-                                    lo[l] = ti.select((den == 0.0) & (num <= 0.0), 2.0, lo[l])
-                            for l in ti.static(range(L)):
-                                hit[l] |= ti.select((need[l] == 1) & (lo[l] < hi[l]), 1, 0)
+                                    rej[l] |= ti.select((e0 >= mg[l]) & (e1 >= mg[l]), 1, 0)
+                            need = (1 - rej) & (1 - hit) & active
+                            if need.sum() > 0:
+                                lo = ti.Vector([0.0 for _ in ti.static(range(L))])
+                                hi = ti.Vector([1.0 for _ in ti.static(range(L))])
+                                for k in ti.static(range(len(HP))):
+                                    for l in ti.static(range(L)):
+                                        e0 = HP[k][0] * lx0[l] + HP[k][1] * ly0[l] - HP[k][2]
+                                        e1 = HP[k][0] * lx[l] + HP[k][1] * ly[l] - HP[k][2]
+                                        num = mg[l] - e0
+                                        den = e1 - e0
+                                        r = num / ti.select(den == 0.0, 1.0, den)
+                                        hi[l] = ti.select(den > 0.0, ti.min(hi[l], r), hi[l])
+                                        lo[l] = ti.select(den < 0.0, ti.max(lo[l], r), lo[l])
+                                        lo[l] = ti.select((den == 0.0) & (num <= 0.0), 2.0, lo[l])
+                                for l in ti.static(range(L)):
+                                    hit[l] |= ti.select((need[l] == 1) & (lo[l] < hi[l]), 1, 0)
                 for l in ti.static(range(L)):
                     if ti.static(record):
                         if active[l]:

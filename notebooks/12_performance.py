@@ -88,7 +88,7 @@ else:
 # %%
 if kernel is not None:
     cols = [c for c in ["device", "threads", "commit", "lanes", "n", "horizon", "obstacles",
-                        "rollout_steps_per_s", "c_reference_steps_per_s", "ratio_to_c"]
+                        "collision", "rollout_steps_per_s", "c_reference_steps_per_s", "ratio_to_c"]
             if c in kernel]
     display(kernel[cols])
     assert (kernel["rollout_steps_per_s"] > 0).all()
@@ -102,7 +102,7 @@ if kernel is not None:
 
 # %%
 if closed is not None:
-    cols = [c for c in ["experiment", "seed", "early_exit", "n", "steps", "success",
+    cols = [c for c in ["experiment", "collision", "commit", "seed", "early_exit", "n", "steps", "success",
                         "tau_a_mean_s", "tau_a_median_s", "tau_a_max_s", "work_fraction", "device"]
             if c in closed]
     display(closed[cols])
@@ -119,7 +119,10 @@ if closed is not None and len(ee) and len(ne):
 # ## Our $\bar\tau_a$ beside the paper's, per experiment
 #
 # From the committed experiment runs (`data/<scenario>/summary.csv`, paper hyperparameters,
-# 10 seeds). The two machines differ: the paper's i7-7700K + Titan V against ours (below).
+# 10 seeds; their wall times were taken while other runs shared the 2 cores, so they overstate
+# τ̄_a) and, where measured, from `bench closed-loop` on the quiet machine (`bench_tau_a_s`: the
+# latest early-exit row per experiment, with the swept collision check where there are obstacle
+# points). The two machines differ: the paper's i7-7700K + Titan V against ours (below).
 
 # %%
 PAPER_TAU = {"exp1": 0.034, "exp2-nn522": 0.036, "exp2-nn5102": 0.047, "exp2-nn510102": 0.130,
@@ -138,6 +141,16 @@ for name, paper in PAPER_TAU.items():
                      ours_machine=(meta.get("backend") or {}).get("device", "?"),
                      paper_machine="i7-7700K + Titan V"))
 tau = pd.DataFrame(rows)
+if len(tau) and closed is not None and not QUICK:
+    q = closed[closed["early_exit"].astype(str) == "True"].copy()
+    if "collision" not in q:  # rows measured before the swept check existed
+        q["collision"] = "samples"
+    q["collision"] = q["collision"].fillna("samples")
+    # the check at the samples only gives the same result without obstacle points
+    q = q[(q["collision"] == "swept") | (q["obstacle_points"] == 0)]
+    q = q.groupby("experiment").tail(1).set_index("experiment")
+    tau["bench_tau_a_s"] = tau["experiment"].map(q["tau_a_mean_s"])
+    tau["bench_ratio"] = tau["bench_tau_a_s"] / tau["paper_tau_a_s"]
 display(tau)
 if len(tau):
     fig = plotting.tau_comparison(tau)

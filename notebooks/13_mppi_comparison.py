@@ -267,6 +267,11 @@ table = pd.DataFrame(table)
 pd.set_option("display.width", 160)
 display(table.round(3))
 display(pd.DataFrame(settings).T)
+want = QUICK_SEEDS if QUICK else 10
+incomplete = [f"{n} / {b}: {settings.get((n, b), {}).get('seeds', 0)} of {want} seeds"
+              for n in EXPERIMENTS for b in BUDGETS
+              if settings.get((n, b), {}).get("seeds", 0) < want]
+print("protocol cells (experiment / budget) not complete:", incomplete or "none")
 (BASE / "data" / "mppi").mkdir(parents=True, exist_ok=True)
 if QUICK:
     table.to_csv(MPPI_DIR / "comparison.csv", index=False)
