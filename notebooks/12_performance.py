@@ -92,7 +92,12 @@ if kernel is not None:
             if c in kernel]
     display(kernel[cols])
     assert (kernel["rollout_steps_per_s"] > 0).all()
-    assert (kernel["rollout_steps"] == kernel["n"] * kernel["horizon"]).all()  # no early stop
+    # no early stop (the points are 10 km away), except that the swept check can stop a handful
+    # of the random candidates: one that turns by ~2 rad in one step (> 150 km/h at full steering)
+    # sees a far point's chord in the rotating vehicle frame cross the chassis (a conservative
+    # false positive; 85 of 4.1 million rollout-steps in the committed run)
+    full = kernel["n"] * kernel["horizon"]
+    assert (kernel["rollout_steps"] <= full).all() and (kernel["rollout_steps"] >= 0.999 * full).all()
 
 # %% [markdown]
 # ## Closed loop: $\bar\tau_a$ and the work early termination saves

@@ -273,8 +273,7 @@ incomplete = [f"{n} / {b}: {settings.get((n, b), {}).get('seeds', 0)} of {want} 
               if settings.get((n, b), {}).get("seeds", 0) < want]
 print("protocol cells (experiment / budget) not complete:", incomplete or "none")
 (BASE / "data" / "mppi").mkdir(parents=True, exist_ok=True)
-if QUICK:
-    table.to_csv(MPPI_DIR / "comparison.csv", index=False)
+table.to_csv(MPPI_DIR / "comparison.csv", index=False)  # data/mppi/ in full mode
 
 # %% [markdown]
 # ## Where each method wins (computed from the table)
