@@ -61,6 +61,12 @@ def _fmix(h):
 
 
 @ti.func
+def _body(c, s, dx, dy):
+    """World offset (dx, dy) in the vehicle frame of heading (cos, sin) = (c, s)."""
+    return c * dx + s * dy, -s * dx + c * dy
+
+
+@ti.func
 def _uniform(key, cand, param, stream):
     h = _fmix(_mix(_mix(_mix(key, ti.cast(cand, ti.u32)), ti.cast(param, ti.u32)), ti.u32(stream)))
     return ti.cast((h >> ti.u32(8)) + ti.u32(1), ti.f32) * (2.0**-24)
@@ -199,8 +205,7 @@ def build(layers: tuple[int, ...], lanes: int, hp: tuple[tuple[float, float, flo
             for j in range(n_obs):
                 dx = obsv[j, 0] - x0
                 dy = obsv[j, 1] - y0
-                lx = c0 * dx + s0 * dy
-                ly = -s0 * dx + c0 * dy
+                lx, ly = _body(c0, s0, dx, dy)
                 inside = 1
                 for k in ti.static(range(len(HP))):
                     inside &= ti.select(HP[k][0] * lx + HP[k][1] * ly < HP[k][2], 1, 0)
@@ -324,8 +329,7 @@ def build(layers: tuple[int, ...], lanes: int, hp: tuple[tuple[float, float, flo
                             continue
                         dx = ox - x
                         dy = oy - y
-                        lx = c * dx + s * dy
-                        ly = -s * dx + c * dy
+                        lx, ly = _body(c, s, dx, dy)
                         inside = ti.Vector([1 for _ in ti.static(range(L))])
                         for k in ti.static(range(len(HP))):
                             for l in ti.static(range(L)):
@@ -337,8 +341,7 @@ def build(layers: tuple[int, ...], lanes: int, hp: tuple[tuple[float, float, flo
                             # same inflated half-plane
                             dx0 = oxa - xp
                             dy0 = oya - yp
-                            lx0 = cp * dx0 + sp * dy0
-                            ly0 = -sp * dx0 + cp * dy0
+                            lx0, ly0 = _body(cp, sp, dx0, dy0)
                             rej = ti.Vector([0 for _ in ti.static(range(L))])
                             for k in ti.static(range(len(HP))):
                                 for l in ti.static(range(L)):

@@ -534,7 +534,7 @@ def run_all(out_dir: str | Path | None = None, seeds: int = 10, budget: str | in
         meta = dict(settings=dict(scenario=name, planner="mppi", budget=label, K=res.config.K,
                                   seeds=len(rows), quick=quick, time_limit_s=sc.time_limit_s,
                                   config=cfg, nn_nominal_K=NN_NOMINAL_K),
-                    torch_version=torch.__version__, pytorch_mppi_version=_mppi_version(),
+                    **versions(),
                     threads=torch.get_num_threads(),
                     machine=dict(node=platform.node(), platform=platform.platform(),
                                  processor=platform.processor(), cpu_count=os.cpu_count(),
