@@ -12,6 +12,7 @@ import json
 import os
 import platform
 import subprocess
+import sys
 import time
 from pathlib import Path
 from typing import Any
@@ -151,8 +152,14 @@ def run_experiment(name: str, seeds: int = 10, quick: bool = False, arch: str | 
         raise ValueError(f"--planner must be 'nn' or 'mppi', got {planner!r}")
     if out is None:
         out = REPO / ("tmp/quick" if quick else "data")
-        if planner == "mppi":
-            out = out / "mppi" / budget
+        if planner == "mppi":  # pragma: no cover - needs the optional torch extra
+            from .baselines import mppi
+
+            stored = mppi.storage_budget(budget, name, quick)
+            if stored != budget:
+                print(f"{name}: MPPI {budget} has the same K as {stored}; the one run is "
+                      f"stored under mppi/{stored}", file=sys.stderr)
+            out = out / "mppi" / stored
     out = check_out_dir(Path(out))
     dirpath = out / variant_name(name, overrides)
     dirpath.mkdir(parents=True, exist_ok=True)
@@ -174,7 +181,7 @@ def run_experiment(name: str, seeds: int = 10, quick: bool = False, arch: str | 
     if planner == "mppi":  # pragma: no cover - needs the optional torch extra
         from .baselines import mppi
 
-        label, K = mppi.resolve_budget(budget, quick=quick)
+        label, K = mppi.resolve_budget(budget, quick=quick, scenario=name)
         mcfg = mppi.MPPIConfig(K=K, budget=label)
         settings.update(K=K, time_limit_s=scenario.time_limit_s, config=config_dict(mcfg),
                         nn_nominal_K=mppi.NN_NOMINAL_K)

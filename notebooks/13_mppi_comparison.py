@@ -33,11 +33,20 @@
 #
 # **Budgets.** The NN sampler's nominal work is n · N_restarts · H = 20480 · 15 · 200 rollout-steps
 # per control step, i.e. MPPI with K = 307200. The calibration below measures what one MPPI
-# control step costs on this machine; K = 307200 is far out of reach of a CPU, so the
-# *equal-steps* budget is the largest K that the CPU could afford for the measurement (its share of
-# the NN's rollout-steps is printed), and *equal-time* the K whose control step costs about the
-# NN sampler's measured τ_a on this machine. Both, and every shortfall of the protocol, are stated
-# in `data/mppi/<budget>/<scenario>/run.json` and printed below.
+# control step costs on this machine. *Equal-time* is set per experiment: the power of two K whose
+# MPPI control step costs nearest the NN sampler's measured τ̄_a on that experiment. K = 307200 is
+# far out of reach of this CPU (about 12 s per control step), so *equal-steps* is the largest K
+# whose full protocol fitted the session's CPU time, K = 4096 (its share of the NN's rollout-steps
+# is printed). On experiments 1 and 4 the two budgets give the same K, so one run serves both cells
+# (`mppi.storage_budget`). Both, and every shortfall of the protocol, are stated in
+# `data/mppi/<budget>/<scenario>/run.json` and printed below.
+#
+# **Cost evaluation.** `pytorch-mppi` calls the dynamics once per horizon step; the rollout costs
+# (goal distance, reach and collision flags) are computed once per control step over the stored
+# (K, H) rollouts in the terminal-cost hook, with a conservative nearest-point filter in front of
+# the exact swept test (tested against the NumPy twin). The cost is the same function as the
+# step-by-step definition above (tested), at a quarter of the first version's cost per step with
+# obstacles.
 
 # %% tags=["parameters"]
 import os
@@ -94,15 +103,14 @@ print(f"QUICK={QUICK}  repo={REPO}  outputs under {BASE}  torch {torch.__version
 
 # %% [markdown]
 # ## Budget calibration: what one MPPI control step costs here
-# Wall time of one control step against K at H = 200 (experiment 1 without obstacles, experiment 5
-# with 20 obstacle points; the first step is discarded), measured with `mppi.calibrate` on the quiet
-# 2-core machine. Full mode shows the committed measurement; quick mode re-measures two tiny K.
-# Beside it, the NN sampler's τ̄_a from `python -m nnsample bench closed-loop` (paper
-# hyperparameters, same machine, quiet): *equal-time* is K = 1024, whose MPPI step (0.17–0.23 s)
-# costs about what the NN sampler's does (0.12–0.22 s); *equal-steps* is K = 4096 (0.28–0.47 s per
-# step), the largest K whose 100 closed loops fitted the session's CPU time — 1.3 % of the NN
-# sampler's nominal 307 200 rollouts per step, and 9–32 % of the rollout-steps it actually
-# simulates with early termination (the `work_mean` column).
+# Wall time of one control step against K at H = 200 on each experiment (the first step is
+# discarded), measured with `mppi.calibrate` on the quiet 2-core machine; full mode shows the
+# committed measurement (`data/mppi/calibration.csv`), quick mode re-measures two tiny K. Beside it,
+# the NN sampler's τ̄_a from `python -m nnsample bench closed-loop` (paper hyperparameters, same
+# machine, quiet, the latest row per experiment). Full mode checks that `mppi.EQUAL_TIME_K` is the
+# calibrated K nearest the NN's τ̄_a on every experiment (experiment 5 with 2 waypoints has the
+# same obstacles and vehicle as with 3, and uses its calibration). Equal-steps' K = 4096 is 1.3 %
+# of the NN sampler's nominal 307 200 rollouts per step.
 
 # %%
 if QUICK:
@@ -119,6 +127,15 @@ if bench_file.exists():
     print("NN sampler (paper hyperparameters, Taichi CPU, 2 threads), this machine:")
     display(nn_tau[["experiment", "commit", "steps", "tau_a_mean_s", "tau_a_median_s",
                     "work_mean", "work_fraction"]])
+    if not QUICK:  # equal-time's K: the calibrated power of two nearest the NN's tau_a
+        latest = nn_tau.groupby("experiment").tail(1).set_index("experiment")["tau_a_mean_s"]
+        for name, K in mppi.EQUAL_TIME_K.items():
+            c = calib[calib["scenario"] == ("exp5-3wp" if name == "exp5-2wp" else name)]
+            nearest = int(c.loc[(c["tau_a_mean_s"] - latest[c["scenario"].iloc[0]]).abs()
+                                .idxmin(), "K"])
+            print(f"{name}: NN tau_a {latest[c['scenario'].iloc[0]]:.3f} s -> equal-time K = "
+                  f"{nearest}")
+            assert nearest == K, (name, nearest, K)
 
 # %% [markdown]
 # ## Tuning sweep (experiments 1 and 5 only)
@@ -195,7 +212,7 @@ def mppi_results(name: str, budget: str) -> tuple[pd.DataFrame, pd.DataFrame, di
     if QUICK:
         mppi.run_all(MPPI_DIR, seeds=QUICK_SEEDS, budget=budget, quick=True, experiments=(name,),
                      time_limit_s=QUICK_LIMIT_S, K=QUICK_K, **picked)
-    d = MPPI_DIR / budget / name
+    d = MPPI_DIR / mppi.storage_budget(budget, name, QUICK) / name
     if not (d / "summary.csv").exists():
         return None
     return (pd.read_csv(d / "summary.csv"), pd.read_csv(d / "trajectories.csv"),
@@ -250,7 +267,11 @@ for name in EXPERIMENTS:
         K = meta["settings"]["K"]
         settings[(name, budget)] = dict(K=K, seeds=len(s), time_limit_s=meta["settings"]
                                         ["time_limit_s"], threads=meta["threads"])
-        table.append(dict(experiment=name, **row(f"MPPI {budget} (K={K})", s, tr)))
+        shared = mppi.storage_budget(budget, name, QUICK) != budget
+        tag = f"MPPI {budget} (K={K}{'; the equal-time run' if shared else ''})"
+        table.append(dict(experiment=name, **row(tag, s, tr)))
+        if shared:  # the same run: drawn once, as equal-time
+            continue
         for k, g in tr.groupby("seed"):
             ax.plot(g["x"], g["y"], color=colors[budget], lw=0.9, alpha=0.8, ls="--",
                     label=f"MPPI {budget} (K={K})" if k == tr["seed"].min() else None)

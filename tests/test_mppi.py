@@ -36,7 +36,7 @@ def test_model_dynamics_rate_limit_and_collision_match_reference():
     pts = np.column_stack([rng.uniform(-7, 7, (10, 2)), rng.uniform(-3, 3, 10),
                            rng.uniform(0, 25, 10)])  # up to 2.5 m per step: swept contacts
     m.set_step(np.array([5.0, 2.0, 0.0, 0.0]), pts)
-    s = torch.zeros(64, 8, dtype=torch.float64)
+    s = torch.zeros(64, 5, dtype=torch.float64)
     s[:, 2] = torch.tensor(rng.uniform(-3, 3, 64))
     s[:, 3] = torch.tensor(rng.uniform(-3, 3, 64))
     s[:, 4] = torch.tensor(rng.uniform(-1, 1, 64))
@@ -51,10 +51,97 @@ def test_model_dynamics_rate_limit_and_collision_match_reference():
     p0, p1 = extrapolate(pts, 0, 0.1), extrapolate(pts, 1, 0.1)
     ref = collides_swept(s[:, :3].numpy(), nxt[:, :3].numpy(), p0[None], p1[None], hp,
                          chassis_radius(VP.chassis)).any(-1)
-    np.testing.assert_array_equal(nxt[:, 6].numpy() > 0, ref)
+    got = m.collides(s[:, None, :3], nxt[:, None, :3])
+    assert got.shape == (64, 1)
+    np.testing.assert_array_equal(got[:, 0].numpy(), ref)
     assert ref.any() and not ref.all()
     at_samples = collides(nxt[:, :3].numpy(), p1, hp).any(-1)
     assert np.all(ref >= at_samples) and (ref & ~at_samples).any()  # swept adds contacts
+
+
+def _random_rollouts(m, K, T, rng, dtype=torch.float64):
+    """K rollouts of T steps from one start through the model's dynamics: (s0, states (K, T, 5))."""
+    s0 = torch.tensor([0.0, 2.0, 0.3, 1.0, 0.0], dtype=dtype)
+    s = s0.expand(K, -1)
+    out = []
+    u = torch.tensor(rng.uniform(-1, 1, (T, K, 2)), dtype=dtype)
+    for t in range(T):
+        s = m.dynamics(s, u[t], t)
+        out.append(s)
+    return s0, torch.stack(out, 1)
+
+
+@pytest.mark.parametrize("dtype", ["float64", "float32"])
+def test_batched_collision_filter_never_drops_a_contact(dtype):
+    """The nearest-point filter of ``_Model.collides`` only skips moves that cannot collide:
+    over whole horizons among the points of experiment 5, with points moving too, every move
+    flagged by the NumPy twin is flagged, and nothing else."""
+    sc = scenarios.get("exp5-3wp")
+    rng = np.random.default_rng(7)
+    pts = sc.perceive(np.asarray(sc.mission.start), 0.0)
+    moving = pts.copy()
+    moving[:5, 2] = rng.uniform(-3, 3, 5)
+    moving[:5, 3] = rng.uniform(0, 15, 5)
+    hp, rc = halfplanes(sc.vehicle.chassis), chassis_radius(sc.vehicle.chassis)
+    for p in (pts, moving):
+        cfg = mppi.MPPIConfig(K=96, horizon=60, dtype=dtype)
+        m = mppi._Model(cfg, sc.vehicle)
+        m.CHUNK = 16  # several chunks
+        m.set_step(np.array([0.0, -5.0, math.pi / 2, 0.0]), p)
+        s0, st = _random_rollouts(m, 96, 60, rng, getattr(torch, dtype))
+        prev = torch.cat([s0.expand(96, 1, -1), st[:, :-1]], 1)
+        got = m.collides(prev, st).numpy()
+        z0, z1 = prev[..., :3].double().numpy(), st[..., :3].double().numpy()
+        ref = np.stack([collides_swept(z0[:, t], z1[:, t], m.track_np[t][None],
+                                       m.track_np[t + 1][None], hp, rc).any(-1)
+                        for t in range(60)], 1)
+        assert ref.sum() > 50 and (~ref).sum() > 50
+        if dtype == "float64":
+            np.testing.assert_array_equal(got, ref)
+        else:  # float32 rollouts: a chord grazing the chassis may flip; almost never
+            assert (got != ref).mean() < 2e-3
+
+
+def test_rollout_cost_equals_its_step_by_step_definition():
+    """terminal_cost computes the whole mission cost over the horizon at once; it equals the
+    running-cost definition ``sum_h w_goal d_h (1 - reached_h) + P collided_h`` plus the terminal
+    term, with the flags absorbing, built step by step from the NumPy twins."""
+    from nnsample.features import deviations, goal_distance, within_tolerance
+
+    sc = scenarios.get("exp5-3wp")
+    cfg = mppi.MPPIConfig(K=64, horizon=40, dtype="float64")
+    m = mppi._Model(cfg, sc.vehicle)
+    pts = sc.perceive(np.asarray(sc.mission.start), 0.0)
+    m.set_step(np.zeros(4), pts)
+    rng = np.random.default_rng(3)
+    s0, st = _random_rollouts(m, 64, 40, rng)
+    m.s0 = s0
+    _, _, c = m.flags(st)
+    k_free = int(np.argmax(c[:, 12].numpy() == 0))  # a rollout still free at step 12
+    goal = st[k_free, 12, :4].numpy().copy()
+    m.set_step(goal, pts)
+    cost = m.terminal_cost(st[None], None).numpy()
+    hp, rc = halfplanes(sc.vehicle.chassis), chassis_radius(sc.vehicle.chassis)
+    z = np.concatenate([np.repeat(s0.numpy()[None, None], 64, 0), st.numpy()], 1)
+    ref = np.zeros(64)
+    n_reached = n_coll = 0
+    for k in range(64):
+        reach = coll = False
+        for h in range(1, 41):
+            coll |= bool(collides_swept(z[k, h - 1, :3], z[k, h, :3], m.track_np[h - 1],
+                                        m.track_np[h], hp, rc).any())
+            dev = deviations(z[k, h, :4][None], goal)
+            reach |= bool(within_tolerance(dev, cfg.tolerances)[0]) and not coll
+            d = float(goal_distance(dev, cfg.normalisation)[0])
+            ref[k] += cfg.w_goal * d * (not reach) + cfg.collision_penalty * coll
+        ref[k] += cfg.w_terminal * d * (not reach)
+        n_reached += reach
+        n_coll += coll
+    assert n_reached > 0 and n_coll > 0  # both flags exercised
+    np.testing.assert_allclose(cost, ref, rtol=1e-9)
+    np.testing.assert_array_equal(m.last_collided.numpy(), [
+        bool(collides_swept(z[k, :-1, :3], z[k, 1:, :3], m.track_np[:-1], m.track_np[1:], hp,
+                            rc).any()) for k in range(64)])
 
 
 def test_sampled_controls_respect_bounds_and_rate_limit():
@@ -108,11 +195,13 @@ def test_plant_rollout_agrees_with_batch_flags():
     U[:, 1] = -1.0  # full reverse into the points behind
     status, value = m.evaluate(z, 0.0, U)
     s = m.initial_state(z, 0.0)[None]
-    hit = None
+    states = []
     for t in range(40):
         s = m.dynamics(s, U[t:t + 1], t)
-        if s[0, 6] > 0 and hit is None:
-            hit = t + 1
+        states.append(s)
+    _, _, coll = m.flags(torch.stack(states, 1))
+    hit = int(np.argmax(coll[0].numpy() > 0)) + 1
+    assert coll[0, -1] > 0
     assert status == "collided" and value == float(hit)
     U[:, 1] = 1.0  # forward: free of the points, towards the goal
     status, value = m.evaluate(z, 0.0, U)
@@ -138,3 +227,22 @@ def test_bad_inputs_raise():
         Scenario("nan", Mission([np.nan, 0, 0, 0], [[1, 0, 0, 0]]))
     with pytest.raises(ValueError, match="scenario"):
         mppi.simulate("exp1")
+
+
+def test_budgets_resolve_per_experiment():
+    for name, K in mppi.EQUAL_TIME_K.items():
+        assert mppi.resolve_budget("equal-time", scenario=name) == ("equal-time", K)
+        assert mppi.resolve_budget("equal-steps", scenario=name) == ("equal-steps",
+                                                                     mppi.EQUAL_STEPS_K)
+        same = K == mppi.EQUAL_STEPS_K
+        assert mppi.storage_budget("equal-steps", name) == ("equal-time" if same else
+                                                            "equal-steps")
+        assert mppi.storage_budget("equal-time", name) == "equal-time"
+    assert mppi.resolve_budget("equal-time", quick=True, scenario="exp3-explicit")[1] == \
+        mppi.QUICK_K
+    with pytest.raises(ValueError, match="scenario='exp3-explicit'"):
+        mppi.resolve_budget("equal-time", scenario="exp3-explicit")
+    with pytest.raises(ValueError, match="scenario='wall'"):
+        mppi.simulate(Scenario("wall", Mission([0, 0, 0, 0], [[5, 0, 0, 0]])))
+    with pytest.raises(ValueError, match="budget"):
+        mppi.storage_budget("equal-speed", "exp1")

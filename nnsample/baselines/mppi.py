@@ -12,7 +12,7 @@ planning contract and closed loop as :func:`nnsample.closed_loop.simulate`:
   to ``model.step``).  MPPI's control is ``u = [rho, a1] in [-1, 1]^2`` with ``rho`` the *steering
   rate* in units of the limit: ``a0_h = clip(a0_{h-1} + r rho_h, -1, 1)``, ``r = 0.05``, so every
   sample respects the steering-rate limit and the bounds by construction (the library clamps ``u``
-  to ``[-1, 1]``).  The augmented rollout state is ``[x, y, phi, v, a0, reached, collided, d]``.
+  to ``[-1, 1]``).  The rollout state is ``[x, y, phi, v, a0]``.
 * **obstacles**: the perceived 4-D points are extrapolated at constant velocity over the horizon
   once per control step (:func:`nnsample.collision.extrapolate`) and checked against the chassis
   half-planes at every ``h = 1 .. H`` (the strict inequality of eq. (3)) and, like the NN
@@ -24,7 +24,9 @@ planning contract and closed loop as :func:`nnsample.closed_loop.simulate`:
   feature vector (:func:`nnsample.features.goal_distance`); ``reached`` is absorbing (a rollout that
   reached the active waypoint within the tolerances, collision-free, pays nothing after), and so is
   ``collided`` (every step after a collision pays the penalty, so earlier collisions cost more).
-  The terminal cost is ``w_terminal d_H (1 - reached_H)``.
+  The terminal cost is ``w_terminal d_H (1 - reached_H)``.  All of it is evaluated at once over
+  the stored ``(K, H)`` rollouts (``_Model.terminal_cost``): the per-step dynamics are only the
+  bicycle, which keeps the number of small torch calls per control step low.
 * **what is applied**: MPPI's updated nominal ``U[0]``.  The nominal sequence is rolled out once
   more (``H`` extra rollout-steps); if it collides, the lowest-cost sampled sequence replaces it
   when that one is collision-free; when no sample is collision-free the NN loop's fallback is
@@ -67,14 +69,19 @@ BUDGETS = ("equal-steps", "equal-time")
 #: NN sampler's nominal rollout-steps per control step (paper: n N_restarts H).
 NN_NOMINAL_K = 20480 * 15
 
-# K for the named budgets.  Chosen from measurements on this machine (2-core AMD EPYC, torch CPU,
-# 1 thread; notebook 13 re-measures and prints them):
-# * equal-time: the NN sampler (paper config, Taichi CPU) took tau_a = 0.18 .. 0.80 s per step over
-#   the first 15 steps of exp1/2/4/5 (median of the scenario means ~0.3 s);
-#   MPPI's K that costs the same wall time per control step (calibrate()).
-# * equal-steps: K x H = 307200 x 200 is ~1 s+ per step with K = 307200 out of reach; the largest K
-#   whose full measurement (5 experiments x 10 seeds) fits the CPU budget.
-BUDGET_K = {"equal-steps": 4096, "equal-time": 1024}
+# K for the named budgets, measured on this machine (2-core AMD EPYC, torch CPU, 1 thread, quiet;
+# notebook 13 shows the calibration, data/mppi/calibration.csv):
+# * equal-time, per experiment: the power of two whose MPPI control step costs nearest the NN
+#   sampler's measured tau_a on the same experiment (paper hyperparameters, Taichi CPU,
+#   `python -m nnsample bench closed-loop`, data/bench/closed_loop.csv);
+# * equal-steps: the NN sampler's nominal n N_restarts = 307200 rollouts of H = 200 per step is
+#   out of reach of this CPU (about 12 s per control step); the largest K whose full protocol
+#   (5 experiments x 10 seeds) fitted a session's CPU time.  Where it equals the equal-time K
+#   (experiments 1 and 4), the two cells are one run, stored under equal-time
+#   (:func:`storage_budget`).
+EQUAL_TIME_K = {"exp1": 4096, "exp2-nn522": 2048, "exp4": 4096, "exp5-3wp": 2048,
+                "exp5-2wp": 2048}
+EQUAL_STEPS_K = 4096
 QUICK_K = 256
 STATUS_REACHED, STATUS_FREE, STATUS_COLLIDED = "reached", "free", "collided"
 
@@ -97,7 +104,7 @@ class MPPIConfig:
     horizon: int = 200
     ts: float = 0.1
     lambda_: float = 1.0
-    sigma_rate: float = 0.3  # std of rho (steering rate, units of the rate limit)
+    sigma_rate: float = 1.0  # std of rho (steering rate, units of the rate limit)
     sigma_a1: float = 0.5  # std of a[1]
     # the state cost must dominate MPPI's control-cost term lambda U' Sigma^-1 eps (order
     # lambda * 2 H per sequence); with w_goal = 1 it did not and MPPI drove off (notebook 13)
@@ -130,8 +137,10 @@ class MPPIConfig:
         return replace(self, **kw)
 
 
-def resolve_budget(budget: str | int, quick: bool = False) -> tuple[str, int]:
-    """``(label, K)`` for a budget name or an explicit positive ``K``."""
+def resolve_budget(budget: str | int, quick: bool = False,
+                   scenario: str | None = None) -> tuple[str, int]:
+    """``(label, K)`` for a budget name (``"equal-time"`` is per experiment: ``scenario``) or an
+    explicit positive ``K``."""
     if isinstance(budget, bool):
         raise ValueError(f"budget must be 'equal-steps', 'equal-time' or a positive int K, got "
                          f"{budget!r}")
@@ -142,7 +151,26 @@ def resolve_budget(budget: str | int, quick: bool = False) -> tuple[str, int]:
     if budget not in BUDGETS:
         raise ValueError(f"budget must be 'equal-steps', 'equal-time' or a positive int K, got "
                          f"{budget!r}")
-    return budget, QUICK_K if quick else BUDGET_K[budget]
+    if quick:
+        return budget, QUICK_K
+    if budget == "equal-steps":
+        return budget, EQUAL_STEPS_K
+    if scenario not in EQUAL_TIME_K:
+        raise ValueError(f"budget 'equal-time' is calibrated for the scenarios "
+                         f"{sorted(EQUAL_TIME_K)} only, got scenario={scenario!r}; pass an int "
+                         f"K as budget")
+    return budget, EQUAL_TIME_K[scenario]
+
+
+def storage_budget(budget: str, scenario: str, quick: bool = False) -> str:
+    """The budget folder that holds the run of ``budget`` on ``scenario``: ``"equal-time"`` for
+    ``"equal-steps"`` where both budgets give the same K (one run serves both cells)."""
+    if budget == "equal-steps" and scenario in EQUAL_TIME_K and \
+            resolve_budget("equal-steps", quick)[1] == resolve_budget("equal-time", quick,
+                                                                      scenario)[1]:
+        return "equal-time"
+    resolve_budget(budget, quick, scenario)  # validates
+    return budget
 
 
 # --------------------------------------------------------------------------- torch model
@@ -166,10 +194,22 @@ def wrap_torch(d):
 
 
 class _Model:
-    """Dynamics and costs for one scenario; goal and obstacle track are set per control step."""
+    """Dynamics and costs for one scenario; goal and obstacle track are set per control step.
 
-    X, Y, PHI, V, A0, REACH, COLL, DIST = range(8)
-    NX = 8
+    The rollout state is ``[x, y, phi, v, a0]``.  The per-step dynamics do the bicycle and the
+    steering-rate integration only; every cost term (goal distance, reach, collision) is computed
+    once per control step over the whole ``(K, H)`` batch of states in :meth:`terminal_cost`,
+    which ``pytorch-mppi`` calls with the stored trajectories.  The cost is the same function as
+    summing the running terms step by step, without ``H`` small torch calls per term."""
+
+    X, Y, PHI, V, A0 = range(5)
+    NX = 5
+    #: horizon steps per chunk of the nearest-point filter, and the largest (move, point) batch
+    #: of the exact test (both bound the memory)
+    CHUNK = 50
+    MAX_PAIRS = 1 << 22
+    #: metres added to the filter's reach (float32 rounding of the distances)
+    FILTER_SLACK = 0.05
 
     def __init__(self, cfg: MPPIConfig, vp: VehicleParams) -> None:
         torch = _torch()
@@ -187,16 +227,22 @@ class _Model:
         if len(poly) == 4 and all(np.min(np.abs(box - v).sum(1)) < 1e-12 for v in poly):
             self.rect = ((lo[0] + hi[0]) / 2, (hi[0] - lo[0]) / 2, (lo[1] + hi[1]) / 2,
                          (hi[1] - lo[1]) / 2)
-        tol, nm = cfg.tolerances, cfg.normalisation
-        self.tol = torch.tensor([tol.xi, tol.eta, tol.phi, tol.v], dtype=self.dt)
-        self.inv = torch.tensor([1.0 / nm.xi, 1.0 / nm.eta, 1.0 / nm.phi, 1.0 / nm.v],
-                                dtype=self.dt)
+        # the chassis inflated by m (every half-plane moved out by m) lies within
+        # r_c + kappa m of the origin: its vertex i moves by m |w_i|, n_i.w_i = n_{i+1}.w_i = 1
+        hpn = np.asarray(self.hp)[:, :2]
+        self.kappa = max(float(np.linalg.norm(np.linalg.solve(np.stack([hpn[i], hpn[(i + 1) % len(hpn)]]),
+                                                                 np.ones(2))))
+                         for i in range(len(hpn)))
         ts = cfg.ts
         self.k_uv0 = ts * (vp.uv_min + 0.5 * (vp.uv_max - vp.uv_min))
         self.k_uv1 = ts * 0.5 * (vp.uv_max - vp.uv_min)
+        self.k_td = vp.lr / vp.wheelbase
         self.goal = (0.0, 0.0, 0.0, 0.0)
         self.track = None  # (H + 1, N, 2) obstacle positions, or None
         self.track_np = None
+        self.s0 = None  # (NX,) rollout start, set by initial_state
+        self.last_collided = None  # (K,) bool: sample collided within the horizon
+        self._zero = None
 
     def set_step(self, goal: np.ndarray, points: np.ndarray) -> None:
         self.goal = tuple(float(g) for g in goal)
@@ -211,56 +257,101 @@ class _Model:
             self.vmax = float(np.abs(np.diff(self.track_np, axis=0)).sum(-1).max()) \
                 if self.cfg.horizon > 0 else 0.0
 
-    def dev_dist(self, z):
-        """Goal deviations (K, 4) in the frame of z and their normalised squared norm (K)."""
+    def goal_terms(self, x, y, phi, v):
+        """For state components (any shape): whether the goal is within all four tolerances of
+        the EV-aligned deviations, and their normalised squared norm ``d``."""
         torch = self.torch
         gx, gy, gphi, gv = self.goal
-        c, s = torch.cos(z[:, 2]), torch.sin(z[:, 2])
-        dx, dy = gx - z[:, 0], gy - z[:, 1]
-        dev = torch.stack([c * dx + s * dy, c * dy - s * dx,
-                           wrap_torch(gphi - z[:, 2]), gv - z[:, 3]], 1)
-        return dev, (dev * self.inv).square().sum(1)
+        tol, nm = self.cfg.tolerances, self.cfg.normalisation
+        c, s = torch.cos(phi), torch.sin(phi)
+        dx, dy = gx - x, gy - y
+        dxi, deta = c * dx + s * dy, c * dy - s * dx
+        dphi, dv = wrap_torch(gphi - phi), gv - v
+        ok = (dxi.abs() <= tol.xi) & (deta.abs() <= tol.eta) & (dphi.abs() <= tol.phi) & \
+            (dv.abs() <= tol.v)
+        d = (dxi * (1.0 / nm.xi)).square_() + (deta * (1.0 / nm.eta)).square_() + \
+            (dphi * (1.0 / nm.phi)).square_() + (dv * (1.0 / nm.v)).square_()
+        return ok, d
 
-    def _body(self, z, p):
-        c, s = self.torch.cos(z[:, 2:3]), self.torch.sin(z[:, 2:3])
-        dx, dy = p[None, :, 0] - z[:, 0:1], p[None, :, 1] - z[:, 1:2]
-        return c * dx + s * dy, c * dy - s * dx
+    def collides(self, z0, z, h0: int = 0):
+        """Collision of the moves ``z0 -> z`` (poses (K, T, >= 3)) that end at steps
+        ``h0 + 1 .. h0 + T``: an obstacle point strictly inside the chassis at ``z`` (eq. (3)),
+        or touching it on the way from ``z0``: the chord test of
+        :func:`nnsample.collision.collides_swept`, batched in torch (K, T) bool; None without
+        obstacle points.
 
-    def collides(self, z, h: int, z0=None):
-        """Any obstacle point strictly inside the chassis at pose z after h steps, or (with the
-        previous pose ``z0``) touching it on the way from step h - 1: the chord test of
-        :func:`nnsample.collision.collides_swept` (K)."""
+        Two stages.  (1) A conservative filter per move: with ``r0`` the distance from the
+        start pose's origin to the nearest point, every point of every chord in the vehicle
+        frame is at least ``r0 (1 - |dphi|) - |dc| - v`` from the origin (``dc`` the pose's
+        displacement, ``v`` the largest point displacement per step), while the chassis
+        inflated by the margin ``m`` lies within ``r_c + kappa m`` of it; moves with a larger
+        bound cannot collide and are skipped.  (2) The exact test on the moves left, over all
+        points."""
         if self.track is None:
             return None
         torch = self.torch
-        lx, ly = self._body(z, self.track[h])  # (K, N)
+        K, T = z.shape[0], z.shape[1]
+        dx, dy = z[..., 0] - z0[..., 0], z[..., 1] - z0[..., 1]
+        move = dx.abs() + dy.abs() + self.vmax
+        dphi = z[..., 2] - z0[..., 2]
+        m = (dphi * dphi * (self.radius + move) + 2.0 * dphi.abs() * move) / 8.0  # (K, T)
+        r0 = torch.cat([self._nearest(z0[:, a:a + self.CHUNK],
+                                      self.track[h0 + a:h0 + min(T, a + self.CHUNK)])
+                        for a in range(0, T, self.CHUNK)], 1)
+        bound = r0 * (1.0 - dphi.abs()) - torch.sqrt(dx * dx + dy * dy) - self.vmax
+        near = bound <= self.radius + self.kappa * m + self.FILTER_SLACK
+        hit = torch.zeros(K, T, dtype=torch.bool)
+        ks, ts = near.nonzero(as_tuple=True)
+        step = max(1, self.MAX_PAIRS // max(1, self.track.shape[1]))
+        for a in range(0, len(ks), step):
+            k, t = ks[a:a + step], ts[a:a + step]
+            hit[k, t] = self._exact(z0[k, t], z[k, t], self.track[h0 + t], self.track[h0 + t + 1],
+                                    m[k, t])
+        return hit
+
+    def _nearest(self, z, p):
+        """Distance from each pose's origin (K, T) to the nearest point p (T, N, 2), through one
+        batched product ``|p|^2 - 2 p.c`` (coordinates relative to the first point; the float32
+        error is far below ``FILTER_SLACK`` at the scale of the scenarios)."""
+        torch = self.torch
+        o = p[:1, :1]
+        pr = p - o  # (T, N, 2)
+        c = (z[..., :2] - o).transpose(0, 1)  # (T, K, 2)
+        B = torch.cat([-2.0 * pr, (pr * pr).sum(-1, keepdim=True)], -1)  # (T, N, 3)
+        A = torch.cat([c, torch.ones_like(c[..., :1])], -1).transpose(1, 2)  # (T, 3, K)
+        d2 = torch.bmm(B, A).amin(1) + (c * c).sum(-1)  # (T, K)
+        return d2.clamp_(min=0.0).sqrt_().T
+
+    def _exact(self, z0, z, p0, p1, m):
+        """The chord test for S moves: poses (S, >= 3), points (S, N, 2), margins (S,) -> (S,)."""
+        torch = self.torch
+
+        def body(zz, pp):
+            c, s = torch.cos(zz[:, 2:3]), torch.sin(zz[:, 2:3])
+            ddx, ddy = pp[..., 0] - zz[:, 0:1], pp[..., 1] - zz[:, 1:2]
+            return c * ddx + s * ddy, c * ddy - s * ddx
+
+        lx, ly = body(z, p1)  # (S, N)
+        lx0, ly0 = body(z0, p0)
+        m = m[:, None]
         if self.rect is not None:
             cx, hx, cy, hy = self.rect
-            hit = ((lx - cx).abs() < hx).logical_and_((ly - cy).abs() < hy)
+            lx, ly, lx0, ly0 = lx - cx, ly - cy, lx0 - cx, ly0 - cy
+            hit = (lx.abs() < hx).logical_and_(ly.abs() < hy)
+            keep = ~hit  # cheap rejection: both chord ends beyond one inflated side
+            for u0, u1, w in ((lx0, lx, hx + m), (ly0, ly, hy + m)):
+                keep &= (torch.minimum(u0, u1) < w) & (torch.maximum(u0, u1) > -w)
+            lx, ly, lx0, ly0 = lx + cx, ly + cy, lx0 + cx, ly0 + cy
         else:
             hit = None
-            for nx, ny, cc in self.hp:
-                term = nx * lx + ny * ly < cc
-                hit = term if hit is None else hit & term
-        if z0 is None:
-            return hit.any(1)
-        lx0, ly0 = self._body(z0, self.track[h - 1])
-        move = (z[:, 0] - z0[:, 0]).abs() + (z[:, 1] - z0[:, 1]).abs() + self.vmax
-        dphi = z[:, 2] - z0[:, 2]  # swept_margin, in torch
-        m = ((dphi * dphi * (self.radius + move) + 2.0 * dphi.abs() * move) / 8.0)[:, None]
-        # cheap rejection on the whole (K, N): both chord ends outside one inflated half-plane
-        # (the clip below agrees: such a chord has an empty interval); then the clip on the few
-        # pairs left
-        keep = ~hit
-        if self.rect is not None:  # the rectangle's four half-planes, two per axis
-            cx, hx, cy, hy = self.rect
-            for u0, u1, w in ((lx0 - cx, lx - cx, hx + m), (ly0 - cy, ly - cy, hy + m)):
-                keep &= (torch.minimum(u0, u1) < w) & (torch.maximum(u0, u1) > -w)
-        else:
+            keep = None
             for nx, ny, cc in self.hp:
                 a0 = nx * lx0 + ny * ly0 - cc
                 a1 = nx * lx + ny * ly - cc
-                keep &= (a0 < m) | (a1 < m)
+                hit = (a1 < 0) if hit is None else hit & (a1 < 0)
+                k_ = (a0 < m) | (a1 < m)
+                keep = k_ if keep is None else keep & k_
+            keep &= ~hit
         idx = keep.nonzero(as_tuple=True)
         if len(idx[0]):
             q0x, q0y, q1x, q1y = lx0[idx], ly0[idx], lx[idx], ly[idx]
@@ -276,43 +367,61 @@ class _Model:
                 hi = torch.where(den > 0.0, torch.minimum(hi, r), hi)
                 lo = torch.where(den < 0.0, torch.maximum(lo, r), lo)
                 lo = torch.where((den == 0.0) & (num <= 0.0), torch.full_like(lo, 2.0), lo)
-            hit = hit.clone()
             hit[idx] = lo < hi
-        return hit.any(1)
+        return hit.any(-1)
 
-    def dynamics(self, state, u, t: int):
-        """MPPI dynamics (step-dependent): u = [rho, a1] -> next augmented state."""
+    def dynamics(self, state, u, t: int = 0):
+        """MPPI dynamics: u = [rho, a1] -> next rollout state [x, y, phi, v, a0]."""
         torch = self.torch
         vp, ts = self.vp, self.cfg.ts
-        a0 = (state[:, 4] + self.rate * u[:, 0]).clamp_(-1.0, 1.0)
+        a0 = torch.add(state[:, 4], u[:, 0], alpha=self.rate).clamp_(-1.0, 1.0)
         phi, v = state[:, 2], state[:, 3]
         td = torch.tan(vp.delta_max * a0)
-        tb = (vp.lr / vp.wheelbase) * td
+        tb = self.k_td * td
         c, s = torch.cos(phi), torch.sin(phi)
         tv = ts * v
-        z = torch.stack([state[:, 0] + tv * (c - tb * s), state[:, 1] + tv * (s + tb * c),
-                         phi + tv * td / vp.wheelbase, v + self.k_uv0 + self.k_uv1 * u[:, 1]], 1)
-        dev, d = self.dev_dist(z)
-        coll = state[:, 6]
-        hit = self.collides(z, t + 1, state[:, :3])
-        if hit is not None:
-            coll = torch.maximum(coll, hit.to(self.dt))
-        ok = (dev.abs() <= self.tol).all(1).to(self.dt)
-        reach = torch.maximum(state[:, 5], ok * (1.0 - coll))
-        return torch.cat([z, torch.stack([a0, reach, coll, d], 1)], 1)
+        return torch.stack([state[:, 0] + tv * (c - tb * s), state[:, 1] + tv * (s + tb * c),
+                            phi + tv * td / vp.wheelbase,
+                            v + self.k_uv1 * u[:, 1] + self.k_uv0, a0], 1)
 
     def running_cost(self, state, u, t: int):
-        return self.cfg.w_goal * state[:, 7] * (1.0 - state[:, 5]) + \
-            self.cfg.collision_penalty * state[:, 6]
+        """Zero: every term is computed over the horizon at once in :meth:`terminal_cost`."""
+        if self._zero is None or self._zero.shape[0] != state.shape[0]:
+            self._zero = self.torch.zeros(state.shape[0], dtype=self.dt)
+        return self._zero
+
+    def flags(self, states):
+        """For rollouts ``states`` (K, H, NX) from ``self.s0``: goal distance ``d`` (K, H), and
+        the absorbing ``reached`` and ``collided`` flags (K, H) as floats.  ``collided_h``: a
+        collision at some step <= h; ``reached_h``: the waypoint reached within the tolerances
+        at some step <= h with no collision up to that step."""
+        torch = self.torch
+        ok, d = self.goal_terms(*states.permute(2, 0, 1)[:4].contiguous())
+        hit = None
+        if self.track is not None:
+            prev = torch.cat([self.s0.expand(states.shape[0], 1, -1), states[:, :-1]], 1)
+            hit = self.collides(prev, states)
+        if hit is None:
+            coll = torch.zeros_like(ok)
+        else:
+            coll = hit.to(torch.uint8).cummax(1).values.bool()
+        reach = (ok & ~coll).to(torch.uint8).cummax(1).values
+        return d, reach.to(self.dt), coll.to(self.dt)
 
     def terminal_cost(self, states, actions):
-        last = states[..., -1, :]
-        return self.cfg.w_terminal * last[..., 7] * (1.0 - last[..., 5])
+        """The whole mission cost of each rollout: ``sum_h w_goal d_h (1 - reached_h) +
+        collision_penalty collided_h``, plus ``w_terminal d_H (1 - reached_H)``."""
+        st = states[0] if states.dim() == 4 else states
+        d, reach, coll = self.flags(st)
+        self.last_collided = coll[:, -1] > 0
+        cfg = self.cfg
+        cost = cfg.w_goal * (d * (1.0 - reach)).sum(1) + cfg.collision_penalty * coll.sum(1)
+        return cost + cfg.w_terminal * d[:, -1] * (1.0 - reach[:, -1])
 
     def initial_state(self, z: np.ndarray, a0_prev: float):
-        _, d = self.dev_dist(self.torch.tensor(np.array(z, dtype=float)[None], dtype=self.dt))
-        return self.torch.tensor([*map(float, z), float(a0_prev), 0.0, 0.0, float(d[0])],
-                                 dtype=self.dt)
+        """The rollout start ``[x, y, phi, v, a0_prev]`` (also kept for the first chord)."""
+        self.s0 = self.torch.tensor([*map(float, z), float(a0_prev)], dtype=self.dt)
+        return self.s0
 
     def evaluate(self, z: np.ndarray, a0_prev: float, U) -> tuple[str, float]:
         """Roll one control sequence U (H, 2) out in float64 on the plant
@@ -369,7 +478,7 @@ def simulate(scenario: Scenario, seed: int = 0, budget: str | int = "equal-time"
         raise ValueError(f"scenario must be a Scenario, got {scenario!r}")
     if isinstance(seed, bool) or not isinstance(seed, int | np.integer) or seed < 0:
         raise ValueError(f"seed must be a non-negative integer, got {seed!r}")
-    label, K = resolve_budget(budget, quick=quick)
+    label, K = resolve_budget(budget, quick=quick, scenario=scenario.name)
     if "K" in mppi_kw:
         K = mppi_kw.pop("K")
         label = f"K{K}" if isinstance(K, int | np.integer) else label
@@ -408,8 +517,7 @@ def simulate(scenario: Scenario, seed: int = 0, budget: str | int = "equal-time"
             status, value = model.evaluate(z, a_prev[0], ctrl.U)
             work = cfg.K * cfg.horizon + cfg.horizon
             if status == STATUS_COLLIDED:
-                coll = ctrl.states[0, :, -1, _Model.COLL]
-                cost = torch.where(coll > 0, torch.inf, ctrl.cost_total)
+                cost = torch.where(model.last_collided, torch.inf, ctrl.cost_total)
                 best = int(torch.argmin(cost))
                 if bool(torch.isfinite(cost[best])):
                     ctrl.U = ctrl.perturbed_action[best].clone()
@@ -490,13 +598,14 @@ def run_all(out_dir: str | Path | None = None, seeds: int = 10, budget: str | in
     from .. import scenarios
 
     torch = _torch()
-    label, K = resolve_budget(budget, quick=quick)
+    label, _ = resolve_budget(budget, quick=True)  # validates; K is per experiment below
     if isinstance(seeds, bool) or not isinstance(seeds, int) or seeds <= 0:
         raise ValueError(f"seeds must be a positive integer, got {seeds!r}")
     root = Path(out_dir) if out_dir is not None else REPO / "data" / "mppi"
     base = root / label
     for name in experiments:
         sc = scenarios.get(name)
+        label, K = resolve_budget(budget, quick=quick, scenario=name)
         if time_limit_s is not None:
             sc = sc.with_(time_limit_s=min(sc.time_limit_s, time_limit_s))
         d = base / name
