@@ -156,9 +156,10 @@ def run_experiment(name: str, seeds: int = 10, quick: bool = False, arch: str | 
             from .baselines import mppi
 
             stored = mppi.storage_budget(budget, name, quick)
-            if stored != budget:
+            if stored != budget:  # the same run: made (or resumed) as the other budget
                 print(f"{name}: MPPI {budget} has the same K as {stored}; the one run is "
-                      f"stored under mppi/{stored}", file=sys.stderr)
+                      f"{stored}'s, under mppi/{stored}", file=sys.stderr)
+                budget = stored
             out = out / "mppi" / stored
     out = check_out_dir(Path(out))
     dirpath = out / variant_name(name, overrides)

@@ -121,6 +121,9 @@ calib["share_of_nn_rollout_steps"] = calib["K"] / mppi.NN_NOMINAL_K
 display(calib)
 assert (calib["tau_a_mean_s"] > 0).all()
 bench_file = REPO / "data" / "bench" / "closed_loop.csv"
+if not QUICK and not bench_file.exists():
+    raise FileNotFoundError(f"{bench_file} is missing: equal-time's K cannot be checked without "
+                            "the NN sampler's measured tau_a (python -m nnsample bench closed-loop)")
 if bench_file.exists():
     nn_tau = pd.read_csv(bench_file)
     nn_tau = nn_tau[nn_tau["early_exit"].astype(bool)]
@@ -130,29 +133,34 @@ if bench_file.exists():
     if not QUICK:  # equal-time's K: the calibrated power of two nearest the NN's tau_a
         latest = nn_tau.groupby("experiment").tail(1).set_index("experiment")["tau_a_mean_s"]
         for name, K in mppi.EQUAL_TIME_K.items():
-            c = calib[calib["scenario"] == ("exp5-3wp" if name == "exp5-2wp" else name)]
-            nearest = int(c.loc[(c["tau_a_mean_s"] - latest[c["scenario"].iloc[0]]).abs()
-                                .idxmin(), "K"])
-            print(f"{name}: NN tau_a {latest[c['scenario'].iloc[0]]:.3f} s -> equal-time K = "
-                  f"{nearest}")
+            ref = "exp5-3wp" if name == "exp5-2wp" else name  # same obstacles and vehicle
+            c = calib[calib["scenario"] == ref]
+            if c.empty or ref not in latest:
+                raise ValueError(f"{name}: no MPPI calibration rows or NN tau_a for {ref!r} in "
+                                 "data/mppi/calibration.csv / data/bench/closed_loop.csv")
+            nearest = int(c.loc[(c["tau_a_mean_s"] - latest[ref]).abs().idxmin(), "K"])
+            print(f"{name}: NN tau_a {latest[ref]:.3f} s -> equal-time K = {nearest}")
             assert nearest == K, (name, nearest, K)
 
 # %% [markdown]
 # ## Tuning sweep (experiments 1 and 5 only)
 # Temperature λ ∈ {1, 10} and steering-rate noise σ_ρ ∈ {0.3, 1} (σ_a1 = 0.5) on experiment 1 and
-# 5 (3 waypoints), seed 0, at the equal-time K = 1024 and the scenarios' own 30 s limits
-# (`mppi.sweep`); the rule (`mppi.pick`): most missions solved, then fewest collisions, most
+# 5 (3 waypoints), seed 0, at K = 2048 (experiment 5's equal-time K) with the time limit capped at
+# 30 s (`mppi.sweep`); the rule (`mppi.pick`): most missions solved, then fewest collisions, most
 # waypoints reached, shortest total time, smallest final distance to the active waypoint.
-# Experiments 2 and 4 and the other seeds are never used for tuning. An earlier sweep at K = 256
-# and a 15 s limit (`sweep_k256.csv`) did not discriminate: every setting failed both missions with
-# the same waypoint count. The pick is `MPPIConfig`'s default, used for every committed run.
-
+# Experiments 2 and 4 and the other seeds are never used for tuning. The pick is `MPPIConfig`'s
+# default, used for every committed run.
 #
-# A first sweep with w_goal = 1, w_T = 10, collision penalty 10³ (λ ∈ {0.1, 1}) is kept beside it
-# (`sweep_w_goal_1.csv`): there MPPI's own control-cost term λ Σ U Σ⁻¹ ε (order λ · 2H per
-# sequence) outweighed the state cost, and on experiment 5 the car drove 220–260 m in 20 s. The
-# state-cost weights were then raised by 100 (so that the mission dominates) and the sweep rerun;
-# that second sweep chose the settings used everywhere below.
+# Earlier sweeps are kept beside it, each with what it showed:
+# * `sweep_w_goal_1.csv` (w_goal = 1, w_T = 10, collision penalty 10³, λ ∈ {0.1, 1}): MPPI's own
+#   control-cost term λ Σ U Σ⁻¹ ε (order λ · 2H per sequence) outweighed the state cost, and on
+#   experiment 5 the car drove 220–260 m in 20 s; the state-cost weights were then raised by 100 so
+#   that the mission dominates;
+# * `sweep_k256.csv` (K = 256, 15 s): did not discriminate, every setting failed both missions with
+#   the same waypoint count;
+# * `sweep_k1024.csv` (K = 1024, 30 s, the first cost evaluation step by step): picked σ_ρ = 0.3 on
+#   experiment 5's waypoint count, with no mission solved. At K = 2048, σ_ρ = 1 solves experiment 1
+#   and also reaches 2 of experiment 5's waypoints, so the pick moved to σ_ρ = 1.
 
 # %%
 if QUICK:
@@ -215,8 +223,15 @@ def mppi_results(name: str, budget: str) -> tuple[pd.DataFrame, pd.DataFrame, di
     d = MPPI_DIR / mppi.storage_budget(budget, name, QUICK) / name
     if not (d / "summary.csv").exists():
         return None
-    return (pd.read_csv(d / "summary.csv"), pd.read_csv(d / "trajectories.csv"),
-            json.loads((d / "run.json").read_text()))
+    meta = json.loads((d / "run.json").read_text())
+    if not QUICK:  # the stored run is the one this code and these budgets define
+        K = mppi.resolve_budget(budget, scenario=name)[1]
+        cfg = meta["settings"]["config"]
+        want = mppi.MPPIConfig(K=K)
+        assert meta["settings"]["K"] == K, (name, budget, meta["settings"]["K"], K)
+        assert (cfg["lambda_"], cfg["sigma_rate"], cfg["sigma_a1"], cfg["w_goal"]) == (
+            want.lambda_, want.sigma_rate, want.sigma_a1, want.w_goal), (name, budget, cfg)
+    return pd.read_csv(d / "summary.csv"), pd.read_csv(d / "trajectories.csv"), meta
 
 
 def smoothness(summary: pd.DataFrame, traj: pd.DataFrame) -> pd.Series:

@@ -71,21 +71,32 @@ def _random_rollouts(m, K, T, rng, dtype=torch.float64):
     return s0, torch.stack(out, 1)
 
 
+HEXAGON = ((2.0, 0.0), (1.0, 1.0), (-1.5, 1.0), (-2.2, 0.0), (-1.5, -1.0), (1.0, -1.0))
+
+
+def _moving(pts, rng):
+    out = pts.copy()
+    out[:5, 2] = rng.uniform(-3, 3, 5)
+    out[:5, 3] = rng.uniform(0, 15, 5)
+    return out
+
+
+@pytest.mark.parametrize("chassis", ["rectangle", "hexagon"])
 @pytest.mark.parametrize("dtype", ["float64", "float32"])
-def test_batched_collision_filter_never_drops_a_contact(dtype):
+def test_batched_collision_filter_never_drops_a_contact(dtype, chassis):
     """The nearest-point filter of ``_Model.collides`` only skips moves that cannot collide:
     over whole horizons among the points of experiment 5, with points moving too, every move
-    flagged by the NumPy twin is flagged, and nothing else."""
+    flagged by the NumPy twin is flagged, and nothing else (the rectangle's fast path and the
+    general polygon's)."""
     sc = scenarios.get("exp5-3wp")
+    vp = VP if chassis == "rectangle" else VehicleParams(chassis=HEXAGON)
     rng = np.random.default_rng(7)
     pts = sc.perceive(np.asarray(sc.mission.start), 0.0)
-    moving = pts.copy()
-    moving[:5, 2] = rng.uniform(-3, 3, 5)
-    moving[:5, 3] = rng.uniform(0, 15, 5)
-    hp, rc = halfplanes(sc.vehicle.chassis), chassis_radius(sc.vehicle.chassis)
-    for p in (pts, moving):
+    hp, rc = halfplanes(vp.chassis), chassis_radius(vp.chassis)
+    for p in (pts, _moving(pts, rng)):
         cfg = mppi.MPPIConfig(K=96, horizon=60, dtype=dtype)
-        m = mppi._Model(cfg, sc.vehicle)
+        m = mppi._Model(cfg, vp)
+        assert (m.rect is None) == (chassis == "hexagon")
         m.CHUNK = 16  # several chunks
         m.set_step(np.array([0.0, -5.0, math.pi / 2, 0.0]), p)
         s0, st = _random_rollouts(m, 96, 60, rng, getattr(torch, dtype))
@@ -95,11 +106,62 @@ def test_batched_collision_filter_never_drops_a_contact(dtype):
         ref = np.stack([collides_swept(z0[:, t], z1[:, t], m.track_np[t][None],
                                        m.track_np[t + 1][None], hp, rc).any(-1)
                         for t in range(60)], 1)
-        assert ref.sum() > 50 and (~ref).sum() > 50
+        assert ref.sum() > 20 and (~ref).sum() > 50
         if dtype == "float64":
             np.testing.assert_array_equal(got, ref)
-        else:  # float32 rollouts: a chord grazing the chassis may flip; almost never
-            assert (got != ref).mean() < 2e-3
+        else:  # float32 rollouts: a chord grazing the chassis could flip; none does here
+            assert (ref & ~got).sum() <= 1 and (got & ~ref).sum() <= 1
+
+
+@pytest.mark.parametrize("chassis", ["rectangle", "hexagon"])
+def test_filter_bound_and_reach_are_rigorous(chassis):
+    """The two facts the filter rests on, checked directly: (1) every vehicle-frame chord of every
+    point stays at least ``filter_bound`` from the origin (exact segment distance, random moves
+    with turns up to 2 rad and moving points); (2) the chassis with every half-plane pushed out by
+    m lies within ``r_c + kappa m`` of the origin (its vertices, computed independently)."""
+    vp = VP if chassis == "rectangle" else VehicleParams(chassis=HEXAGON)
+    rng = np.random.default_rng(11)
+    cfg = mppi.MPPIConfig(K=400, horizon=1, dtype="float64")
+    m = mppi._Model(cfg, vp)
+    pts = np.column_stack([rng.uniform(-10, 10, (12, 2)), rng.uniform(-3, 3, 12),
+                           rng.uniform(0, 5, 12)])
+    m.set_step(np.zeros(4), pts)
+    z0 = np.column_stack([rng.uniform(-3, 3, (400, 2)), rng.uniform(-3, 3, 400)])
+    turn = np.where(rng.uniform(size=400) < 0.1, rng.uniform(-2, 2, 400),
+                    rng.uniform(-0.3, 0.3, 400))
+    z1 = z0 + np.column_stack([rng.uniform(-1, 1, (400, 2)), turn])
+    bound, marg = m.filter_bound(torch.tensor(z0)[:, None], torch.tensor(z1)[:, None])
+    bound, marg = bound[:, 0].numpy(), marg[:, 0].numpy()
+
+    def body(z, p):
+        c, s = np.cos(z[:, 2:3]), np.sin(z[:, 2:3])
+        d = p[None] - z[:, None, :2]
+        return np.stack([c * d[..., 0] + s * d[..., 1], c * d[..., 1] - s * d[..., 0]], -1)
+
+    q0, q1 = body(z0, m.track_np[0]), body(z1, m.track_np[1])  # (400, 12, 2)
+    e = q1 - q0
+    s = np.clip(-(q0 * e).sum(-1) / np.maximum((e * e).sum(-1), 1e-300), 0.0, 1.0)
+    dist = np.linalg.norm(q0 + s[..., None] * e, axis=-1).min(1)
+    assert np.all(dist >= bound - 1e-9)
+    assert (bound > 0).mean() > 0.3 and np.any(np.abs(z1[:, 2] - z0[:, 2]) > 1.0)
+    # the worst cases of the two terms: a pure turn past a static point (the chord cuts inside
+    # the circle, by r (1 - cos(dphi / 2))), and a point closing head-on on a moving car
+    m.set_step(np.zeros(4), np.array([[5.0, 0.0, 0.0, 0.0], [-9.0, 0.0, 0.0, 4.0]]))
+    z0 = torch.tensor([[[0.0, 0.0, 0.0]], [[-3.0, 0.0, 0.0]]], dtype=torch.float64)
+    z1 = torch.tensor([[[0.0, 0.0, 1.0]], [[-2.0, 0.0, 0.0]]], dtype=torch.float64)
+    b = m.filter_bound(z0, z1)[0][:, 0].numpy()
+    assert b[0] <= 5.0 * math.cos(0.5) + 1e-12 and b[1] <= 6.0 - 1.0 - 0.4 + 1e-12
+    hp = halfplanes(vp.chassis)
+    for mm in (0.01, 0.3, 2.0):
+        verts = [np.linalg.solve(hp[[i, (i + 1) % len(hp)], :2], hp[[i, (i + 1) % len(hp)], 2] + mm)
+                 for i in range(len(hp))]
+        assert max(np.linalg.norm(v) for v in verts) <= m.radius + m.kappa * mm + 1e-9
+
+
+def test_collinear_chassis_vertex_is_accepted():
+    square = ((2.0, -1.0), (2.0, 0.0), (2.0, 1.0), (-2.0, 1.0), (-2.0, -1.0))
+    m = mppi._Model(mppi.MPPIConfig(K=4, horizon=2), VehicleParams(chassis=square))
+    assert math.isclose(m.kappa, math.sqrt(2.0))
 
 
 def test_rollout_cost_equals_its_step_by_step_definition():
@@ -111,9 +173,9 @@ def test_rollout_cost_equals_its_step_by_step_definition():
     sc = scenarios.get("exp5-3wp")
     cfg = mppi.MPPIConfig(K=64, horizon=40, dtype="float64")
     m = mppi._Model(cfg, sc.vehicle)
-    pts = sc.perceive(np.asarray(sc.mission.start), 0.0)
-    m.set_step(np.zeros(4), pts)
     rng = np.random.default_rng(3)
+    pts = _moving(sc.perceive(np.asarray(sc.mission.start), 0.0), rng)  # an off-by-one shows
+    m.set_step(np.zeros(4), pts)
     s0, st = _random_rollouts(m, 64, 40, rng)
     m.s0 = s0
     _, _, c = m.flags(st)

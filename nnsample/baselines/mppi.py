@@ -165,6 +165,9 @@ def resolve_budget(budget: str | int, quick: bool = False,
 def storage_budget(budget: str, scenario: str, quick: bool = False) -> str:
     """The budget folder that holds the run of ``budget`` on ``scenario``: ``"equal-time"`` for
     ``"equal-steps"`` where both budgets give the same K (one run serves both cells)."""
+    if not isinstance(budget, str) or budget not in BUDGETS:
+        raise ValueError(f"budget must be 'equal-steps' or 'equal-time' for a stored run, got "
+                         f"{budget!r}")
     if budget == "equal-steps" and scenario in EQUAL_TIME_K and \
             resolve_budget("equal-steps", quick)[1] == resolve_budget("equal-time", quick,
                                                                       scenario)[1]:
@@ -230,9 +233,11 @@ class _Model:
         # the chassis inflated by m (every half-plane moved out by m) lies within
         # r_c + kappa m of the origin: its vertex i moves by m |w_i|, n_i.w_i = n_{i+1}.w_i = 1
         hpn = np.asarray(self.hp)[:, :2]
-        self.kappa = max(float(np.linalg.norm(np.linalg.solve(np.stack([hpn[i], hpn[(i + 1) % len(hpn)]]),
-                                                                 np.ones(2))))
-                         for i in range(len(hpn)))
+        self.kappa = 1.0  # a vertex between two parallel edges (collinear vertices) moves by m
+        for i in range(len(hpn)):
+            nn = np.stack([hpn[i], hpn[(i + 1) % len(hpn)]])
+            if abs(np.linalg.det(nn)) > 1e-9:
+                self.kappa = max(self.kappa, float(np.linalg.norm(np.linalg.solve(nn, np.ones(2)))))
         ts = cfg.ts
         self.k_uv0 = ts * (vp.uv_min + 0.5 * (vp.uv_max - vp.uv_min))
         self.k_uv1 = ts * 0.5 * (vp.uv_max - vp.uv_min)
@@ -291,14 +296,7 @@ class _Model:
             return None
         torch = self.torch
         K, T = z.shape[0], z.shape[1]
-        dx, dy = z[..., 0] - z0[..., 0], z[..., 1] - z0[..., 1]
-        move = dx.abs() + dy.abs() + self.vmax
-        dphi = z[..., 2] - z0[..., 2]
-        m = (dphi * dphi * (self.radius + move) + 2.0 * dphi.abs() * move) / 8.0  # (K, T)
-        r0 = torch.cat([self._nearest(z0[:, a:a + self.CHUNK],
-                                      self.track[h0 + a:h0 + min(T, a + self.CHUNK)])
-                        for a in range(0, T, self.CHUNK)], 1)
-        bound = r0 * (1.0 - dphi.abs()) - torch.sqrt(dx * dx + dy * dy) - self.vmax
+        bound, m = self.filter_bound(z0, z, h0)
         near = bound <= self.radius + self.kappa * m + self.FILTER_SLACK
         hit = torch.zeros(K, T, dtype=torch.bool)
         ks, ts = near.nonzero(as_tuple=True)
@@ -308,6 +306,21 @@ class _Model:
             hit[k, t] = self._exact(z0[k, t], z[k, t], self.track[h0 + t], self.track[h0 + t + 1],
                                     m[k, t])
         return hit
+
+    def filter_bound(self, z0, z, h0: int = 0):
+        """For the moves ``z0 -> z`` (K, T): a lower bound on the distance from the vehicle-frame
+        origin to every chord of every point (``r0 (1 - |dphi|) - |dc| - v``), and the swept
+        margin ``m`` of each move (:func:`nnsample.collision.swept_margin`)."""
+        torch = self.torch
+        T = z.shape[1]
+        dx, dy = z[..., 0] - z0[..., 0], z[..., 1] - z0[..., 1]
+        move = dx.abs() + dy.abs() + self.vmax
+        dphi = z[..., 2] - z0[..., 2]
+        m = (dphi * dphi * (self.radius + move) + 2.0 * dphi.abs() * move) / 8.0
+        r0 = torch.cat([self._nearest(z0[:, a:a + self.CHUNK],
+                                      self.track[h0 + a:h0 + min(T, a + self.CHUNK)])
+                        for a in range(0, T, self.CHUNK)], 1)
+        return r0 * (1.0 - dphi.abs()) - torch.sqrt(dx * dx + dy * dy) - self.vmax, m
 
     def _nearest(self, z, p):
         """Distance from each pose's origin (K, T) to the nearest point p (T, N, 2), through one
@@ -478,10 +491,12 @@ def simulate(scenario: Scenario, seed: int = 0, budget: str | int = "equal-time"
         raise ValueError(f"scenario must be a Scenario, got {scenario!r}")
     if isinstance(seed, bool) or not isinstance(seed, int | np.integer) or seed < 0:
         raise ValueError(f"seed must be a non-negative integer, got {seed!r}")
-    label, K = resolve_budget(budget, quick=quick, scenario=scenario.name)
-    if "K" in mppi_kw:
+    if "K" in mppi_kw:  # an explicit K: the budget name is only validated
+        resolve_budget(budget, quick=True)
         K = mppi_kw.pop("K")
-        label = f"K{K}" if isinstance(K, int | np.integer) else label
+        label = f"K{K}" if isinstance(K, int | np.integer) else str(budget)
+    else:
+        label, K = resolve_budget(budget, quick=quick, scenario=scenario.name)
     unknown = set(mppi_kw) - {f for f in MPPIConfig.__dataclass_fields__}
     if unknown:
         raise ValueError(f"unknown MPPI setting(s) {sorted(unknown)}")
@@ -608,7 +623,8 @@ def run_all(out_dir: str | Path | None = None, seeds: int = 10, budget: str | in
         label, K = resolve_budget(budget, quick=quick, scenario=name)
         if time_limit_s is not None:
             sc = sc.with_(time_limit_s=min(sc.time_limit_s, time_limit_s))
-        d = base / name
+        # one run where the two budgets' K coincide
+        d = root / (storage_budget(budget, name, quick) if isinstance(budget, str) else label) / name
         d.mkdir(parents=True, exist_ok=True)
         rows, trajs = [], []
         t_start = time.perf_counter()
