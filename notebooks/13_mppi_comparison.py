@@ -35,7 +35,8 @@
 # per control step, i.e. MPPI with K = 307200. The calibration below measures what one MPPI
 # control step costs on this machine. *Equal-time* is set per experiment: the power of two K whose
 # MPPI control step costs nearest the NN sampler's measured τ̄_a on that experiment. K = 307200 is
-# far out of reach of this CPU (about 12 s per control step), so *equal-steps* is the largest K
+# far out of reach of this CPU (11–25 s per control step, extrapolated from the cost per
+# rollout-step at K = 8192 below), so *equal-steps* is the largest K
 # whose full protocol fitted the session's CPU time, K = 4096 (its share of the NN's rollout-steps
 # is printed). On experiments 1 and 4 the two budgets give the same K, so one run serves both cells
 # (`mppi.storage_budget`). Both, and every shortfall of the protocol, are stated in

@@ -75,7 +75,8 @@ NN_NOMINAL_K = 20480 * 15
 #   sampler's measured tau_a on the same experiment (paper hyperparameters, Taichi CPU,
 #   `python -m nnsample bench closed-loop`, data/bench/closed_loop.csv);
 # * equal-steps: the NN sampler's nominal n N_restarts = 307200 rollouts of H = 200 per step is
-#   out of reach of this CPU (about 12 s per control step); the largest K whose full protocol
+#   out of reach of this CPU (11-25 s per control step, extrapolated from the calibration's cost
+#   per rollout-step at K = 8192); the largest K whose full protocol
 #   (5 experiments x 10 seeds) fitted a session's CPU time.  Where it equals the equal-time K
 #   (experiments 1 and 4), the two cells are one run, stored under equal-time
 #   (:func:`storage_budget`).
