@@ -36,11 +36,13 @@ planning contract and closed loop as :func:`nnsample.closed_loop.simulate`:
 
 Budgets (``budget=``): the NN sampler's nominal work per control step is
 ``n N_restarts H = 20480 x 15 x 200`` rollout-steps, i.e. MPPI with ``K = 307200`` samples of
-``H = 200``.  On this 2-core CPU one MPPI control step costs about ``K`` microseconds plus a fixed
-Python/torch overhead (:func:`calibrate` measures it; notebook 13 shows the table), so
-``"equal-steps"`` is the largest ``K`` that the CPU could afford for the full measurement (stated
-in ``run.json``), and ``"equal-time"`` the ``K`` whose control step takes the NN sampler's measured
-``tau_a`` on this machine.  An ``int`` is used as ``K`` directly.
+``H = 200``.  On this 2-core CPU one MPPI control step costs about 40-55 ms of fixed
+Python/torch overhead plus 30 microseconds per sample, 80 with 20 obstacle points
+(:func:`calibrate` measures it; notebook 13 shows the table), so ``"equal-steps"`` is the largest
+``K`` that the CPU could afford for the full measurement (:data:`EQUAL_STEPS_K`, stated in
+``run.json``), and ``"equal-time"`` the ``K`` whose control step takes the NN sampler's measured
+``tau_a`` on the same experiment on this machine (:data:`EQUAL_TIME_K`).  An ``int`` is used as
+``K`` directly.
 """
 
 from __future__ import annotations
