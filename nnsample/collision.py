@@ -99,9 +99,11 @@ def collides(pose: np.ndarray, points_xy: np.ndarray, hp: np.ndarray) -> np.ndar
 
 
 def swept_margin(dphi: np.ndarray, disp_l1: np.ndarray, radius: float) -> np.ndarray:
-    """Margin ``(dphi^2 (r_c + D) + 2 |dphi| D) / 8`` of the chord test (module docstring)."""
-    dphi = np.asarray(dphi, dtype=float)
-    return (dphi * dphi * (radius + disp_l1) + 2.0 * np.abs(dphi) * disp_l1) / 8.0
+    """Margin ``(dphi^2 (r_c + D) + 2 |dphi| D) / 8`` of the chord test (module docstring).
+    Arrays of any library with ``abs`` (NumPy, torch) keep their type; the rest become float64."""
+    if not hasattr(dphi, "abs") and not isinstance(dphi, np.ndarray):
+        dphi = np.asarray(dphi, dtype=float)
+    return (dphi * dphi * (radius + disp_l1) + 2.0 * abs(dphi) * disp_l1) / 8.0
 
 
 def chassis_radius(polygon: Sequence[Sequence[float]]) -> float:

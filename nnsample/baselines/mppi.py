@@ -60,7 +60,7 @@ import numpy as np
 import pandas as pd
 
 from ..closed_loop import SimResult, fallback_control, final_row, next_waypoint, step_row
-from ..collision import chassis_radius, collides_swept, extrapolate, halfplanes
+from ..collision import chassis_radius, collides_swept, extrapolate, halfplanes, swept_margin
 from ..features import Normalisation, Tolerances, wrap_angle
 from ..mission import Scenario
 from ..model import VehicleParams, rate_limit_steering, step
@@ -208,7 +208,6 @@ class _Model:
     which ``pytorch-mppi`` calls with the stored trajectories.  The cost is the same function as
     summing the running terms step by step, without ``H`` small torch calls per term."""
 
-    X, Y, PHI, V, A0 = range(5)
     NX = 5
     #: horizon steps per chunk of the nearest-point filter, and the largest (move, point) batch
     #: of the exact test (both bound the memory)
@@ -317,9 +316,8 @@ class _Model:
         torch = self.torch
         T = z.shape[1]
         dx, dy = z[..., 0] - z0[..., 0], z[..., 1] - z0[..., 1]
-        move = dx.abs() + dy.abs() + self.vmax
         dphi = z[..., 2] - z0[..., 2]
-        m = (dphi * dphi * (self.radius + move) + 2.0 * dphi.abs() * move) / 8.0
+        m = swept_margin(dphi, dx.abs() + dy.abs() + self.vmax, self.radius)
         r0 = torch.cat([self._nearest(z0[:, a:a + self.CHUNK],
                                       self.track[h0 + a:h0 + min(T, a + self.CHUNK)])
                         for a in range(0, T, self.CHUNK)], 1)
