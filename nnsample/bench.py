@@ -166,15 +166,16 @@ def kernel(args, info) -> list[dict]:
     cfg = PlannerConfig(n=args.n, horizon=args.horizon, lanes=args.lanes, layers=NETS[args.nn],
                         early_exit=False, collision=getattr(args, "collision", "swept"))
     p = Planner(cfg)
-    theta = (np.random.default_rng(0).normal(size=(cfg.n_params, cfg.n)) * 0.5).astype(np.float32)
+    theta = (np.random.default_rng(0).normal(size=p.cand.shape) * 0.5).astype(np.float32)
     p.cand.from_numpy(theta)
     prm = p.prm(np.zeros(4), 0.0, np.array([1e3, 0.0, 0.0, 0.0]))
     m = args.obstacles
     p._set_obstacle_capacity(max(m, 1))
     if m:
         p.k["setup_obstacles"](_far_points(m).astype(np.float32), p.obsv, m)
-    run = lambda: p.k["rollout"](p.cand, prm, p.obsv, m, 0, cfg.n, cfg.horizon, cfg.horizon,
-                                 p.status, p.value, p.steps, p.acc, 1, p.dummy3, p.dummy2)
+    run = lambda: p.k["rollout"](p.cand, p.theta_inc, prm, p.obsv, m, 0, cfg.n, cfg.horizon,
+                                 cfg.horizon, p.status, p.value, p.steps, p.acc, 1,
+                                 p.k["key_max"], 0, 0, -1, p.dummy3, p.dummy2)
     run()
     ti.sync()
     times = []

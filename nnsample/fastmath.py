@@ -9,7 +9,10 @@ ulps on the ranges used and contain only arithmetic, selects and one division:
 * ``sincos_fast``: Cody-Waite reduction by pi/2 and the cephes minimax polynomials on
   [-pi/4, pi/4], quadrant by select;
 * ``tan_small``: sin/cos polynomials without reduction, valid for |x| <= pi/4 (the steering angle
-  is at most 40 deg = 0.698 rad).
+  is at most 40 deg = 0.698 rad);
+* ``sincos_pi``: branch-free sin and cos on [-pi, pi] (least-squares polynomials of degree 13
+  and 14 fitted on Chebyshev nodes; at most 6e-7 from sin/cos in float32), for the random angles
+  of Box-Muller, where the quadrant selects of ``sincos_fast`` mispredict.
 """
 
 
@@ -84,6 +87,25 @@ def tan_small(x):
     return _sin_poly(x, x2) / _cos_poly(x2)
 
 
+_SPI = (9.99999994e-01, -1.66666646e-01, 8.33331028e-03, -1.98401517e-04, 2.75293925e-06,
+        -2.46764684e-08, 1.34499106e-10)
+_CPI = (1.00000000e+00, -4.99999998e-01, 4.16666635e-02, -1.38888630e-03, 2.48005529e-05,
+        -2.75347996e-07, 2.06035911e-09, -9.72255609e-12)
+
+
+@ti.func
+def sincos_pi(x):
+    """(sin x, cos x) for |x| <= pi, branch-free."""
+    x2 = x * x
+    ps = _SPI[6]
+    for i in ti.static(range(5, -1, -1)):
+        ps = ps * x2 + _SPI[i]
+    pc = _CPI[7]
+    for i in ti.static(range(6, -1, -1)):
+        pc = pc * x2 + _CPI[i]
+    return ps * x, pc
+
+
 _LOG = (7.0376836292e-2, -1.1514610310e-1, 1.1676998740e-1, -1.2420140846e-1, 1.4249322787e-1,
         -1.6668057665e-1, 2.0000714765e-1, -2.4999993993e-1, 3.3333331174e-1)
 SQRTHF = 0.707106781186547524
@@ -132,6 +154,12 @@ def log_fast_np(x: np.ndarray) -> np.ndarray:
     y = np.polyval(_LOG, f)
     y = y * f * z - 0.5 * z
     return f + y + e * LN2
+
+
+def sincos_pi_np(x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    x = np.asarray(x, dtype=np.float64)
+    x2 = x * x
+    return x * np.polyval(_SPI[::-1], x2), np.polyval(_CPI[::-1], x2)
 
 
 def sincos_fast_np(x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:

@@ -24,7 +24,7 @@ import math
 import taichi as ti
 
 from . import network
-from .fastmath import log_fast, sincos_fast, tan_small, tanh_fast, wrap_pi
+from .fastmath import log_fast, sincos_fast, sincos_pi, tan_small, tanh_fast, wrap_pi
 from .rollout import COLLIDED, COLLIDED_BASE, FREE, INDEX_BITS, PRUNE_MARGIN_ABS, PRUNE_MARGIN_REL
 from .rollout import PRUNED, REACHED
 from .rng import C1, C2, C3, C4, C5
@@ -67,18 +67,10 @@ def _body(c, s, dx, dy):
 
 
 @ti.func
-def _uniform(key, cand, param, stream):
-    h = _fmix(_mix(_mix(_mix(key, ti.cast(cand, ti.u32)), ti.cast(param, ti.u32)), ti.u32(stream)))
+def _uniform_h(hc, word):
+    """The uniform of ``word`` of the candidate whose partial hash is ``hc = mix(key, i)``."""
+    h = _fmix(_mix(hc, ti.cast(word, ti.u32)))
     return ti.cast((h >> ti.u32(8)) + ti.u32(1), ti.f32) * (2.0**-24)
-
-
-@ti.func
-def _normal_pair(key, cand, q):
-    u1 = _uniform(key, cand, q, 0)
-    u2 = _uniform(key, cand, q, 1)
-    r = ti.sqrt(-2.0 * log_fast(u1))
-    s, c = sincos_fast(2.0 * math.pi * u2)
-    return r * c, r * s
 
 
 def build(layers: tuple[int, ...], lanes: int, hp: tuple[tuple[float, float, float], ...],
@@ -97,6 +89,29 @@ def build(layers: tuple[int, ...], lanes: int, hp: tuple[tuple[float, float, flo
     L = int(lanes)
     HP = tuple(tuple(float(v) for v in row) for row in hp)
     NL = len(slices)
+    # the weights of a lane group in locals for the small networks (NN-[5,2,2] at 8 lanes: 144
+    # values, 1.35x the rollout-steps/s); the large ones gain nothing and compile for minutes
+    HOIST = P <= 32
+    PH = P if HOIST else 1
+
+    @ti.func
+    def load_w(cand: ti.template(), idx):
+        w = ti.Matrix.zero(ti.f32, PH, L)
+        if ti.static(HOIST):
+            for p in ti.static(range(P)):
+                for l in ti.static(range(L)):
+                    w[p, l] = cand[p, idx[l]]
+        return w
+
+    @ti.func
+    def wt(cand: ti.template(), wts, p: ti.template(), l: ti.template(), idx):
+        """Weight ``p`` of lane ``l``: from the hoisted locals, else from ``cand``."""
+        r = 0.0
+        if ti.static(HOIST):
+            r = wts[p, l]
+        else:
+            r = cand[p, idx[l]]
+        return r
 
     @ti.kernel
     def setup_obstacles(obs: ti.types.ndarray(dtype=ti.f32, ndim=2),
@@ -108,10 +123,38 @@ def build(layers: tuple[int, ...], lanes: int, hp: tuple[tuple[float, float, flo
             obsv[j, 3] = obs[j, 3] * ti.sin(obs[j, 2])
 
     NPAIR = (P + 1) // 2
+    SIGW = 2 * NPAIR  # nnsample.rng.sigma_word
 
     # candidates per thread in generate: 8 for the small networks (35 % faster than one at a
     # time for NN-[5,2,2] on this CPU); one for the large ones, where 8 measured slower
     GL = int(gen_lanes) if gen_lanes is not None else (8 if P <= 32 else 1)
+
+    @ti.func
+    def gen_group(cand: ti.template(), theta_inc: ti.template(), prm: ti.template(), key, g):
+        """Draw the GL candidates of group ``g``: their independent hash and Box-Muller chains
+        interleave.  ``cand`` has at least GL * ceil(n / GL) columns (padding_for), so the stores
+        need no condition; column 0 (the incumbent) is overwritten afterwards."""
+        lo = ti.log(prm[P_SMIN])
+        hi = ti.log(prm[P_SMAX])
+        base = g * GL
+        sig = ti.Vector([0.0 for _ in ti.static(range(GL))])
+        hc = ti.Vector([ti.u32(0) for _ in ti.static(range(GL))])
+        for l in ti.static(range(GL)):
+            hc[l] = _mix(key, ti.cast(base + l, ti.u32))
+            sig[l] = ti.exp(lo + _uniform_h(hc[l], SIGW) * (hi - lo))
+        for q in range(NPAIR):
+            t0 = theta_inc[2 * q]
+            t1 = theta_inc[ti.min(2 * q + 1, P - 1)]
+            for l in ti.static(range(GL)):
+                u1 = _uniform_h(hc[l], 2 * q)
+                u2 = _uniform_h(hc[l], 2 * q + 1)
+                r = ti.sqrt(-2.0 * log_fast(u1))
+                s, c = sincos_pi(2.0 * math.pi * u2 - math.pi)
+                cand[2 * q, base + l] = t0 + sig[l] * (r * c)
+                if ti.static(P % 2 == 0):
+                    cand[2 * q + 1, base + l] = t1 + sig[l] * (r * s)
+                elif 2 * q + 1 < P:
+                    cand[2 * q + 1, base + l] = t1 + sig[l] * (r * s)
 
     @ti.kernel
     def generate(cand: ti.types.ndarray(dtype=ti.f32, ndim=2),
@@ -122,27 +165,10 @@ def build(layers: tuple[int, ...], lanes: int, hp: tuple[tuple[float, float, flo
         if commit_idx >= 0:
             for p in range(P):
                 theta_inc[p] = cand[p, commit_idx]
-        # GL candidates per thread: their independent hash and Box-Muller chains interleave
-        # (the same operations per candidate as one at a time, so the same bits)
         for g in range((n + GL - 1) // GL):
-            lo = ti.log(prm[P_SMIN])
-            hi = ti.log(prm[P_SMAX])
-            base = g * GL
-            sig = ti.Vector([0.0 for _ in ti.static(range(GL))])
-            for l in ti.static(range(GL)):
-                u = _uniform(key, base + l, P, 2)
-                sig[l] = ti.exp(lo + u * (hi - lo))
-            for q in range(NPAIR):
-                for l in ti.static(range(GL)):
-                    i = base + l
-                    n0, n1 = _normal_pair(key, i, q)
-                    if i < n and i > 0:
-                        cand[2 * q, i] = theta_inc[2 * q] + sig[l] * n0
-                        if 2 * q + 1 < P:
-                            cand[2 * q + 1, i] = theta_inc[2 * q + 1] + sig[l] * n1
-            if base == 0:
-                for p in range(P):
-                    cand[p, 0] = theta_inc[p]
+            gen_group(cand, theta_inc, prm, key, g)
+        for p in range(P):
+            cand[p, 0] = theta_inc[p]
 
     @ti.kernel
     def commit(cand: ti.types.ndarray(dtype=ti.f32, ndim=2),
@@ -152,17 +178,30 @@ def build(layers: tuple[int, ...], lanes: int, hp: tuple[tuple[float, float, flo
 
     @ti.kernel
     def rollout(cand: ti.types.ndarray(dtype=ti.f32, ndim=2),
+                theta_inc: ti.types.ndarray(dtype=ti.f32, ndim=1),
                 prm: ti.types.ndarray(dtype=ti.f32, ndim=1),
                 obsv: ti.types.ndarray(dtype=ti.f32, ndim=2), n_obs: ti.i32,
                 first: ti.i32, count: ti.i32, horizon: ti.i32, bound: ti.i32,
                 status: ti.types.ndarray(dtype=ti.i32, ndim=1),
                 value: ti.types.ndarray(dtype=ti.f32, ndim=1),
                 steps: ti.types.ndarray(dtype=ti.i32, ndim=1),
-                acc: ti.types.ndarray(dtype=ti.i64, ndim=1), reset: ti.i32,
+                acc: ti.types.ndarray(dtype=ti.i64, ndim=1), reset: ti.i32, init_key: ti.i64,
+                gen_n: ti.i32, gen_key: ti.u32, commit_idx: ti.i32,
                 traj: ti.types.ndarray(dtype=ti.f32, ndim=3),
                 ctrl: ti.types.ndarray(dtype=ti.f32, ndim=3)):
+        """Roll out candidates ``first .. first + count - 1``.  With ``gen_n > 0`` it first does
+        what ``generate`` does (commit ``commit_idx``, draw ``gen_n`` candidates with ``gen_key``), so
+        that one launch serves a whole batch; ``reset`` starts the accumulators from
+        ``init_key`` (the incumbent's known key, or KEY_MAX)."""
+        if gen_n > 0 and commit_idx >= 0:
+            for p in range(P):
+                theta_inc[p] = cand[p, commit_idx]
+        for g in range((gen_n + GL - 1) // GL):
+            gen_group(cand, theta_inc, prm, gen_key, g)
+        for p in range(ti.select(gen_n > 0, P, 0)):
+            cand[p, 0] = theta_inc[p]
         if reset:
-            acc[0] = ti.i64(KEY_MAX)
+            acc[0] = init_key
             acc[1] = ti.i64(0)
         n_groups = (count + L - 1) // L
         for g in range(n_groups):
@@ -188,6 +227,8 @@ def build(layers: tuple[int, ...], lanes: int, hp: tuple[tuple[float, float, flo
             secb = prm[P_SECB]
             tdmax = prm[P_TDMAX]
             amax = ti.max(-uvmin, prm[P_UVMAX])
+            du = ts * amax
+            vgb = ti.abs(vg) + ev
             grow = 1.0 + PRUNE_MARGIN_REL
             rtol = ti.sqrt(exi * exi + eeta * eeta)
             bounded = bound < horizon
@@ -227,6 +268,9 @@ def build(layers: tuple[int, ...], lanes: int, hp: tuple[tuple[float, float, flo
                 st = ti.Vector([COLLIDED for _ in ti.static(range(L))])
                 val = ti.Vector([0.0 for _ in ti.static(range(L))])
                 active = ti.Vector([0 for _ in ti.static(range(L))])
+            # the lanes' weights, loaded once (registers or stack) when they fit: the loads inside
+            # the time loop cannot be hoisted by the compiler (the loop may run zero times)
+            wts = load_w(cand, idx)
             s, c = sincos_fast(ph)
             dxg = xg - x
             dyg = yg - y
@@ -256,9 +300,9 @@ def build(layers: tuple[int, ...], lanes: int, hp: tuple[tuple[float, float, flo
                     nxt = ti.Matrix.zero(ti.f32, W, L)
                     for o in ti.static(range(slices[li][3])):
                         for l in ti.static(range(L)):
-                            a_ = cand[slices[li][1] + o, idx[l]]
+                            a_ = wt(cand, wts, slices[li][1] + o, l, idx)
                             for k in ti.static(range(slices[li][2])):
-                                a_ += cand[slices[li][0] + o * slices[li][2] + k, idx[l]] * act[k, l]
+                                a_ += wt(cand, wts, slices[li][0] + o * slices[li][2] + k, l, idx) * act[k, l]
                             nxt[o, l] = tanh_fast(a_)
                     act = nxt
                 o0 = ti.Vector([act[0, l] for l in ti.static(range(L))])
@@ -383,8 +427,12 @@ def build(layers: tuple[int, ...], lanes: int, hp: tuple[tuple[float, float, flo
                                        ti.select(cont == 1, ti.min(val[l], dist[l]), val[l]))
                     active[l] = cont
                 if bounded:
+                    # the speed-sum tent of nnsample.rollout.speed_sum_bound
                     m = ti.cast(last - (h + 1), ti.f32)
-                    sv = m * ti.abs(v) + amax * ts * m * (m - 1.0) * 0.5
+                    va = ti.abs(v)
+                    kk = ti.min(ti.max(ti.ceil((vgb - va + du * m) / (2.0 * du)), 0.0), m)
+                    rr = m - kk
+                    sv = kk * va + du * kk * (kk - 1.0) * 0.5 + rr * vgb + du * rr * (rr + 1.0) * 0.5
                     cover = ts * secb * sv * grow + PRUNE_MARGIN_ABS + rtol
                     turn = ts * tdmax / wb * sv * grow + PRUNE_MARGIN_ABS + ephi
                     dvmax = m * ts * amax * grow + PRUNE_MARGIN_ABS + ev
@@ -412,4 +460,9 @@ def build(layers: tuple[int, ...], lanes: int, hp: tuple[tuple[float, float, flo
                     ti.atomic_add(acc[1], ti.cast(nstep[l], ti.i64))
 
     return {"setup_obstacles": setup_obstacles, "generate": generate, "commit": commit,
-            "rollout": rollout, "n_params": P}
+            "rollout": rollout, "n_params": P, "gen_lanes": GL, "key_max": KEY_MAX}
+
+
+def padding_for(n: int, gen_lanes: int) -> int:
+    """Columns of the candidate array for ``n`` candidates: ``generate`` writes whole groups."""
+    return -(-int(n) // int(gen_lanes)) * int(gen_lanes)

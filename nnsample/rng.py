@@ -1,16 +1,19 @@
 """Counter-based randomness: every draw is a pure function of its key.
 
-A draw is keyed by ``(seed, control step, restart, iteration, candidate, parameter, stream)``.
-The host folds the first four words into a 32-bit step key (:func:`step_key`); the kernel folds in
-candidate, parameter and stream with the same MurmurHash3 mixing rounds.  Nothing depends on the
-thread that evaluates a candidate, so 1 or 2 CPU threads and CUDA draw the same candidates.
+A draw is keyed by ``(seed, control step, restart, iteration, candidate, word)``.  The host folds
+the first four into a 32-bit step key (:func:`step_key`); the kernel folds in the candidate and
+the word with the same MurmurHash3 mixing rounds.  Nothing depends on the thread that evaluates a
+candidate, so 1 or 2 CPU threads and CUDA draw the same candidates.
 
-* ``uniform`` in (0, 1]: ``((h >> 8) + 1) * 2^-24`` of the hash ``h``;
-* ``normal`` for parameter ``p``: Box-Muller on the pair ``q = p // 2`` (uniforms of streams 0 and
-  1 of ``(candidate, q)``), ``sqrt(-2 ln u1) cos(2 pi u2)`` for even ``p`` and ``... sin(...)``
-  for odd ``p`` -- both outputs used, so one log per two parameters;
+* ``uniform`` of word ``w`` of candidate ``i``: ``((h >> 8) + 1) * 2^-24`` in (0, 1] of
+  ``h = fmix(mix(mix(key, i), w))``;
+* ``normal`` for parameter ``p``: Box-Muller on the pair ``q = p // 2``, the uniforms ``u1, u2``
+  of words ``2q`` and ``2q + 1``: ``sqrt(-2 ln u1) cos(x)`` for even ``p`` and ``... sin(x)`` for
+  odd ``p``, ``x = 2 pi u2 - pi`` -- both outputs used, so one log per two parameters.  (The
+  angle is centred on zero so that the kernel evaluates sin and cos with one branch-free
+  polynomial each on ``[-pi, pi]``; quadrant selects on random angles cost a third of the draw.)
 * the per-candidate perturbation scale ``sigma`` (the paper: "randomly") is log-uniform in
-  ``[sigma_min, sigma_max]``, drawn from parameter word ``n_theta``, stream 2.
+  ``[sigma_min, sigma_max]``, drawn from word ``2 ceil(n_theta / 2)`` (the first after the pairs).
 """
 
 from __future__ import annotations
@@ -52,36 +55,59 @@ def fmix(h) -> np.ndarray:
     return h
 
 
+def _mix_int(h: int, k: int) -> int:
+    """:func:`mix` on Python ints (the host's scalar path: 10x faster than NumPy scalars)."""
+    k = (k * C1) & 0xFFFFFFFF
+    k = ((k << 15) | (k >> 17)) & 0xFFFFFFFF
+    k = (k * C2) & 0xFFFFFFFF
+    h ^= k
+    h = ((h << 13) | (h >> 19)) & 0xFFFFFFFF
+    return (h * 5 + C3) & 0xFFFFFFFF
+
+
+def _fmix_int(h: int) -> int:
+    h ^= h >> 16
+    h = (h * C4) & 0xFFFFFFFF
+    h ^= h >> 13
+    h = (h * C5) & 0xFFFFFFFF
+    return h ^ (h >> 16)
+
+
 def step_key(seed: int, step: int, restart: int, iteration: int = 0) -> int:
     """32-bit key of one (seed, control step, restart, iteration) batch."""
     h = C6
     for w in (seed, step, restart, iteration):
-        h = mix(h, int(w) & 0xFFFFFFFF)
-    return int(fmix(h))
+        h = _mix_int(h, int(w) & 0xFFFFFFFF)
+    return _fmix_int(h)
 
 
-def hash_u32(key: int, cand, param, stream) -> np.ndarray:
-    h = mix(mix(mix(key, cand), param), stream)
-    return fmix(h)
+def hash_u32(key: int, cand, word) -> np.ndarray:
+    return fmix(mix(mix(key, cand), word))
 
 
-def uniform(key: int, cand, param, stream) -> np.ndarray:
+def uniform(key: int, cand, word) -> np.ndarray:
     """float32 uniform in (0, 1]."""
-    h = hash_u32(key, cand, param, stream)
+    h = hash_u32(key, cand, word)
     return ((h >> np.uint64(8)) + np.uint64(1)).astype(np.float32) * np.float32(2.0**-24)
+
+
+def sigma_word(n_theta: int) -> int:
+    """The word of the per-candidate sigma: the first after the Box-Muller pairs."""
+    return 2 * ((int(n_theta) + 1) // 2)
 
 
 def normal(key: int, cand, param) -> np.ndarray:
     param = np.asarray(param).astype(np.uint64)
     q = param >> np.uint64(1)
-    u1 = uniform(key, cand, q, 0).astype(np.float64)
-    u2 = uniform(key, cand, q, 1).astype(np.float64)
+    u1 = uniform(key, cand, np.uint64(2) * q).astype(np.float64)
+    u2 = uniform(key, cand, np.uint64(2) * q + np.uint64(1))
+    x = (np.float32(2.0 * np.pi) * u2 - np.float32(np.pi)).astype(np.float64)  # as the kernel
     r = np.sqrt(-2.0 * np.log(u1))
-    return np.where(param & np.uint64(1), r * np.sin(2.0 * np.pi * u2), r * np.cos(2.0 * np.pi * u2))
+    return np.where(param & np.uint64(1), r * np.sin(x), r * np.cos(x))
 
 
 def sigma(key: int, cand, n_theta: int, sigma_min: float, sigma_max: float) -> np.ndarray:
-    u = uniform(key, cand, n_theta, 2).astype(np.float64)
+    u = uniform(key, cand, sigma_word(n_theta)).astype(np.float64)
     lo, hi = np.log(sigma_min), np.log(sigma_max)
     return np.exp(lo + u * (hi - lo))
 

@@ -28,9 +28,10 @@ the lowest index wins, so a reaching incumbent cannot be beaten and the batch is
 Exact early termination (``bound``): when the incumbent reached at step k*, no candidate can beat
 it unless it reaches at a step < k*, so candidates run at most ``bound = k* - 1`` steps and stop
 as PRUNED (ranked last) as soon as they can no longer reach the goal in the steps left: the
-position, speed and heading that can still be covered are bounded conservatively from
-``|v| + j u_max T_s`` (see :func:`cannot_reach`).  PRUNED candidates lose to the incumbent by
-construction, so the winner is the same as without early termination.
+position, speed and heading that can still be covered are bounded conservatively from the
+speeds reachable from now and back from the goal speed (see :func:`cannot_reach`).  PRUNED
+candidates lose to the incumbent by construction, so the winner is the same as without early
+termination.
 """
 
 from __future__ import annotations
@@ -78,17 +79,36 @@ def cannot_reach(
 
     Over ``m`` steps the speed changes by at most ``m T u_max`` (``u_max = max|u_v|``), the CoG
     moves at most ``T sec(beta_max) S`` and the heading turns at most ``T tan(delta_max) / L S``,
-    with ``S = m|v| + u_max T m (m - 1) / 2``.  Margins (relative 1e-3, absolute 1e-3) cover
-    float32 rounding, so the test never prunes a candidate that would have reached.
+    where ``S`` bounds the sum of the speeds ``|v_k|`` used by the steps before the reach
+    (:func:`speed_sum_bound`).  Margins (relative 1e-3, absolute 1e-3) cover float32 rounding, so
+    the test never prunes a candidate that would have reached.
     """
     amax = max(abs(vp.uv_min), vp.uv_max)
-    s = m * np.abs(v) + amax * ts * m * (m - 1) / 2.0
+    s = speed_sum_bound(np.abs(v), np.abs(v + dev[..., 3]) + tol.v, m, ts * amax)
     grow = 1.0 + PRUNE_MARGIN_REL
     r_tol = np.hypot(tol.xi, tol.eta)
     cover = ts * vp.max_sec_beta * s * grow + PRUNE_MARGIN_ABS + r_tol
     turn = ts * np.tan(vp.delta_max) / vp.wheelbase * s * grow + PRUNE_MARGIN_ABS + tol.phi
     dvmax = m * ts * amax * grow + PRUNE_MARGIN_ABS + tol.v
     return (dxy2 > cover * cover) | (np.abs(dev[..., 2]) > turn) | (np.abs(dev[..., 3]) > dvmax)
+
+
+def speed_sum_bound(a: np.ndarray, b: np.ndarray | float, m: int, du: float) -> np.ndarray:
+    """Upper bound of ``sum_{k=0}^{m-1} |v_k|`` for a rollout that reaches the goal within ``m``
+    more steps, with ``a = |v_0|`` now, ``b = |v_goal| + tol_v`` and ``du = T u_max``.
+
+    The speed grows by at most ``du`` per step from now (``|v_k| <= a + k du``) and, since at the
+    reach step ``j <= m`` the speed is within ``b`` of zero, ``|v_k| <= b + (j - k) du <= b +
+    (m - k) du`` before it: each term is at most the *tent* ``min(a + k du, b + (m - k) du)``.
+    The sum of the tent is the first ``K`` terms of the rising sequence plus the last ``m - K`` of
+    the falling one, ``K`` the step where they cross; any ``K`` in ``[0, m]`` gives an upper
+    bound (each term is one of the two), so float rounding of ``K`` cannot make it unsafe.  With
+    ``K = m`` it is the plain ``m a + du m (m - 1) / 2``.
+    """
+    a = np.asarray(a, dtype=float)
+    k = np.clip(np.ceil((b - a + du * m) / (2.0 * du)), 0.0, m)
+    r = m - k
+    return k * a + du * k * (k - 1.0) / 2.0 + r * b + du * r * (r + 1.0) / 2.0
 
 
 @dataclass

@@ -12,7 +12,9 @@ the independent batches wins).
 
 Early termination (``early_exit=True``) evaluates the incumbent first; when it reaches the goal at
 step k*, the batch runs at most k* - 1 steps and prunes candidates that can no longer reach it.
-The selected theta is identical with and without it (tested).
+The selected theta is identical with and without it (tested).  The incumbent is rolled out once
+per control step: after that it is always the last batch's winner, rolled out from the same state,
+so its result is that winner's key (at index 0, so that it still wins ties).
 """
 
 from __future__ import annotations
@@ -184,7 +186,7 @@ class Planner:
                                         swept=swept)
         self.k = _KERNELS[k]
         n, P = cfg.n, self.P
-        self.cand = ti.ndarray(ti.f32, shape=(P, n))
+        self.cand = ti.ndarray(ti.f32, shape=(P, kernels.padding_for(n, self.k["gen_lanes"])))
         self.theta_inc = ti.ndarray(ti.f32, shape=(P,))
         self.status = ti.ndarray(ti.i32, shape=(n,))
         self.value = ti.ndarray(ti.f32, shape=(n,))
@@ -201,8 +203,9 @@ class Planner:
         includes compilation."""
         prm = self.prm(np.zeros(4), 0.0, np.array([1.0, 0.0, 0.0, 0.0]))
         self.k["generate"](self.cand, self.theta_inc, prm, np.uint32(0), 1, -1)
-        self.k["rollout"](self.cand, prm, self.obsv, 0, 0, 1, 1, 1, self.status, self.value,
-                          self.steps, self.acc, 1, self.dummy3, self.dummy2)
+        self.k["rollout"](self.cand, self.theta_inc, prm, self.obsv, 0, 0, 1, 1, 1, self.status,
+                          self.value, self.steps, self.acc, 1, self.k["key_max"], 1, 0, -1,
+                          self.dummy3, self.dummy2)
         self.k["commit"](self.cand, self.theta_inc, 0)
         self.k["setup_obstacles"](np.zeros((1, 4), np.float32), self.obsv, 0)
 
@@ -278,29 +281,45 @@ class Planner:
         keys: list[int] = []
         overall = None  # best (status, vcode, restart) and its theta, for independent restarts
         commit_idx = -1
-        roll, gen = k["rollout"], k["generate"]
+        roll = k["rollout"]
+        ctx = (self.obsv, m)
         tail = (self.status, self.value, self.steps, acc)
+        dummies = (self.dummy3, self.dummy2)
+        # One launch per batch: it commits the last winner, draws the candidates and rolls them
+        # out.  The incumbent's result is known without simulating it again: the incumbent is the
+        # last batch's winner, from the same state, so its key is that winner's key at index 0.
+        # Only the first batch (and the warm start of independent restarts) rolls it out.
+        inc_key = ws_key = None
         for r in range(cfg.n_restarts):
             if cfg.restart_init == "independent" and r > 0:
                 self.theta_inc.from_numpy(theta_ws32)
                 commit_idx = -1
+                inc_key = ws_key
             for it in range(cfg.n_iter_max):
                 key = np.uint32(rng.step_key(seed, step, r, it))
-                gen(self.cand, self.theta_inc, prm, key, n, commit_idx)
-                # the incumbent first: its result bounds the batch (resets the accumulators)
-                roll(self.cand, prm, self.obsv, m, 0, 1, H, H, *tail, 1, self.dummy3, self.dummy2)
-                s0, v0, _ = _decode(int(acc[0]))
+                gen_n = n
+                if inc_key is None:  # draw, and roll out the incumbent alone
+                    roll(self.cand, self.theta_inc, prm, *ctx, 0, 1, H, H, *tail, 1, k["key_max"],
+                         n, key, commit_idx, *dummies)
+                    inc_key = ws_key = int(acc[0])
+                    work += int(acc[1])
+                    gen_n, commit_idx = 0, -1
+                s0, v0, _ = _decode(inc_key)
                 bound = H
                 if cfg.early_exit and s0 == REACHED:
                     bound = v0 - 1 if cfg.reach_rank == "earliest" else 0
+                kb = inc_key
                 if n > 1 and bound > 0:
-                    roll(self.cand, prm, self.obsv, m, 1, n - 1, H, bound, *tail, 0, self.dummy3,
-                         self.dummy2)
-                kb = int(acc[0])
-                work += int(acc[1])
+                    roll(self.cand, self.theta_inc, prm, *ctx, 1, n - 1, H, bound, *tail, 1,
+                         inc_key, gen_n, key, commit_idx, *dummies)
+                    kb = int(acc[0])
+                    work += int(acc[1])
+                    commit_idx = -1
                 keys.append(kb)
                 sb, vb, ib = _decode(kb)
-                commit_idx = ib if ib != 0 else -1
+                if ib != 0:
+                    commit_idx = ib
+                inc_key = kb & ~((1 << INDEX_BITS) - 1)  # the winner, as next batch's incumbent
             if cfg.restart_init == "independent":
                 if commit_idx >= 0:
                     k["commit"](self.cand, self.theta_inc, commit_idx)
@@ -326,20 +345,23 @@ class Planner:
         work = 0
         keys: list[int] = []
         overall = None
+        inc_key = ws_key = None  # the incumbent's key at index 0, carried over as in _plan_taichi
         for r in range(cfg.n_restarts):
             if cfg.restart_init == "independent" and r > 0:
                 theta_inc = theta_ws.astype(np.float32)
+                inc_key = ws_key
             for it in range(cfg.n_iter_max):
                 key = rng.step_key(seed, step, r, it)
                 cand = rng.candidates(key, theta_inc, n, cfg.sigma_min, cfg.sigma_max)
-                inc = rollout_numpy(cand[:1], **common, reach_rank=cfg.reach_rank)
-                k0 = int(inc.key[0])
-                work += int(inc.steps[0])
-                s0, v0, _ = _decode(k0)
+                if inc_key is None:
+                    inc = rollout_numpy(cand[:1], **common, reach_rank=cfg.reach_rank)
+                    inc_key = ws_key = int(inc.key[0])
+                    work += int(inc.steps[0])
+                s0, v0, _ = _decode(inc_key)
                 bound = None
                 if cfg.early_exit and s0 == REACHED:
                     bound = v0 - 1 if cfg.reach_rank == "earliest" else 0
-                kb = k0
+                kb = inc_key
                 if n > 1 and (bound is None or bound > 0):
                     res = rollout_numpy(cand[1:], bound=bound, first_index=1, **common,
                                         reach_rank=cfg.reach_rank)
@@ -348,6 +370,7 @@ class Planner:
                 keys.append(kb)
                 sb, vb, ib = _decode(kb)
                 theta_inc = cand[ib].copy()
+                inc_key = kb & ~((1 << INDEX_BITS) - 1)
             if cfg.restart_init == "independent":
                 cand_key = (sb, vb, r)
                 if self._better(cand_key, overall[0] if overall else None):
@@ -403,7 +426,8 @@ def rollout_taichi(theta: np.ndarray, z0: np.ndarray, a0_prev: float, goal: np.n
     planner.config, planner.vehicle = config, vp
     prm = Planner.prm(planner, np.asarray(z0, float), float(a0_prev), np.asarray(goal, float))
     b = H if bound is None else int(bound)
-    k["rollout"](cand, prm, obsv, m, first_index, n, H, b, status, value, steps, acc, 1, traj, ctrl)
+    k["rollout"](cand, ti.ndarray(ti.f32, shape=(P,)), prm, obsv, m, first_index, n, H, b, status,
+                 value, steps, acc, 1, k["key_max"], 0, 0, -1, traj, ctrl)
     sl = slice(first_index, total)
     st, va = status.to_numpy()[sl], value.to_numpy()[sl]
     res = RolloutResult(st, va, steps.to_numpy()[sl],

@@ -108,8 +108,9 @@ print(f"QUICK={QUICK}  repo={REPO}  outputs under {BASE}  torch {torch.__version
 # discarded), measured with `mppi.calibrate` on the quiet 2-core machine; full mode shows the
 # committed measurement (`data/mppi/calibration.csv`), quick mode re-measures two tiny K. Beside it,
 # the NN sampler's τ̄_a from `python -m nnsample bench closed-loop` (paper hyperparameters, same
-# machine, quiet, the latest row per experiment). Full mode checks that `mppi.EQUAL_TIME_K` is the
-# calibrated K nearest the NN's τ̄_a on every experiment (experiment 5 with 2 waypoints has the
+# machine, quiet). Full mode checks that `mppi.EQUAL_TIME_K` is the calibrated K nearest the NN's
+# τ̄_a measured at the calibration's commit on every experiment (later, faster NN rows give MPPI
+# more time than the NN takes, never less) (experiment 5 with 2 waypoints has the
 # same obstacles and vehicle as with 3, and uses its calibration). Equal-steps' K = 4096 is 1.3 %
 # of the NN sampler's nominal 307 200 rollouts per step.
 
@@ -131,8 +132,12 @@ if bench_file.exists():
     print("NN sampler (paper hyperparameters, Taichi CPU, 2 threads), this machine:")
     display(nn_tau[["experiment", "commit", "steps", "tau_a_mean_s", "tau_a_median_s",
                     "work_mean", "work_fraction"]])
-    if not QUICK:  # equal-time's K: the calibrated power of two nearest the NN's tau_a
-        latest = nn_tau.groupby("experiment").tail(1).set_index("experiment")["tau_a_mean_s"]
+    if not QUICK:  # equal-time's K: the calibrated power of two nearest the NN's tau_a, both
+        # measured at the calibration's commit (the NN sampler got faster afterwards, which only
+        # gives MPPI more time than the NN now takes: see the table above)
+        at = nn_tau[nn_tau["commit"].astype(str).str.replace("+dirty", "", regex=False)
+                    .isin(set(calib["commit"].astype(str)))]
+        latest = at.groupby("experiment").tail(1).set_index("experiment")["tau_a_mean_s"]
         for name, K in mppi.EQUAL_TIME_K.items():
             ref = "exp5-3wp" if name == "exp5-2wp" else name  # same obstacles and vehicle
             c = calib[calib["scenario"] == ref]

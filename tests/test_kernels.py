@@ -58,6 +58,31 @@ def test_fastmath_against_numpy(ti_cpu):
     assert np.max(np.abs(out["log"] - np.log(xl.astype(np.float64)))) < 1e-6
 
 
+def test_sincos_pi_branch_free_polynomials(ti_cpu):
+    """The Box-Muller angle's sin/cos on [-pi, pi] (and their NumPy mirror)."""
+    x = np.linspace(-math.pi, math.pi, 20001).astype(np.float32)
+    s, c = np.zeros_like(x), np.zeros_like(x)
+
+    @ti.kernel
+    def k(x: ti.types.ndarray(), s: ti.types.ndarray(), c: ti.types.ndarray()):
+        for i in x:
+            s[i], c[i] = fastmath.sincos_pi(x[i])
+
+    k(x, s, c)
+    xd = x.astype(np.float64)
+    assert np.abs(s - np.sin(xd)).max() < 1e-6 and np.abs(c - np.cos(xd)).max() < 1e-6
+    sn, cn = fastmath.sincos_pi_np(xd)
+    assert np.abs(sn - np.sin(xd)).max() < 1e-6 and np.abs(cn - np.cos(xd)).max() < 1e-6
+
+
+@given(st.integers(0, 2**32 - 1), st.integers(0, 10**6), st.integers(0, 100), st.integers(0, 9))
+def test_step_key_scalar_path_equals_the_array_mix(seed, step, restart, iteration):
+    h = rng.C6
+    for w in (seed, step, restart, iteration):
+        h = rng.mix(h, w)
+    assert rng.step_key(seed, step, restart, iteration) == int(rng.fmix(h))
+
+
 def test_candidates_same_as_numpy(ti_cpu):
     cfg = ns.PlannerConfig(n=300)
     p = Planner(cfg)
@@ -66,7 +91,7 @@ def test_candidates_same_as_numpy(ti_cpu):
     key = rng.step_key(7, 3, 2, 0)
     prm = p.prm(np.zeros(4), 0.0, np.ones(4))
     p.k["generate"](p.cand, p.theta_inc, prm, np.uint32(key), cfg.n, -1)
-    got = p.cand.to_numpy().T
+    got = p.cand.to_numpy()[:, :cfg.n].T
     ref = rng.candidates(key, theta, cfg.n, cfg.sigma_min, cfg.sigma_max)
     assert np.array_equal(got[0], theta)
     assert np.allclose(got, ref, rtol=1e-5, atol=1e-5)

@@ -7,9 +7,11 @@ import textwrap
 
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 import nnsample as ns
-from nnsample.rollout import REACHED
+from nnsample.rollout import REACHED, speed_sum_bound
 
 PY = sys.executable
 
@@ -25,6 +27,33 @@ def test_plan_taichi_equals_numpy(ti_cpu):
     assert a.status == b.status
     assert [k >> 60 for k in a.keys] == [k >> 60 for k in b.keys]
     assert np.allclose(a.theta, b.theta, atol=1e-5)
+
+
+@settings(max_examples=300, deadline=None)
+@given(st.floats(0, 30), st.floats(0.01, 20), st.integers(0, 200), st.floats(0.05, 2.0),
+       st.integers(0, 2**31 - 1))
+def test_speed_sum_bound_is_the_tent_and_safe(a, b, m, du, seed):
+    """The prune's speed-sum bound equals the tent sum, never exceeds the plain bound, and bounds
+    every speed profile that can reach (|v_j| <= b at some j <= m) from |v_0| = a."""
+    k = np.arange(m)
+    tent = np.minimum(a + k * du, b + (m - k) * du).sum()
+    got = float(speed_sum_bound(np.array([a]), b, m, du)[0])
+    assert got == pytest.approx(tent, rel=1e-12, abs=1e-9)
+    assert got <= m * a + du * m * (m - 1) / 2 + 1e-9
+    if m == 0:
+        return
+    r = np.random.default_rng(seed)
+    j = int(r.integers(1, m + 1))  # reach step; the profile runs back from |v_j| <= b
+    v = np.empty(j + 1)
+    v[0] = a * r.choice([-1.0, 1.0])
+    for i in range(j):  # steps of at most du, steered to end within b
+        lo = max(v[i] - du, -b - (j - i - 1) * du)
+        hi = min(v[i] + du, b + (j - i - 1) * du)
+        if lo > hi:  # a cannot come down to b in time: such a candidate is pruned by speed
+            return
+        v[i + 1] = r.uniform(lo, hi) if r.random() < 0.5 else (hi if r.random() < 0.5 else lo)
+    assert abs(v[j]) <= b + 1e-9
+    assert np.abs(v[:j]).sum() <= got + 1e-9
 
 
 @pytest.mark.parametrize("name,seed", [("exp1", 0), ("exp1", 3), ("exp2-nn522", 1), ("exp5-2wp", 2)])
@@ -65,7 +94,7 @@ _THREADS = textwrap.dedent("""
     p.k["generate"](p.cand, p.theta_inc, prm, np.uint32(rng.step_key(1, 2, 3)), cfg.n, -1)
     sc = ns.scenarios.get("exp1").with_(time_limit_s=1.5)
     r = ns.simulate(sc, cfg, seed=1)
-    np.save(sys.argv[2], p.cand.to_numpy())
+    np.save(sys.argv[2], p.cand.to_numpy()[:, :cfg.n])
     r.steps[["x", "y", "phi", "v", "a0", "a1"]].to_csv(sys.argv[3], index=False)
 """)
 
