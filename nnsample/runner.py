@@ -38,10 +38,14 @@ def quick_config() -> PlannerConfig:
 
 
 def git_commit() -> str:
+    """The short commit, ``+dirty`` when the code that makes results (the package, the build
+    settings) differs from it; results being written (``data/``, ``figures/``) and the notebooks'
+    text do not count."""
     try:
         out = subprocess.run(["git", "rev-parse", "--short", "HEAD"], cwd=REPO,
                              capture_output=True, text=True, timeout=10, check=False)
-        dirty = subprocess.run(["git", "status", "--porcelain", "--untracked-files=no"],
+        dirty = subprocess.run(["git", "status", "--porcelain", "--untracked-files=no", "--",
+                                "nnsample", "pyproject.toml"],
                                cwd=REPO, capture_output=True, text=True, timeout=10, check=False)
         c = out.stdout.strip() or "unknown"
         return c + ("+dirty" if dirty.stdout.strip() else "")
