@@ -20,11 +20,16 @@
 # 1. **a fast kernel**: several candidates per thread (static lanes), call-free float32 math
 #    (`nnsample.fastmath`), `sin/cos(phi)` once per step shared by the model, the features and
 #    the collision check, no `atan` (the identity $\cos(\varphi+\beta)/\cos\beta = \cos\varphi -
-#    \tan\beta\sin\varphi$), candidates drawn on the device from the counter-based RNG;
-# 2. **exact early termination**: the incumbent is evaluated first; when it reaches the goal at
-#    step $k^\star$ no candidate needs to run past $k^\star - 1$, and a candidate stops as soon as
-#    a conservative reachability bound shows it cannot reach the goal in the steps left. The
-#    result is identical (tested: `tests/test_sampler.py::test_early_exit_changes_nothing`).
+#    \tan\beta\sin\varphi$), each lane group's weights loaded once into locals, candidates drawn
+#    on the device from the counter-based RNG (branch-free Box-Muller), one kernel launch per
+#    batch (it draws the candidates and rolls them out);
+# 2. **exact early termination**: the incumbent's result is known first (rolled out once per
+#    control step; afterwards the incumbent is the last batch's winner, whose key is known); when
+#    it reaches the goal at step $k^\star$ no candidate needs to run past $k^\star - 1$, and a
+#    candidate stops as soon as a conservative reachability bound (the speeds it can still reach,
+#    rising from now and falling back to the goal speed) shows it cannot reach the goal in the
+#    steps left. The result is identical (tested:
+#    `tests/test_sampler.py::test_early_exit_changes_nothing`).
 #
 # Every kernel figure is stated as a ratio to the hand-vectorised C reference
 # (`../shared/reference/roll_bench.c`, 8 samples per SIMD lane group, 2 threads) measured in the
@@ -126,8 +131,8 @@ if closed is not None and len(ee) and len(ne):
 # From the committed experiment runs (`data/<scenario>/summary.csv`, paper hyperparameters,
 # 10 seeds; their wall times were taken while other runs shared the 2 cores, so they overstate
 # τ̄_a) and, where measured, from `bench closed-loop` on the quiet machine (`bench_tau_a_s`: the
-# latest early-exit row per experiment, with the swept collision check where there are obstacle
-# points). The two machines differ: the paper's i7-7700K + Titan V against ours (below).
+# early-exit rows of the latest commit per experiment, averaged over their seeds, with the swept
+# collision check where there are obstacle points). The two machines differ: the paper's i7-7700K + Titan V against ours (below).
 
 # %%
 PAPER_TAU = {"exp1": 0.034, "exp2-nn522": 0.036, "exp2-nn5102": 0.047, "exp2-nn510102": 0.130,
@@ -153,8 +158,11 @@ if len(tau) and closed is not None and not QUICK:
     q["collision"] = q["collision"].fillna("samples")
     # the check at the samples only gives the same result without obstacle points
     q = q[(q["collision"] == "swept") | (q["obstacle_points"] == 0)]
-    q = q.groupby("experiment").tail(1).set_index("experiment")
-    tau["bench_tau_a_s"] = tau["experiment"].map(q["tau_a_mean_s"])
+    # the latest commit's rows per experiment, averaged over their seeds
+    latest = q.groupby("experiment")["commit"].last()
+    q = q[q["commit"] == q["experiment"].map(latest)]
+    tau["bench_tau_a_s"] = tau["experiment"].map(q.groupby("experiment")["tau_a_mean_s"].mean())
+    tau["bench_commit"] = tau["experiment"].map(latest)
     tau["bench_ratio"] = tau["bench_tau_a_s"] / tau["paper_tau_a_s"]
 display(tau)
 if len(tau):

@@ -29,6 +29,27 @@ def test_plan_taichi_equals_numpy(ti_cpu):
     assert np.allclose(a.theta, b.theta, atol=1e-5)
 
 
+@pytest.mark.parametrize("name", ["exp1", "exp5-3wp"])
+def test_carried_incumbent_key_is_its_rollout(ti_cpu, name):
+    """The incumbent is rolled out once per control step; later batches take its key from the
+    last winner. That key must be what rolling theta* out again from the same state gives."""
+    from nnsample.rollout import INDEX_BITS
+    from nnsample.sampler import rollout_taichi
+
+    sc = ns.scenarios.get(name)
+    cfg = ns.PlannerConfig(n=256, n_restarts=5)
+    z, goal = np.asarray(sc.mission.start, float), sc.mission.waypoints[0]
+    pts = sc.perceive(z, 0.0)
+    theta = np.zeros(cfg.n_params, np.float32)
+    for step in range(3):  # a few control steps from the start, warm-started
+        res = ns.Planner(cfg).plan(z, 0.0, goal, pts, theta, 5, step)
+        again = rollout_taichi(res.theta[None], z, 0.0, goal, pts, cfg)
+        mask = ~((1 << INDEX_BITS) - 1)
+        assert (int(again.key[0]) & mask) == (res.keys[-1] & mask)
+        assert again.status[0] == res.status
+        theta = res.theta
+
+
 @settings(max_examples=300, deadline=None)
 @given(st.floats(0, 30), st.floats(0.01, 20), st.integers(0, 200), st.floats(0.05, 2.0),
        st.integers(0, 2**31 - 1))
