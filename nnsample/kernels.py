@@ -27,7 +27,7 @@ from . import network
 from .fastmath import log_fast, sincos_fast, sincos_pi, tan_small, tanh_fast, wrap_pi
 from .rollout import COLLIDED, COLLIDED_BASE, FREE, INDEX_BITS, PRUNE_MARGIN_ABS, PRUNE_MARGIN_REL
 from .rollout import PRUNED, REACHED
-from .rng import C1, C2, C3, C4, C5
+from .rng import C1, C2, C3, C4, C5, sigma_word
 
 # prm layout (float32)
 P_Z0, P_AP, P_GOAL, P_TS, P_L, P_KR, P_DMAX, P_RATE, P_UVMIN, P_UVMAX = 0, 4, 5, 9, 10, 11, 12, 13, 14, 15
@@ -123,7 +123,7 @@ def build(layers: tuple[int, ...], lanes: int, hp: tuple[tuple[float, float, flo
             obsv[j, 3] = obs[j, 3] * ti.sin(obs[j, 2])
 
     NPAIR = (P + 1) // 2
-    SIGW = 2 * NPAIR  # nnsample.rng.sigma_word
+    SIGW = sigma_word(P)
 
     # candidates per thread in generate: 8 for the small networks (35 % faster than one at a
     # time for NN-[5,2,2] on this CPU); one for the large ones, where 8 measured slower

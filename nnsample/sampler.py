@@ -199,10 +199,9 @@ class Planner:
         self._warmup()
 
     def _warmup(self) -> None:
-        """Compile (or load from Taichi's offline cache) every kernel now, so that no tau_a
-        includes compilation."""
+        """Compile (or load from Taichi's offline cache) every kernel ``plan`` launches now, so
+        that no tau_a includes compilation (``generate`` is for tests and tools only)."""
         prm = self.prm(np.zeros(4), 0.0, np.array([1.0, 0.0, 0.0, 0.0]))
-        self.k["generate"](self.cand, self.theta_inc, prm, np.uint32(0), 1, -1)
         self.k["rollout"](self.cand, self.theta_inc, prm, self.obsv, 0, 0, 1, 1, 1, self.status,
                           self.value, self.steps, self.acc, 1, self.k["key_max"], 1, 0, -1,
                           self.dummy3, self.dummy2)

@@ -132,7 +132,8 @@ if closed is not None and len(ee) and len(ne):
 # 10 seeds; their wall times were taken while other runs shared the 2 cores, so they overstate
 # τ̄_a) and, where measured, from `bench closed-loop` on the quiet machine (`bench_tau_a_s`: the
 # early-exit rows of the latest commit per experiment, averaged over their seeds, with the swept
-# collision check where there are obstacle points). The two machines differ: the paper's i7-7700K + Titan V against ours (below).
+# collision check where there are obstacle points). The two machines differ: the paper's
+# i7-7700K + Titan V against ours (below).
 
 # %%
 PAPER_TAU = {"exp1": 0.034, "exp2-nn522": 0.036, "exp2-nn5102": 0.047, "exp2-nn510102": 0.130,

@@ -347,10 +347,11 @@ print("\n".join(lines))
 # calibration); the seeds and time limits actually run are in the settings table above (the
 # run.json files). The τ̄_a column is what each run measured while it ran, and the committed runs
 # shared the machine with other jobs (the NN runs with other NN runs, the MPPI runs two at a time),
-# so it is not a like-for-like timing: "equal time" rests on the quiet-machine calibration above. A different cost design (e.g. time-optimal or reach-set costs) could change
-# MPPI's numbers; the cost used here expresses the same mission as the NN sampler's ranking
-# (distance in the normalised feature deviations, collisions excluded, reaching within tolerance
-# rewarded), tuned only on experiments 1 and 5.
+# so it is not a like-for-like timing: "equal time" rests on the quiet-machine calibration above.
+# A different cost design (e.g. time-optimal or reach-set costs) could change MPPI's numbers; the
+# cost used here expresses the same mission as the NN sampler's ranking (distance in the
+# normalised feature deviations, collisions excluded, reaching within tolerance rewarded), tuned
+# only on experiments 1 and 5.
 
 # %%
 if QUICK:  # real properties at tiny K
