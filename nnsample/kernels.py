@@ -125,15 +125,23 @@ def build(layers: tuple[int, ...], lanes: int, hp: tuple[tuple[float, float, flo
     NPAIR = (P + 1) // 2
     SIGW = sigma_word(P)
 
-    # candidates per thread in generate: 8 for the small networks (35 % faster than one at a
-    # time for NN-[5,2,2] on this CPU); one for the large ones, where 8 measured slower
-    GL = int(gen_lanes) if gen_lanes is not None else (8 if P <= 32 else 1)
+    # candidates per thread in generate: 8, for every network (the 8 chains run as one AVX vector,
+    # see gen_group: 2.7x faster than one candidate at a time for NN-[5,2,2], 4x for NN-[5,10,10,2])
+    GL = int(gen_lanes) if gen_lanes is not None else 8
 
     @ti.func
     def gen_group(cand: ti.template(), theta_inc: ti.template(), prm: ti.template(), key, g):
-        """Draw the GL candidates of group ``g``: their independent hash and Box-Muller chains
-        interleave.  ``cand`` has at least GL * ceil(n / GL) columns (padding_for), so the stores
-        need no condition; column 0 (the incumbent) is overwritten afterwards."""
+        """Draw the GL candidates of group ``g``.  ``cand`` has at least GL * ceil(n / GL)
+        columns (padding_for), so the stores need no condition; column 0 (the incumbent) is
+        overwritten afterwards.
+
+        Vectorisation: LLVM's SLP vectoriser starts from stores to consecutive addresses or from
+        reductions.  The stores into ``cand`` do not qualify (every ndarray store reloads the
+        array's base pointer, which the store may alias), so only the hashes were vectorised and
+        the logarithm, square root and sin/cos ran lane by lane.  The sum of the group's draws,
+        tested against a bound no float32 draw reaches, is a reduction that seeds the vectoriser:
+        the whole Box-Muller chain then runs as 8-wide vectors (the draws agree with the lane-by-
+        lane code to 1 ulp, the difference being where fused multiply-adds are formed)."""
         lo = ti.log(prm[P_SMIN])
         hi = ti.log(prm[P_SMAX])
         base = g * GL
@@ -145,16 +153,23 @@ def build(layers: tuple[int, ...], lanes: int, hp: tuple[tuple[float, float, flo
         for q in range(NPAIR):
             t0 = theta_inc[2 * q]
             t1 = theta_inc[ti.min(2 * q + 1, P - 1)]
+            e0 = ti.Vector([0.0 for _ in ti.static(range(GL))])
+            e1 = ti.Vector([0.0 for _ in ti.static(range(GL))])
             for l in ti.static(range(GL)):
                 u1 = _uniform_h(hc[l], 2 * q)
                 u2 = _uniform_h(hc[l], 2 * q + 1)
                 r = ti.sqrt(-2.0 * log_fast(u1))
                 s, c = sincos_pi(2.0 * math.pi * u2 - math.pi)
-                cand[2 * q, base + l] = t0 + sig[l] * (r * c)
+                e0[l] = t0 + sig[l] * (r * c)
+                e1[l] = t1 + sig[l] * (r * s)
+            if ti.abs(e0.sum() + e1.sum()) > 3.0e38:  # the vectoriser's seed (never true)
+                cand[0, 0] = 0.0
+            for l in ti.static(range(GL)):
+                cand[2 * q, base + l] = e0[l]
                 if ti.static(P % 2 == 0):
-                    cand[2 * q + 1, base + l] = t1 + sig[l] * (r * s)
+                    cand[2 * q + 1, base + l] = e1[l]
                 elif 2 * q + 1 < P:
-                    cand[2 * q + 1, base + l] = t1 + sig[l] * (r * s)
+                    cand[2 * q + 1, base + l] = e1[l]
 
     @ti.kernel
     def generate(cand: ti.types.ndarray(dtype=ti.f32, ndim=2),
