@@ -168,8 +168,10 @@ def test_best_key_is_numpy_argmin(ti_cpu, seed, scale):
     assert t.best == int(t.key.min())
 
 
-@pytest.mark.parametrize("lanes", [1, 4, 16])
+@pytest.mark.parametrize("lanes", [1, 4, 5])
 def test_lanes_do_not_change_results(lanes):
+    """1, 4 and 5 lanes against 8 (5: a lane count that does not divide n); 16 lanes take
+    about 10 minutes to compile on the 2-core CI machine, so they are not part of the suite."""
     base = ns.PlannerConfig(n=50, lanes=8)
     r = np.random.default_rng(9)
     theta = r.normal(size=(50, 18)) * 0.6
