@@ -21,8 +21,8 @@
 #    (`nnsample.fastmath`), `sin/cos(phi)` once per step shared by the model, the features and
 #    the collision check, no `atan` (the identity $\cos(\varphi+\beta)/\cos\beta = \cos\varphi -
 #    \tan\beta\sin\varphi$), each lane group's weights loaded once into locals, candidates drawn
-#    on the device from the counter-based RNG (branch-free Box-Muller), one kernel launch per
-#    batch (it draws the candidates and rolls them out);
+#    on the device from the counter-based RNG (branch-free Box-Muller, 8 candidates at a time as
+#    one AVX vector), one kernel launch per batch (it draws the candidates and rolls them out);
 # 2. **exact early termination**: the incumbent's result is known first (rolled out once per
 #    control step; afterwards the incumbent is the last batch's winner, whose key is known); when
 #    it reaches the goal at step $k^\star$ no candidate needs to run past $k^\star - 1$, and a
