@@ -126,7 +126,8 @@ def build(layers: tuple[int, ...], lanes: int, hp: tuple[tuple[float, float, flo
     SIGW = sigma_word(P)
 
     # candidates per thread in generate: 8, for every network (the 8 chains run as one AVX vector,
-    # see gen_group: 2.7x faster than one candidate at a time for NN-[5,2,2], 4x for NN-[5,10,10,2])
+    # see gen_group; measured on this CPU: 3x faster than the same 8 chains lane by lane for
+    # NN-[5,2,2], 3x / 4x faster than one candidate at a time for NN-[5,10,2] / NN-[5,10,10,2])
     GL = int(gen_lanes) if gen_lanes is not None else 8
 
     @ti.func
@@ -162,7 +163,8 @@ def build(layers: tuple[int, ...], lanes: int, hp: tuple[tuple[float, float, flo
                 s, c = sincos_pi(2.0 * math.pi * u2 - math.pi)
                 e0[l] = t0 + sig[l] * (r * c)
                 e1[l] = t1 + sig[l] * (r * s)
-            if ti.abs(e0.sum() + e1.sum()) > 3.0e38:  # the vectoriser's seed (never true)
+            # the vectoriser's seed; harmless even if true, as column 0 is overwritten afterwards
+            if ti.abs(e0.sum() + e1.sum()) > 3.0e38:
                 cand[0, 0] = 0.0
             for l in ti.static(range(GL)):
                 cand[2 * q, base + l] = e0[l]
