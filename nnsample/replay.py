@@ -2,8 +2,8 @@
 
 The settings in ``run.json`` rebuild the scenario and the planner configuration; the rerun's
 states and controls are compared bit for bit with the stored step records (CSV floats round-trip
-exactly).  On the CPU backend a replay is bit-identical; it reports the first differing step
-otherwise.
+exactly when read with ``float_precision="round_trip"``).  On the CPU backend a replay is
+bit-identical; it reports the first differing step otherwise.
 """
 
 from __future__ import annotations
@@ -47,8 +47,10 @@ def replay(dirpath: Path, seed: int) -> tuple[bool, str]:
     if current() is None:
         init(arch=backend.get("arch", "cpu"), threads=backend.get("threads"))
     res = simulate(scenarios.get(st["scenario"]), config_from_dict(st["config"]), seed=seed)
-    old = pd.read_csv(stored)
-    new = pd.read_csv(__import__("io").StringIO(res.steps.to_csv(index=False)))
+    # pandas' default float parser is not exact (it can be 1 ulp off); "round_trip" is
+    old = pd.read_csv(stored, float_precision="round_trip")
+    new = pd.read_csv(__import__("io").StringIO(res.steps.to_csv(index=False)),
+                      float_precision="round_trip")
     n = min(len(old), len(new))
     a, b = old[COLS].to_numpy()[:n], new[COLS].to_numpy()[:n]
     same = (a == b) | (np.isnan(a) & np.isnan(b))

@@ -89,8 +89,8 @@ def test_replay_reports_a_tampered_record(quick_dir, tmp_path):
     d = tmp_path / "exp5-3wp"
     shutil.copytree(quick_dir, d)
     f = d / "seeds" / "seed_0.csv"
-    df = pd.read_csv(f)
-    df.loc[7, "x"] += 1e-9
+    df = pd.read_csv(f, float_precision="round_trip")  # the default parser may be 1 ulp off,
+    df.loc[7, "x"] += 1e-9  # which would rewrite the earlier rows too
     df.to_csv(f, index=False)
     ok, msg = replay.replay(d, 0)
     assert not ok and "differs from step 7" in msg
