@@ -1,4 +1,4 @@
-"""Command line: ``python -m nnsample {run,reproduce,bench,replay,list} ...``.
+"""Command line: ``python -m nnsample {run,study,reproduce,bench,replay,verify,list} ...``.
 
 Errors in the input (unknown scenario, ``--seeds 0``, an unwritable ``--out``, CUDA where there is
 none) end with exit code 2 and one line on stderr.
@@ -43,6 +43,15 @@ def build_parser() -> argparse.ArgumentParser:
     r.add_argument("--set", action="append", default=[], metavar="FIELD=VALUE",
                    help="override a PlannerConfig field, e.g. --set reach_rank=any --set n=4096; "
                         "results go to DIR/NAME--FIELD-VALUE")
+    sy = sub.add_parser("study", help="the fidelity study: readings on experiments 1 and 2, "
+                        "scored by the declared rule (nnsample.fidelity)")
+    sy.add_argument("readings", nargs="*", help="names of nnsample.study.READINGS or "
+                    "FIELD=VALUE,FIELD=VALUE (default: all named readings)")
+    sy.add_argument("--seeds", type=_positive_int, default=5)
+    sy.add_argument("--quick", action="store_true")
+    sy.add_argument("--out", type=Path, help="run store (default tmp/study)")
+    sy.add_argument("--write", type=Path, help="the study table, e.g. data/fidelity_study.csv")
+    sy.add_argument("--scenarios", nargs="*", help="default: the calibration set")
     sub.add_parser("list", help="list the scenarios")
     rl = sub.add_parser("replay", help="rerun one stored seed and compare with its records")
     rl.add_argument("dir", type=Path)
@@ -89,6 +98,11 @@ def main(argv: list[str] | None = None) -> int:
                                           budget=args.budget)
                 print(d)
             return 0
+        if args.cmd == "study":
+            from . import study
+
+            return study.main(args.readings, seeds=args.seeds, out=args.out, write=args.write,
+                              quick=args.quick, scenarios=args.scenarios)
         if args.cmd == "replay":
             from . import replay
 

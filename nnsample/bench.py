@@ -22,7 +22,8 @@ from pathlib import Path
 
 import numpy as np
 
-REPO = Path(__file__).resolve().parent.parent
+from .paths import REPO
+
 C_REF = REPO.parent / "shared" / "reference" / "roll_bench.c"
 NETS = {"522": (5, 2, 2), "5102": (5, 10, 2), "510102": (5, 10, 10, 2)}
 

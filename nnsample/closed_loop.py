@@ -11,9 +11,10 @@
         z_{t+1}   = f(z_t, a_t)                                step 6 (the plant: float64 Euler)
         if z_{t+1} reaches goal within tolerance: next waypoint (step 7)
 
-Choices the paper leaves open: theta is 0 at t = 0; the warm start ``theta*_ws`` is the last theta*
-that reached the goal in prediction (``warm_start="last_reached"``, the paper's words) or the
-last collision-free theta* (``"last_best"``).  Fallback (no collision-free candidate; the step is
+Choices the paper leaves open: theta is 0 at t = 0 (``theta_init``); the warm start
+``theta*_ws`` is the last theta* that reached the goal in prediction
+(``warm_start="last_reached"``, the paper's words) or the last collision-free theta*
+(``"last_best"``).  Fallback (no collision-free candidate; the step is
 flagged): an *evasive* control -- the first control of the candidate whose collision comes
 latest (the ranking's best among colliding candidates), so that the next replanning, with the
 points then in view, can find a free way; if even that collides at once (the pose is already in
@@ -107,7 +108,7 @@ def simulate(scenario: Scenario, config: PlannerConfig | None = None, seed: int 
     z = np.array(scenario.mission.start, dtype=float)
     wps = scenario.mission.waypoints
     a_prev = np.array([0.0, vp.a_idle])
-    theta_ws = np.zeros(config.n_params, dtype=np.float32)
+    theta_ws = config.initial_theta(int(seed))
     wp = 0
     rows = []
     t_max = int(math.ceil(scenario.time_limit_s / ts - 1e-9))

@@ -15,6 +15,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from . import hostmath
 from .validation import check_positive
 
 
@@ -53,7 +54,7 @@ def deviations(z: np.ndarray, goal: np.ndarray) -> np.ndarray:
     """Goal deviations ``[xi, eta, wrapped phi, v]`` in the frame of ``z`` (``z[..., 4]``)."""
     z = np.asarray(z)
     goal = np.asarray(goal)
-    c, s = np.cos(z[..., 2]), np.sin(z[..., 2])
+    c, s = hostmath.cos(z[..., 2]), hostmath.sin(z[..., 2])
     dx, dy = goal[..., 0] - z[..., 0], goal[..., 1] - z[..., 1]
     out = np.empty(np.broadcast(z[..., 0], goal[..., 0]).shape + (4,), dtype=np.result_type(z, goal))
     out[..., 0] = c * dx + s * dy

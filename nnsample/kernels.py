@@ -31,7 +31,7 @@ from .rng import C1, C2, C3, C4, C5, sigma_word
 
 # prm layout (float32)
 P_Z0, P_AP, P_GOAL, P_TS, P_L, P_KR, P_DMAX, P_RATE, P_UVMIN, P_UVMAX = 0, 4, 5, 9, 10, 11, 12, 13, 14, 15
-P_TOL, P_INORM, P_SMIN, P_SMAX, P_SECB, P_TDMAX, P_RANK, P_RC, N_PRM = 16, 20, 24, 25, 26, 27, 28, 29, 30
+P_TOL, P_INORM, P_SMIN, P_SMAX, P_SECB, P_TDMAX, P_RANK, P_RC, P_VV, N_PRM = 16, 20, 24, 25, 26, 27, 28, 29, 30, 31
 FILTER_SLACK = 0.05  # m, covers float32 rounding in the group filter of the collision check
 
 
@@ -251,6 +251,7 @@ def build(layers: tuple[int, ...], lanes: int, hp: tuple[tuple[float, float, flo
             bounded = bound < horizon
             last = ti.min(bound, horizon)
             rc = prm[P_RC]
+            kvv = prm[P_VV]
             vob1 = 0.0  # largest point speed (L1), for the swept margin
             for j in range(n_obs):
                 vob1 = ti.max(vob1, ti.abs(obsv[j, 2]) + ti.abs(obsv[j, 3]))
@@ -425,6 +426,10 @@ def build(layers: tuple[int, ...], lanes: int, hp: tuple[tuple[float, float, flo
                                         lo[l] = ti.select((den == 0.0) & (num <= 0.0), 2.0, lo[l])
                                 for l in ti.static(range(L)):
                                     hit[l] |= ti.select((need[l] == 1) & (lo[l] < hi[l]), 1, 0)
+                if kvv > 0.0:  # the virtual velocity constraint (nnsample.rollout), as a collision
+                    for l in ti.static(range(L)):
+                        dgl = ti.sqrt(dxg[l] * dxg[l] + dyg[l] * dyg[l])
+                        hit[l] |= ti.select(ti.abs(dv[l]) > ev + kvv * dgl, 1, 0)
                 for l in ti.static(range(L)):
                     if ti.static(record):
                         if active[l]:
@@ -467,7 +472,7 @@ def build(layers: tuple[int, ...], lanes: int, hp: tuple[tuple[float, float, flo
                     steps[i] = nstep[l]
                     vcode = ti.i64(0)
                     if sl == REACHED:
-                        vcode = ti.cast(vl, ti.i64) * ti.cast(prm[P_RANK], ti.i64)
+                        vcode = ti.cast(vl, ti.i64) // ti.cast(prm[P_RANK], ti.i64)
                     elif sl == FREE:
                         vcode = ti.cast(ti.bit_cast(vl, ti.i32), ti.i64)
                     elif sl == COLLIDED:

@@ -6,8 +6,11 @@ P_max`` over all seeds' closed-loop speeds and path lengths, ``|y|_max`` over al
 
 Definitions the paper leaves open:
 
-* a *direction reversal* is a sign change of the speed (ignoring |v| < 0.01 m/s); a *3-point
-  turn* is a run with exactly two reversals (forward, reverse, forward or the mirror);
+* a *move* is a stretch driven in one direction, its length the distance driven (sum of
+  ``v_k T_s``); moves shorter than 1 m are merged away, so that a creep at a standstill is no
+  reversal.  A *direction reversal* is the
+  boundary between two moves, and a *3-point turn* is a run with exactly two reversals.  The
+  paper's own Experiment 1 seed 0 comes out as +10.3, -7.9, +3.7 m (tested);
 * *collisions* counts the recorded poses whose chassis strictly contains a true obstacle point
   (hidden points included) or crosses a road bound; *min clearance* is the smallest
   chassis-to-point/bound distance over the run (shapely, independent of the planner's code);
@@ -26,12 +29,35 @@ from .closed_loop import SimResult
 from .verify import chassis_contact, road_lines
 
 KMH = 3.6
-REVERSAL_EPS = 0.01
+MIN_MOVE_M = 1.0
 
 
-def reversals(v: np.ndarray, eps: float = REVERSAL_EPS) -> int:
-    sg = np.sign(np.asarray(v)[np.abs(np.asarray(v)) > eps])
-    return int(np.sum(sg[1:] != sg[:-1])) if len(sg) > 1 else 0
+def moves(v: np.ndarray, ts: float = 0.1, min_move: float = MIN_MOVE_M) -> list[float]:
+    """Signed lengths of the moves of a run (+ forward, - reverse), from the speeds ``v`` of its
+    step records: step k drives ``v[k] T_s`` (forward Euler; the last record is the final
+    state).  Moves shorter than ``min_move`` are dropped and their neighbours, when they now
+    share a direction, join into one move."""
+    d = np.asarray(v, dtype=float)[:-1] * ts
+    raw: list[float] = []
+    for a in d[d != 0]:
+        if raw and (raw[-1] > 0) == (a > 0):
+            raw[-1] += a
+        else:
+            raw.append(float(a))
+    out: list[float] = []
+    for m in raw:
+        if abs(m) < min_move:
+            continue
+        if out and (out[-1] > 0) == (m > 0):
+            out[-1] += m
+        else:
+            out.append(m)
+    return out
+
+
+def reversals(v: np.ndarray, ts: float = 0.1) -> int:
+    """Direction reversals between moves of at least 1 m (:func:`moves`)."""
+    return max(len(moves(v, ts)) - 1, 0)
 
 
 def path_length(x: np.ndarray, y: np.ndarray) -> float:
@@ -67,7 +93,8 @@ def summarize(result: SimResult) -> dict[str, Any]:
     plen = path_length(df["x"].to_numpy(), df["y"].to_numpy())
     dist, hit = clearance_profile(result)
     tau = df["tau_a_s"].dropna()
-    rev = reversals(v)
+    mv = moves(v, result.config.ts if hasattr(result.config, "ts") else 0.1)
+    rev = max(len(mv) - 1, 0)
     return dict(
         seed=result.seed,
         success=bool(result.success),
@@ -86,6 +113,8 @@ def summarize(result: SimResult) -> dict[str, Any]:
         fallbacks=int(df["fallback"].sum()),
         reversals=rev,
         three_point_turn=rev == 2,
+        forward_m=float(sum(m for m in mv if m > 0)),
+        reverse_m=float(-sum(m for m in mv if m < 0)),
         waypoints_reached=int(df["waypoint"].iloc[-1]) + int(bool(result.success)),
         reached_in_prediction=float(df["reached_in_prediction"].iloc[:-1].mean()),
         smoothness_per_m=jaggedness(df["a0"].to_numpy(), df["a1"].to_numpy(), plen),

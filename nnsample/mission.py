@@ -14,6 +14,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from . import hostmath
 from .collision import collides, halfplanes
 from .model import VehicleParams
 from .validation import check_array, check_positive, check_positive_int
@@ -138,8 +139,8 @@ class Scenario:
         if hidden:
             p = np.vstack([p, self.hidden_points]).reshape(-1, 4)
         if len(p):
-            p[:, 0] += t * p[:, 3] * np.cos(p[:, 2])
-            p[:, 1] += t * p[:, 3] * np.sin(p[:, 2])
+            p[:, 0] += t * p[:, 3] * hostmath.cos(p[:, 2])
+            p[:, 1] += t * p[:, 3] * hostmath.sin(p[:, 2])
         return p
 
     def road_points(self, z: np.ndarray) -> np.ndarray:

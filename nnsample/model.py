@@ -25,6 +25,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from . import hostmath
 from .validation import check_finite, check_positive
 
 KMH = 1.0 / 3.6  #: one km/h in m/s
@@ -118,9 +119,9 @@ def step(z: np.ndarray, a: np.ndarray, vp: VehicleParams, ts: float) -> np.ndarr
     z = np.asarray(z, dtype=float)
     delta, uv = map_controls(a, vp)
     x, y, phi, v = z[..., 0], z[..., 1], z[..., 2], z[..., 3]
-    td = np.tan(delta)
+    td = hostmath.tan(delta)
     tb = vp.lr * td / vp.wheelbase
-    c, s = np.cos(phi), np.sin(phi)
+    c, s = hostmath.cos(phi), hostmath.sin(phi)
     out = np.empty(np.broadcast(z[..., 0], delta).shape + (4,))
     out[..., 0] = x + ts * v * (c - tb * s)
     out[..., 1] = y + ts * v * (s + tb * c)

@@ -12,6 +12,8 @@ from collections.abc import Sequence
 
 import numpy as np
 
+from . import hostmath
+
 
 def validate_layers(layers: Sequence[int]) -> tuple[int, ...]:
     try:
@@ -51,5 +53,5 @@ def forward(s: np.ndarray, theta: np.ndarray, layers: Sequence[int]) -> np.ndarr
     for woff, boff, ni, no in layer_slices(layers):
         w = theta[..., woff : woff + ni * no].reshape(theta.shape[:-1] + (no, ni))
         b = theta[..., boff : boff + no]
-        h = np.tanh(np.einsum("...oi,...i->...o", w, h) + b)
+        h = hostmath.tanh(np.einsum("...oi,...i->...o", w, h) + b)
     return h

@@ -20,8 +20,7 @@ import time
 from pathlib import Path
 
 from . import runner, scenarios
-
-REPO = Path(__file__).resolve().parent.parent
+from .paths import REPO
 
 
 def main(seeds: int = 10, skip_runs: bool = False, skip_bench: bool = False,

@@ -11,6 +11,7 @@ For every candidate theta, starting from the measured state ``z_t`` and the last
     check z_{h+1}: collision with the points extrapolated to h+1  -> stop, COLLIDED at h+1
                    (collision="swept", the default: also between z_h and z_{h+1},
                    :func:`nnsample.collision.collides_swept`; "samples": eq. (3) at h+1 only)
+                   (v_virtual > 0: the virtual velocity constraint, as a collision)
                    goal within all four tolerances               -> stop, REACHED at h+1
                    keep min_h sum_k (dev_k / D_k)^2              (the distance of FREE rollouts)
 
@@ -22,8 +23,13 @@ collision; ties go to the lower candidate index (the incumbent is index 0).  The
 into one int64 so that ``argmin`` (or an atomic min on the device) selects the winner exactly:
 ``status << 60 | value << 24 | index``.
 
-With ``reach_rank="any"`` (an option, measured in notebook 04) all REACHED candidates tie and
-the lowest index wins, so a reaching incumbent cannot be beaten and the batch is skipped.
+The rank among REACHED candidates is ``reach step // reach_quantum`` (:func:`pack_key`): the
+earliest arrival (1), every arrival alike (``reach_rank="any"``), or arrivals in bins of steps
+(``"binned"``); the study of notebook 04 measures them.
+
+The virtual velocity constraint (``v_virtual = kappa > 0``, off by default) discards a
+candidate, like a collision at that step, once ``|v_goal - v| > eps_v + kappa d`` with ``d`` its
+planar distance to the goal: near the setpoint the speed must approach the goal speed.
 
 Exact early termination (``bound``): when the incumbent reached at step k*, no candidate can beat
 it unless it reaches at a step < k*, so candidates run at most ``bound = k* - 1`` steps and stop
@@ -52,20 +58,23 @@ COLLIDED_BASE = 1 << 20
 PRUNE_MARGIN_REL = 1e-3
 PRUNE_MARGIN_ABS = 1e-3
 COLLISION_CHECKS = ("swept", "samples")
+ANY_QUANTUM = 1 << 20  # a reach-step quantum beyond any horizon: every arrival ties
 
 
 def pack_key(status: np.ndarray, value: np.ndarray, index: np.ndarray,
-             reach_rank: str = "earliest") -> np.ndarray:
+             reach_quantum: int = 1) -> np.ndarray:
     """int64 ranking key: smaller is better; exact lexicographic order with index tie-break.
 
-    ``reach_rank="any"`` makes every REACHED candidate tie (the sparse reading: reaching is all
-    that counts), so the lowest index wins -- the incumbent, when it reaches."""
+    REACHED candidates rank by ``reach step // reach_quantum``: 1 is the earliest arrival,
+    :data:`ANY_QUANTUM` makes every REACHED candidate tie (the sparse reading: reaching is all
+    that counts, so the lowest index wins), and ``q`` in between ranks arrivals in bins of ``q``
+    steps."""
     status = np.asarray(status, dtype=np.int64)
     value = np.asarray(value)
     vcode = np.zeros(np.broadcast(status, value).shape, dtype=np.int64)
     steps = np.asarray(np.rint(value), dtype=np.int64) if value.dtype.kind == "f" else value
     fbits = np.asarray(value, dtype=np.float32).view(np.int32).astype(np.int64)
-    vcode = np.where(status == REACHED, steps if reach_rank == "earliest" else 0, vcode)
+    vcode = np.where(status == REACHED, steps // int(reach_quantum), vcode)
     vcode = np.where(status == FREE, fbits, vcode)
     vcode = np.where(status == COLLIDED, COLLIDED_BASE - steps, vcode)
     return (status << 60) | (vcode << INDEX_BITS) | np.asarray(index, dtype=np.int64)
@@ -136,8 +145,9 @@ def rollout_numpy(
     bound: int | None = None,
     first_index: int = 0,
     record: bool = False,
-    reach_rank: str = "earliest",
+    reach_quantum: int = 1,
     collision: str = "swept",
+    v_virtual: float = 0.0,
 ) -> RolloutResult:
     """Roll out every row of ``theta`` (n x |theta|); see the module docstring."""
     if collision not in COLLISION_CHECKS:
@@ -195,6 +205,9 @@ def rollout_numpy(
                 hit = collides(z, pts[None], hp).any(axis=1)
         else:
             hit = np.zeros(n, dtype=bool)
+        if v_virtual > 0.0:  # the virtual velocity constraint: discarded like a collision
+            dgoal = np.hypot(goal[0] - z[:, 0], goal[1] - z[:, 1])
+            hit = hit | (np.abs(dev[:, 3]) > tol.v + v_virtual * dgoal)
         reach = within_tolerance(dev, tol)
         d = goal_distance(dev, norm)
         new_hit = active & hit
@@ -215,5 +228,5 @@ def rollout_numpy(
     if bound is not None:
         status[active] = PRUNED
     value = np.where(status == PRUNED, 0.0, value)
-    keys = pack_key(status, value, first_index + np.arange(n), reach_rank)
+    keys = pack_key(status, value, first_index + np.arange(n), reach_quantum)
     return RolloutResult(status, value, steps, keys, traj, ctrl)

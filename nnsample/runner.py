@@ -21,9 +21,9 @@ import pandas as pd
 
 from . import metrics, scenarios
 from .closed_loop import SimResult, simulate
+from .paths import REPO
 from .sampler import PlannerConfig
 
-REPO = Path(__file__).resolve().parent.parent
 TRAJ_COLUMNS = ["seed", "t", "x", "y", "phi", "v", "a0", "a1", "waypoint"]
 
 
@@ -146,9 +146,10 @@ def run_experiment(name: str, seeds: int = 10, quick: bool = False, arch: str | 
                    out: Path | None = None, force: bool = False, planner: str = "nn",
                    threads: int | None = None, progress: bool = True,
                    config: PlannerConfig | None = None,
-                   overrides: dict[str, Any] | None = None, budget: str = "equal-time") -> Path:
+                   overrides: dict[str, Any] | None = None, budget: str = "equal-time",
+                   store_as: str | None = None) -> Path:
     """Run ``seeds`` seeds of scenario ``name``; returns ``out/name`` (``out/name--field-value``
-    with config ``overrides``)."""
+    with config ``overrides``, ``out/store_as`` when given)."""
     if isinstance(seeds, bool) or not isinstance(seeds, int) or seeds <= 0:
         raise ValueError(f"--seeds must be a positive integer, got {seeds!r}")
     scenario = scenarios.get(name)
@@ -166,7 +167,7 @@ def run_experiment(name: str, seeds: int = 10, quick: bool = False, arch: str | 
                 budget = stored
             out = out / "mppi" / stored
     out = check_out_dir(Path(out))
-    dirpath = out / variant_name(name, overrides)
+    dirpath = out / (store_as or variant_name(name, overrides))
     dirpath.mkdir(parents=True, exist_ok=True)
     from .runtime import current, init
 

@@ -28,10 +28,15 @@ from . import network, rng
 from .collision import chassis_radius, halfplanes
 from .features import Normalisation, Tolerances
 from .model import VehicleParams
-from .rollout import COLLIDED, COLLISION_CHECKS, INDEX_BITS, REACHED, rollout_numpy
+from .rollout import ANY_QUANTUM, COLLIDED, COLLISION_CHECKS, INDEX_BITS, REACHED, rollout_numpy
 from .validation import check_array, check_positive, check_positive_int
 
 _KERNELS: dict = {}
+INCUMBENT_MODES = ("compete", "ties_to_new", "replace")
+REACH_RANKS = ("earliest", "any", "binned")
+SIGMA_SCALES = ("none", "inv_sqrt_params")
+THETA_INITS = ("zero", "random")
+SIGMA_REF_PARAMS = 18  # NN-[5,2,2]: sigma_scale="inv_sqrt_params" leaves its draws unchanged
 
 
 @dataclass(frozen=True)
@@ -50,7 +55,23 @@ class PlannerConfig:
     normalisation: Normalisation = field(default_factory=Normalisation)
     restart_init: str = "chain"
     warm_start: str = "last_reached"
+    # the rank among candidates that reach the goal: "earliest" arrival, "any" (every arrival
+    # alike), or "binned" (arrivals in bins of reach_bin steps)
     reach_rank: str = "earliest"
+    reach_bin: int = 10
+    # the virtual velocity constraint kappa (1/s; 0: off): |v_goal - v| <= eps_v + kappa d
+    v_virtual: float = 0.0
+    # does the incumbent compete in each batch?  "compete": it is candidate 0 and wins ties;
+    # "ties_to_new": a new candidate that ties it (same status, same ranking value) replaces it
+    # (neutral drift on the plateau of a sparse reward); "replace": the best new candidate is taken
+    # even when it is worse than the incumbent
+    incumbent: str = "compete"
+    # "none": sigma as drawn; "inv_sqrt_params": sigma * sqrt(18 / |theta|), so that every network's
+    # expected perturbation norm sigma sqrt(|theta|) is NN-[5,2,2]'s (whose draws are unchanged)
+    sigma_scale: str = "none"
+    # theta at t = 0: "zero", or "random": N(0, theta_init_sigma^2) per parameter, keyed by the seed
+    theta_init: str = "zero"
+    theta_init_sigma: float = 1.0
     early_exit: bool = True
     # "swept" (default): collisions between the samples too (chord test with a rigorous margin,
     # nnsample.collision.collides_swept); "samples": eq. (3) at the samples only, as in the paper
@@ -86,10 +107,21 @@ class PlannerConfig:
                 f"PlannerConfig.warm_start must be 'last_reached' or 'last_best', got "
                 f"{self.warm_start!r}"
             )
-        if self.reach_rank not in ("earliest", "any"):
+        if self.reach_rank not in REACH_RANKS:
             raise ValueError(
-                f"PlannerConfig.reach_rank must be 'earliest' or 'any', got {self.reach_rank!r}"
+                f"PlannerConfig.reach_rank must be one of {REACH_RANKS}, got {self.reach_rank!r}"
             )
+        check_positive_int("PlannerConfig.reach_bin", self.reach_bin)
+        if not (isinstance(self.v_virtual, (int, float)) and math.isfinite(self.v_virtual)
+                and self.v_virtual >= 0):
+            raise ValueError(f"PlannerConfig.v_virtual must be a finite number >= 0 (0: off), got "
+                             f"{self.v_virtual!r}")
+        for name, allowed in (("incumbent", INCUMBENT_MODES), ("sigma_scale", SIGMA_SCALES),
+                              ("theta_init", THETA_INITS)):
+            if getattr(self, name) not in allowed:
+                raise ValueError(f"PlannerConfig.{name} must be one of {allowed}, got "
+                                 f"{getattr(self, name)!r}")
+        check_positive("PlannerConfig.theta_init_sigma", self.theta_init_sigma)
         if self.collision not in COLLISION_CHECKS:
             raise ValueError(
                 f"PlannerConfig.collision must be 'swept' or 'samples', got {self.collision!r}"
@@ -114,6 +146,47 @@ class PlannerConfig:
         if self.lanes is not None:
             return self.lanes
         return 8 if self.n_params <= 32 else 2
+
+    @property
+    def reach_quantum(self) -> int:
+        """Reach steps per rank among REACHED candidates (:func:`nnsample.rollout.pack_key`)."""
+        return {"earliest": 1, "any": ANY_QUANTUM}.get(self.reach_rank, self.reach_bin)
+
+    @property
+    def sigma_bounds(self) -> tuple[float, float]:
+        """The range of the per-candidate sigma after ``sigma_scale``."""
+        f = 1.0
+        if self.sigma_scale == "inv_sqrt_params":
+            f = math.sqrt(SIGMA_REF_PARAMS / self.n_params)
+        return self.sigma_min * f, self.sigma_max * f
+
+    def initial_theta(self, seed: int) -> np.ndarray:
+        """theta*_{-1}: zero, or N(0, theta_init_sigma^2) drawn from the seed's own key."""
+        if self.theta_init == "zero":
+            return np.zeros(self.n_params, dtype=np.float32)
+        key = rng.step_key(seed, 0xFFFFFFFF, 0xFFFFFFFF)
+        eps = rng.normal(key, 0, np.arange(self.n_params))
+        return (self.theta_init_sigma * eps).astype(np.float32)
+
+    def batch_bound(self, status: int, value: int) -> int | None:
+        """Steps the new candidates of a batch need, given the incumbent's (status, value code):
+        ``None`` for the whole horizon.  Exact: a candidate stopped at the bound cannot win."""
+        if not self.early_exit or status != REACHED or self.incumbent == "replace":
+            return None
+        q = self.reach_quantum  # value is the incumbent's bin: it reached at a step in q*value ..
+        if self.incumbent == "compete":  # a winner must reach in an earlier bin
+            return max(q * value - 1, 0)
+        b = q * value + q - 1  # ties_to_new: reaching in the same bin suffices
+        return b if b < self.horizon else None
+
+    def takes_new(self, inc_key: int, new_key: int) -> bool:
+        """Does the best new candidate (``new_key``) replace the incumbent (``inc_key``)?"""
+        if self.incumbent == "replace":
+            return True
+        ranks = INDEX_BITS  # compare (status, value) without the index
+        if self.incumbent == "ties_to_new":
+            return (new_key >> ranks) <= (inc_key >> ranks)
+        return (new_key >> ranks) < (inc_key >> ranks)
 
     @property
     def nominal_work(self) -> int:
@@ -147,7 +220,7 @@ def _decode(key: int) -> tuple[int, int, int]:
 
 
 def _value_of(status: int, vcode: int) -> float:
-    if status == REACHED:  # the reach step (0 under reach_rank="any")
+    if status == REACHED:  # the reach step's bin (the step itself under reach_rank="earliest")
         return float(vcode)
     if status == COLLIDED:
         from .rollout import COLLIDED_BASE
@@ -233,11 +306,11 @@ class Planner:
         p[K.P_UVMAX] = vp.uv_max
         p[K.P_TOL : K.P_TOL + 4] = (tol.xi, tol.eta, tol.phi, tol.v)
         p[K.P_INORM : K.P_INORM + 4] = (1 / nm.xi, 1 / nm.eta, 1 / nm.phi, 1 / nm.v)
-        p[K.P_SMIN] = cfg.sigma_min
-        p[K.P_SMAX] = cfg.sigma_max
+        p[K.P_SMIN], p[K.P_SMAX] = cfg.sigma_bounds
         p[K.P_SECB] = vp.max_sec_beta
         p[K.P_TDMAX] = math.tan(vp.delta_max)
-        p[K.P_RANK] = 1.0 if cfg.reach_rank == "earliest" else 0.0
+        p[K.P_RANK] = cfg.reach_quantum
+        p[K.P_VV] = cfg.v_virtual
         p[K.P_RC] = chassis_radius(vp.chassis)
         return p
 
@@ -304,14 +377,15 @@ class Planner:
                     work += int(acc[1])
                     gen_n, commit_idx = 0, -1
                 s0, v0, _ = _decode(inc_key)
-                bound = H
-                if cfg.early_exit and s0 == REACHED:
-                    bound = v0 - 1 if cfg.reach_rank == "earliest" else 0
+                bound = cfg.batch_bound(s0, v0)
+                bound = H if bound is None else bound
                 kb = inc_key
                 if n > 1 and bound > 0:
+                    init = inc_key if cfg.incumbent == "compete" else k["key_max"]
                     roll(self.cand, self.theta_inc, prm, *ctx, 1, n - 1, H, bound, *tail, 1,
-                         inc_key, gen_n, key, commit_idx, *dummies)
-                    kb = int(acc[0])
+                         init, gen_n, key, commit_idx, *dummies)
+                    if cfg.takes_new(inc_key, int(acc[0])):
+                        kb = int(acc[0])
                     work += int(acc[1])
                     commit_idx = -1
                 keys.append(kb)
@@ -339,7 +413,8 @@ class Planner:
         n, H = cfg.n, cfg.horizon
         common = dict(z0=z, a0_prev=a0_prev, goal=goal, obstacles=obstacles, layers=cfg.layers,
                       horizon=H, vp=self.vehicle, ts=cfg.ts, tol=cfg.tolerances,
-                      norm=cfg.normalisation, collision=cfg.collision)
+                      norm=cfg.normalisation, collision=cfg.collision,
+                      reach_quantum=cfg.reach_quantum, v_virtual=cfg.v_virtual)
         theta_inc = theta_ws.astype(np.float32)
         work = 0
         keys: list[int] = []
@@ -351,21 +426,19 @@ class Planner:
                 inc_key = ws_key
             for it in range(cfg.n_iter_max):
                 key = rng.step_key(seed, step, r, it)
-                cand = rng.candidates(key, theta_inc, n, cfg.sigma_min, cfg.sigma_max)
+                cand = rng.candidates(key, theta_inc, n, *cfg.sigma_bounds)
                 if inc_key is None:
-                    inc = rollout_numpy(cand[:1], **common, reach_rank=cfg.reach_rank)
+                    inc = rollout_numpy(cand[:1], **common)
                     inc_key = ws_key = int(inc.key[0])
                     work += int(inc.steps[0])
                 s0, v0, _ = _decode(inc_key)
-                bound = None
-                if cfg.early_exit and s0 == REACHED:
-                    bound = v0 - 1 if cfg.reach_rank == "earliest" else 0
+                bound = cfg.batch_bound(s0, v0)
                 kb = inc_key
                 if n > 1 and (bound is None or bound > 0):
-                    res = rollout_numpy(cand[1:], bound=bound, first_index=1, **common,
-                                        reach_rank=cfg.reach_rank)
+                    res = rollout_numpy(cand[1:], bound=bound, first_index=1, **common)
                     work += int(res.steps.sum())
-                    kb = min(kb, int(res.key.min()))
+                    if cfg.takes_new(inc_key, int(res.key.min())):
+                        kb = int(res.key.min())
                 keys.append(kb)
                 sb, vb, ib = _decode(kb)
                 theta_inc = cand[ib].copy()
@@ -430,7 +503,7 @@ def rollout_taichi(theta: np.ndarray, z0: np.ndarray, a0_prev: float, goal: np.n
     sl = slice(first_index, total)
     st, va = status.to_numpy()[sl], value.to_numpy()[sl]
     res = RolloutResult(st, va, steps.to_numpy()[sl],
-                        pack_key(st, va, np.arange(first_index, total)))
+                        pack_key(st, va, np.arange(first_index, total), config.reach_quantum))
     res.best = int(acc[0])
     res.work = int(acc[1])
     if record:

@@ -21,15 +21,15 @@ from __future__ import annotations
 
 import math
 from collections.abc import Callable
-from pathlib import Path
 
 import numpy as np
 
 from .mission import Mission, RoadPerception, Scenario
+from .paths import REPO
 
 KMH = 1 / 3.6
 _REGISTRY: dict[str, Callable[[], Scenario]] = {}
-DATA_PAPER = Path(__file__).resolve().parent.parent / "data" / "paper"  # the paper's plotted data
+DATA_PAPER = REPO / "data" / "paper"  # the paper's plotted data
 
 
 def register(name: str) -> Callable:

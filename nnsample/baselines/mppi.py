@@ -64,9 +64,9 @@ from ..collision import chassis_radius, collides_swept, extrapolate, halfplanes,
 from ..features import Normalisation, Tolerances, wrap_angle
 from ..mission import Scenario
 from ..model import VehicleParams, rate_limit_steering, step
+from ..paths import REPO
 from ..validation import check_array
 
-REPO = Path(__file__).resolve().parents[2]
 BUDGETS = ("equal-steps", "equal-time")
 #: NN sampler's nominal rollout-steps per control step (paper: n N_restarts H).
 NN_NOMINAL_K = 20480 * 15

@@ -1,0 +1,239 @@
+"""The fidelity score: how many of the paper's printed numbers our runs reproduce, and which of
+its claims hold.  Declared before the study of notebook 04 was run; notebook 11 prints it.
+
+**Numbers.** A number agrees when ``|ours - paper| <= max(0.25 |paper|, floor)``, with the
+floors of :data:`FLOORS` (5 km/h for speeds, 2 m for path lengths, 0.1 m for |y|max, 1 s for
+times, 0.15 for shares).  The numbers are the paper's printed speeds (min / mean / max over all
+seeds' closed-loop speeds), path lengths (min / mean / max over seeds) and |y|max of Table II,
+plus what its figure data give for the seed it shows: the time to goal of Experiment 1 and of
+both Experiment 5 missions, and in Experiment 5 the shares of steps with a saturated control
+(|a[1]| >= 0.99, |a[0]| >= 0.99).  Ours is the same statistic over our seeds; the seed-0 time is
+our seed 0's, the shares are pooled over our seeds (our seed 0 is no more the paper's seed 0
+than any other).
+
+**Claims** (:func:`claims`): each either holds on our runs or not; the rules are in the code
+and in notebook 04.
+
+**Sets.** Experiments 1 and 2 (all four Table II rows) are the calibration set, on which the
+readings of the study are compared; experiments 3, 4 and 5 are the test set, run only with the
+chosen reading and reported as out of sample.
+"""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pandas as pd
+
+from . import metrics
+from .paths import REPO
+
+CALIBRATION = ("exp1", "exp2-nn522", "exp2-nn5102", "exp2-nn510102", "exp2-nn522-25m")
+TEST = ("exp3-explicit", "exp3-auxiliary", "exp4", "exp5-3wp", "exp5-2wp")
+FLOORS = dict(speed=5.0, length=2.0, y=0.1, time=1.0, share=0.15)
+REL_TOL = 0.25
+SAT = 0.99  # |a| at or above this counts as saturated
+RATE_SAT = 0.0499  # |a_t[0] - a_{t-1}[0]| at the steering-rate limit (0.05 per step)
+
+#: The paper's printed numbers per scenario: (quantity, kind, value).  Speeds in km/h.
+PRINTED: dict[str, list[tuple[str, str, float]]] = {
+    "exp1": [("v_min_kmh", "speed", -29.0), ("v_mean_kmh", "speed", -1.1),
+             ("v_max_kmh", "speed", 26.0), ("P_min_m", "length", 21.6),
+             ("P_mean_m", "length", 26.7), ("P_max_m", "length", 33.4),
+             ("seed0_time_s", "time", 11.6)],
+    "exp2-nn522": [("y_abs_max_m", "y", 0.51), ("v_min_kmh", "speed", 33.5),
+                   ("v_mean_kmh", "speed", 50.4), ("v_max_kmh", "speed", 64.9)],
+    "exp2-nn5102": [("y_abs_max_m", "y", 0.29), ("v_min_kmh", "speed", 28.0),
+                    ("v_mean_kmh", "speed", 46.0), ("v_max_kmh", "speed", 65.0)],
+    "exp2-nn510102": [("y_abs_max_m", "y", 0.26), ("v_min_kmh", "speed", 30.2),
+                      ("v_mean_kmh", "speed", 50.1), ("v_max_kmh", "speed", 65.1)],
+    "exp2-nn522-25m": [("y_abs_max_m", "y", 0.32), ("v_min_kmh", "speed", 37.9),
+                       ("v_mean_kmh", "speed", 51.6), ("v_max_kmh", "speed", 63.5)],
+    "exp3-explicit": [("v_min_kmh", "speed", 28.2), ("v_mean_kmh", "speed", 50.6),
+                      ("v_max_kmh", "speed", 67.8)],
+    "exp3-auxiliary": [("v_min_kmh", "speed", 38.0), ("v_mean_kmh", "speed", 49.4),
+                       ("v_max_kmh", "speed", 58.6)],
+    "exp4": [("v_min_kmh", "speed", -37.1), ("v_mean_kmh", "speed", 1.2),
+             ("v_max_kmh", "speed", 35.0), ("P_min_m", "length", 74.0),
+             ("P_mean_m", "length", 90.0), ("P_max_m", "length", 110.0)],
+    "exp5-3wp": [("v_min_kmh", "speed", -17.3), ("v_mean_kmh", "speed", -1.2),
+                 ("v_max_kmh", "speed", 16.2), ("P_min_m", "length", 13.8),
+                 ("P_mean_m", "length", 14.3), ("P_max_m", "length", 15.2),
+                 ("seed0_time_s", "time", 15.8), ("a1_saturated_share", "share", 0.513),
+                 ("a0_saturated_share", "share", 0.373)],
+    "exp5-2wp": [("v_min_kmh", "speed", -16.4), ("v_mean_kmh", "speed", -1.5),
+                 ("v_max_kmh", "speed", 19.1), ("P_min_m", "length", 12.5),
+                 ("P_mean_m", "length", 15.7), ("P_max_m", "length", 17.8),
+                 ("seed0_time_s", "time", 11.0), ("a1_saturated_share", "share", 0.791),
+                 ("a0_saturated_share", "share", 0.336)],
+}
+#: The paper's seed-0 steering shares in Experiment 5 (from its controls figure data): |a[0]|
+#: saturated, and a[0] moving at the rate limit.  The saturation claim asks for half of each.
+PAPER_STEERING = {"exp5-3wp": (0.373, 0.589), "exp5-2wp": (0.336, 0.655)}
+
+
+def paper_shares(name: str) -> dict[str, float]:
+    """Recompute the paper's Experiment-5 control shares from ``data/paper`` (a check on
+    :data:`PRINTED` and :data:`PAPER_STEERING`)."""
+    f = REPO / "data" / "paper" / f"{name.replace('-', '_')}_controls_seed0.csv"
+    d = pd.read_csv(f)
+    return shares(d["a0"].to_numpy(), d["a1"].to_numpy(), a0_first_prev=0.0)
+
+
+def shares(a0: np.ndarray, a1: np.ndarray, a0_first_prev: float = 0.0) -> dict[str, float]:
+    """Shares of control steps with |a[1]| and |a[0]| saturated, and with a[0] at its rate
+    limit; ``a0_first_prev`` is the steering before the first step (0 in every experiment)."""
+    a0, a1 = np.asarray(a0, float), np.asarray(a1, float)
+    ok = np.isfinite(a0) & np.isfinite(a1)
+    a0, a1 = a0[ok], a1[ok]
+    if not len(a0):
+        return dict(a1_saturated_share=math.nan, a0_saturated_share=math.nan,
+                    a0_rate_share=math.nan)
+    da = np.abs(np.diff(np.r_[a0_first_prev, a0]))
+    return dict(a1_saturated_share=float(np.mean(np.abs(a1) >= SAT)),
+                a0_saturated_share=float(np.mean(np.abs(a0) >= SAT)),
+                a0_rate_share=float(np.mean(da >= RATE_SAT)))
+
+
+def stats(summary: pd.DataFrame, traj: pd.DataFrame, ts: float = 0.1) -> dict[str, Any]:
+    """Everything the score reads from one scenario's runs (``summary.csv`` and
+    ``trajectories.csv`` of the run store)."""
+    out: dict[str, Any] = dict(metrics.aggregate(summary, traj))
+    s0 = summary[summary["seed"] == summary["seed"].min()].iloc[0]
+    out["seed0_time_s"] = float(s0["sim_time_s"]) if bool(s0["success"]) else math.nan
+    per_seed = []
+    pooled_a0, pooled_a1, pooled_rate = [], [], []
+    for seed, g in traj.groupby("seed", sort=True):
+        mv = metrics.moves(g["v"].to_numpy(), ts)
+        per_seed.append(dict(seed=int(seed), reversals=max(len(mv) - 1, 0),
+                             forward=any(m > 0 for m in mv), reverse=any(m < 0 for m in mv)))
+        a0, a1 = g["a0"].to_numpy(), g["a1"].to_numpy()
+        ok = np.isfinite(a0) & np.isfinite(a1)
+        pooled_a0.append(np.abs(a0[ok]) >= SAT)
+        pooled_a1.append(np.abs(a1[ok]) >= SAT)
+        pooled_rate.append(np.abs(np.diff(np.r_[0.0, a0[ok]])) >= RATE_SAT)
+    ps = pd.DataFrame(per_seed)
+    out["three_point_turns"] = int((ps["reversals"] == 2).sum())
+    out["both_directions_seeds"] = int((ps["forward"] & ps["reverse"]).sum())
+    out["a0_saturated_share"] = float(np.concatenate(pooled_a0).mean())
+    out["a1_saturated_share"] = float(np.concatenate(pooled_a1).mean())
+    out["a0_rate_share"] = float(np.concatenate(pooled_rate).mean())
+    out["P_range_m"] = out["P_max_m"] - out["P_min_m"]
+    return out
+
+
+def load_stats(dirpath: Path) -> dict[str, Any]:
+    """:func:`stats` of a run directory (``data/<scenario>`` or a study variant)."""
+    dirpath = Path(dirpath)
+    summary = pd.read_csv(dirpath / "summary.csv")
+    traj = pd.read_csv(dirpath / "trajectories.csv")
+    return stats(summary, traj)
+
+
+def agrees(ours: float, paper: float, kind: str) -> bool:
+    """The declared rule: ``|ours - paper| <= max(25 % of |paper|, floor[kind])``."""
+    if ours is None or not math.isfinite(float(ours)):
+        return False
+    return abs(float(ours) - paper) <= max(REL_TOL * abs(paper), FLOORS[kind])
+
+
+def numbers(st: dict[str, dict[str, Any]]) -> pd.DataFrame:
+    """One row per printed number of the scenarios in ``st``: paper, ours, tolerance, verdict."""
+    rows = []
+    for name, items in PRINTED.items():
+        if name not in st:
+            continue
+        for q, kind, p in items:
+            o = st[name].get(q, math.nan)
+            rows.append(dict(experiment=name, quantity=q, kind=kind, paper=p, ours=o,
+                             tolerance=max(REL_TOL * abs(p), FLOORS[kind]),
+                             holds=agrees(o, p, kind),
+                             set="calibration" if name in CALIBRATION else "test"))
+    return pd.DataFrame(rows)
+
+
+def _solved(s: dict[str, Any]) -> bool:
+    return s["solved"] == s["seeds"] and s["collisions"] == 0
+
+
+def claims(st: dict[str, dict[str, Any]]) -> pd.DataFrame:
+    """The paper's claims, each checked where all the scenarios it needs are in ``st``."""
+    rows = []
+
+    def add(names, exp, claim, holds_fn, ours_fn, need=None):
+        need = need or names
+        if all(n in st for n in need):
+            rows.append(dict(experiment=exp, claim=claim, holds=bool(holds_fn()), ours=ours_fn(),
+                             set="calibration" if all(n in CALIBRATION for n in need) else "test"))
+
+    g = st.get
+    add(["exp1"], "exp1", "solved for all seeds, no collision", lambda: _solved(g("exp1")),
+        lambda: f"{g('exp1')['solved']}/{g('exp1')['seeds']}")
+    add(["exp1"], "exp1", "3-point turn in at least 8 of 10 seeds",
+        lambda: g("exp1")["three_point_turns"] >= 0.8 * g("exp1")["seeds"],
+        lambda: f"{g('exp1')['three_point_turns']}/{g('exp1')['seeds']}")
+    nets = ["exp2-nn522", "exp2-nn5102", "exp2-nn510102"]
+    add(nets, "exp2", "larger NN, smaller |y|max",
+        lambda: g(nets[0])["y_abs_max_m"] > g(nets[1])["y_abs_max_m"] > g(nets[2])["y_abs_max_m"],
+        lambda: " > ".join(f"{g(n)['y_abs_max_m']:.2f}" for n in nets))
+    add(["exp2-nn522", "exp2-nn522-25m"], "exp2", "the 25 m goal gives a smaller |y|max",
+        lambda: g("exp2-nn522-25m")["y_abs_max_m"] < g("exp2-nn522")["y_abs_max_m"],
+        lambda: f"{g('exp2-nn522-25m')['y_abs_max_m']:.2f} < {g('exp2-nn522')['y_abs_max_m']:.2f}")
+    add(nets, "exp2", "larger NN, larger tau_a",
+        lambda: g(nets[0])["tau_a_mean_s"] < g(nets[1])["tau_a_mean_s"] < g(nets[2])["tau_a_mean_s"],
+        lambda: " < ".join(f"{g(n)['tau_a_mean_s']:.3f}" for n in nets))
+    for n in ("exp2-nn522", "exp2-nn5102", "exp2-nn510102", "exp2-nn522-25m"):
+        add([n], n, "solved for all seeds, no collision", lambda n=n: _solved(g(n)),
+            lambda n=n: f"{g(n)['solved']}/{g(n)['seeds']}")
+    add(["exp3-explicit", "exp3-auxiliary"], "exp3", "the auxiliary setpoint is smoother",
+        lambda: g("exp3-auxiliary")["smoothness_per_m"] < g("exp3-explicit")["smoothness_per_m"],
+        lambda: f"{g('exp3-auxiliary')['smoothness_per_m']:.4f} < "
+                f"{g('exp3-explicit')['smoothness_per_m']:.4f} (sum |da| per m)")
+    add(["exp3-explicit", "exp3-auxiliary"], "exp3", "obstacle points raise tau_a",
+        lambda: min(g("exp3-explicit")["tau_a_mean_s"], g("exp3-auxiliary")["tau_a_mean_s"])
+        > g("exp2-nn522")["tau_a_mean_s"],
+        lambda: f"{g('exp3-explicit')['tau_a_mean_s']:.3f}, {g('exp3-auxiliary')['tau_a_mean_s']:.3f}"
+                f" > {g('exp2-nn522')['tau_a_mean_s']:.3f} (exp2 NN-[5,2,2])",
+        need=["exp3-explicit", "exp3-auxiliary", "exp2-nn522"])
+    for n in ("exp3-explicit", "exp3-auxiliary"):
+        add([n], n, "solved for all seeds, no collision", lambda n=n: _solved(g(n)),
+            lambda n=n: f"{g(n)['solved']}/{g(n)['seeds']}")
+    add(["exp4"], "exp4", "all 4 waypoints reached in every seed, no collision",
+        lambda: _solved(g("exp4")), lambda: f"{g('exp4')['solved']}/{g('exp4')['seeds']}")
+    add(["exp4"], "exp4", "forward and reverse alternate in every seed",
+        lambda: g("exp4")["both_directions_seeds"] == g("exp4")["seeds"],
+        lambda: f"{g('exp4')['both_directions_seeds']}/{g('exp4')['seeds']} seeds drive both ways")
+    for n in ("exp5-3wp", "exp5-2wp"):
+        add([n], n, "solved for all seeds, no collision", lambda n=n: _solved(g(n)),
+            lambda n=n: f"{g(n)['solved']}/{g(n)['seeds']}")
+    add(["exp5-3wp", "exp5-2wp"], "exp5", "the third waypoint is more consistent (range of P)",
+        lambda: g("exp5-3wp")["P_range_m"] < g("exp5-2wp")["P_range_m"],
+        lambda: f"{g('exp5-3wp')['P_range_m']:.1f} m < {g('exp5-2wp')['P_range_m']:.1f} m")
+    add(["exp5-3wp", "exp5-2wp"], "exp5",
+        "steering saturates, absolute and rate (at least half the paper's shares)",
+        lambda: all(g(n)["a0_saturated_share"] >= 0.5 * PAPER_STEERING[n][0]
+                    and g(n)["a0_rate_share"] >= 0.5 * PAPER_STEERING[n][1]
+                    for n in ("exp5-3wp", "exp5-2wp")),
+        lambda: "; ".join(f"{n}: |a0| sat {g(n)['a0_saturated_share']:.2f}, rate "
+                          f"{g(n)['a0_rate_share']:.2f}" for n in ("exp5-3wp", "exp5-2wp")))
+    return pd.DataFrame(rows)
+
+
+def score(num: pd.DataFrame, cl: pd.DataFrame) -> pd.DataFrame:
+    """Numbers agreeing and claims holding, per set and in all."""
+    rows = []
+    for name in ("calibration", "test", "all"):
+        n = num if name == "all" else num[num["set"] == name]
+        c = cl if name == "all" or not len(cl) else cl[cl["set"] == name]
+        rows.append(dict(set=name, numbers_agree=int(n["holds"].sum()), numbers=len(n),
+                         claims_hold=int(c["holds"].sum()) if len(c) else 0, claims=len(c)))
+    return pd.DataFrame(rows)
+
+
+def study_score(num: pd.DataFrame, cl: pd.DataFrame) -> int:
+    """The study's objective on one reading: numbers agreeing plus claims holding (each claim
+    counts as one number)."""
+    return int(num["holds"].sum()) + int(cl["holds"].sum())

@@ -1,0 +1,121 @@
+"""``python -m nnsample study``: the fidelity study of notebook 04.
+
+Each *reading* is a set of :class:`~nnsample.sampler.PlannerConfig` overrides for a choice the
+paper leaves open.  Every reading runs on the calibration scenarios (experiments 1 and 2,
+:data:`nnsample.fidelity.CALIBRATION`) at the paper's hyperparameters, through the ordinary run
+store (per seed, resumable; ``out/<reading>/<scenario>``), and is scored by the declared rule of
+:mod:`nnsample.fidelity`.  ``data/fidelity_study.csv`` has one row per reading and scenario with
+the score's components, and one ``(claims)`` row per reading with its claims and total.
+"""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+from typing import Any
+
+import pandas as pd
+
+from . import fidelity, runner
+from .paths import REPO
+
+#: The pre-study choices of every field the study varies: a reading is these plus its own
+#: overrides, so that a reading means the same after the default has changed.
+BEFORE: dict[str, Any] = dict(reach_rank="earliest", reach_bin=10, incumbent="compete",
+                              sigma_min=0.01, sigma_max=1.0, sigma_scale="none",
+                              theta_init="zero", theta_init_sigma=1.0, restart_init="chain",
+                              v_virtual=0.0)
+#: The readings measured, by name: their overrides of :data:`BEFORE`.
+READINGS: dict[str, dict[str, Any]] = {
+    "before": {},
+    "any": dict(reach_rank="any"),
+    "any-drift": dict(reach_rank="any", incumbent="ties_to_new"),
+    "earliest-replace": dict(incumbent="replace"),
+    "binned20": dict(reach_rank="binned", reach_bin=20),
+    "sigma10": dict(sigma_max=10.0),
+    "theta0-random": dict(theta_init="random", theta_init_sigma=3.0),
+    "independent": dict(restart_init="independent"),
+    "vv1": dict(v_virtual=1.0),
+    "vv1.5": dict(v_virtual=1.5),
+    "binned20-sigma10": dict(reach_rank="binned", reach_bin=20, sigma_max=10.0),
+    "vv1.5-binned20": dict(v_virtual=1.5, reach_rank="binned", reach_bin=20),
+    "vv1.5-binned20-sigma10": dict(v_virtual=1.5, reach_rank="binned", reach_bin=20,
+                                   sigma_max=10.0),
+}
+STUDY_COLUMNS = ["reading", "overrides", "experiment", "seeds", "solved", "collisions",
+                 "v_min_kmh", "v_mean_kmh", "v_max_kmh", "P_min_m", "P_mean_m", "P_max_m",
+                 "y_abs_max_m", "seed0_time_s", "three_point_turns", "tau_a_mean_s",
+                 "numbers_agree", "numbers", "claims_hold", "claims", "score"]
+
+
+def parse_reading(spec: str) -> tuple[str, dict[str, Any]]:
+    """A reading by name (:data:`READINGS`) or as ``FIELD=VALUE,FIELD=VALUE`` (named after it)."""
+    if spec in READINGS:
+        return spec, {**BEFORE, **READINGS[spec]}
+    if "=" not in spec:
+        raise ValueError(f"study: unknown reading {spec!r}; known: {sorted(READINGS)} or "
+                         f"FIELD=VALUE,...")
+    name = spec.replace("=", "-").replace(",", "--")
+    return name, {**BEFORE, **runner.parse_overrides(spec.split(","))}
+
+
+def delta(overrides: dict[str, Any]) -> dict[str, Any]:
+    """What a reading changes with respect to :data:`BEFORE`."""
+    return {k: v for k, v in overrides.items() if BEFORE.get(k, object()) != v}
+
+
+def run_reading(name: str, overrides: dict[str, Any], seeds: int, out: Path,
+                scenarios: tuple[str, ...] = fidelity.CALIBRATION, quick: bool = False,
+                progress: bool = True) -> dict[str, dict[str, Any]]:
+    """Run (or resume) one reading on ``scenarios``; returns their fidelity stats."""
+    st = {}
+    for sc in scenarios:
+        d = runner.run_experiment(sc, seeds=seeds, quick=quick, out=out / name,
+                                  config=runner.quick_config() if quick else None,
+                                  overrides=overrides, progress=progress, store_as=sc)
+        st[sc] = fidelity.load_stats(d)
+    return st
+
+
+def score_rows(name: str, overrides: dict[str, Any], st: dict[str, dict[str, Any]]) -> list[dict]:
+    """The study's rows of one reading: one per scenario, then its ``(claims)`` row."""
+    num, cl = fidelity.numbers(st), fidelity.claims(st)
+    rows = []
+    for sc, s in st.items():
+        n = num[num["experiment"] == sc]
+        rows.append(dict(reading=name, overrides=json.dumps(delta(overrides), sort_keys=True),
+                         experiment=sc, seeds=s["seeds"], solved=s["solved"],
+                         collisions=s["collisions"], v_min_kmh=s["v_min_kmh"],
+                         v_mean_kmh=s["v_mean_kmh"], v_max_kmh=s["v_max_kmh"],
+                         P_min_m=s["P_min_m"], P_mean_m=s["P_mean_m"], P_max_m=s["P_max_m"],
+                         y_abs_max_m=s["y_abs_max_m"], seed0_time_s=s["seed0_time_s"],
+                         three_point_turns=s["three_point_turns"],
+                         tau_a_mean_s=s["tau_a_mean_s"], numbers_agree=int(n["holds"].sum()),
+                         numbers=len(n)))
+    rows.append(dict(reading=name, overrides=json.dumps(delta(overrides), sort_keys=True),
+                     experiment="(claims)", claims_hold=int(cl["holds"].sum()), claims=len(cl),
+                     numbers_agree=int(num["holds"].sum()), numbers=len(num),
+                     score=fidelity.study_score(num, cl),
+                     seeds=min(s["seeds"] for s in st.values()),
+                     solved=sum(s["solved"] for s in st.values()),
+                     collisions=sum(s["collisions"] for s in st.values())))
+    return rows
+
+
+def main(readings: list[str], seeds: int = 5, out: Path | None = None, write: Path | None = None,
+         quick: bool = False, scenarios: list[str] | None = None) -> int:
+    out = Path(out) if out else REPO / "tmp" / ("study-quick" if quick else "study")
+    scs = tuple(scenarios) if scenarios else fidelity.CALIBRATION
+    rows: list[dict] = []
+    for spec in readings or list(READINGS):
+        name, ov = parse_reading(spec)
+        st = run_reading(name, ov, seeds, out, scs, quick=quick)
+        rows += score_rows(name, ov, st)
+        df = pd.DataFrame(rows, columns=STUDY_COLUMNS)
+        if write:
+            Path(write).parent.mkdir(parents=True, exist_ok=True)
+            df.to_csv(write, index=False)
+        tot = df[df["experiment"] == "(claims)"]
+        print(tot[["reading", "numbers_agree", "numbers", "claims_hold", "claims", "score",
+                   "solved"]].to_string(index=False))
+    return 0
