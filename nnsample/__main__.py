@@ -52,6 +52,7 @@ def build_parser() -> argparse.ArgumentParser:
     sy.add_argument("--out", type=Path, help="run store (default tmp/study)")
     sy.add_argument("--write", type=Path, help="the study table, e.g. data/fidelity_study.csv")
     sy.add_argument("--scenarios", nargs="*", help="default: the calibration set")
+    sy.add_argument("--stage", default="", help="a label stored in every row (the study's stage)")
     sub.add_parser("list", help="list the scenarios")
     rl = sub.add_parser("replay", help="rerun one stored seed and compare with its records")
     rl.add_argument("dir", type=Path)
@@ -102,7 +103,7 @@ def main(argv: list[str] | None = None) -> int:
             from . import study
 
             return study.main(args.readings, seeds=args.seeds, out=args.out, write=args.write,
-                              quick=args.quick, scenarios=args.scenarios)
+                              quick=args.quick, scenarios=args.scenarios, stage=args.stage)
         if args.cmd == "replay":
             from . import replay
 

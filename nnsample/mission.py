@@ -40,10 +40,15 @@ def _points(name: str, value) -> np.ndarray:
 
 @dataclass(frozen=True, eq=False)
 class Mission:
-    """Start state and the waypoints ``zeta = [x, y, phi, v]`` tracked in order."""
+    """Start state and the waypoints ``zeta = [x, y, phi, v]`` tracked in order.
+
+    ``auxiliary`` lists the indices of waypoints that are auxiliary setpoints (experiment 3(b)'s
+    setpoint in the left lane, experiment 5's (0, 0, pi/2)): the planner tracks them like any
+    other; only the figures tell them apart (drawn unnumbered, as the paper hides them)."""
 
     start: np.ndarray
     waypoints: np.ndarray
+    auxiliary: tuple[int, ...] = ()
 
     def __post_init__(self) -> None:
         start = check_array("Mission.start", self.start, (4,))
@@ -58,6 +63,16 @@ class Mission:
         wps = check_array("Mission.waypoints", wps, (None, 4))
         object.__setattr__(self, "start", _frozen(start))
         object.__setattr__(self, "waypoints", _frozen(wps))
+        try:
+            aux = tuple(self.auxiliary)
+        except TypeError:
+            aux = None
+        if aux is None or not all(isinstance(i, (int, np.integer)) and not isinstance(i, bool)
+                                  and 0 <= i < len(wps) for i in aux):
+            raise ValueError(f"Mission.auxiliary must be indices into the {len(wps)} waypoints, "
+                             f"got {self.auxiliary!r}")
+        aux = tuple(sorted({int(i) for i in aux}))
+        object.__setattr__(self, "auxiliary", aux)
 
 
 @dataclass(frozen=True)

@@ -3,14 +3,20 @@
 Every notebook cell that draws calls one of these functions; every figure is saved with
 :func:`savefig` (PDF and PNG, byte-stable: no timestamps, no software tag, fixed dpi).
 
-* :func:`mission_panel` -- start arrow (green), waypoints as numbered arrows (red), obstacle points,
-  road bounds (the left panels of the paper's figures);
+* :func:`mission_panel` -- start arrow (green), waypoints as numbered arrows (red), auxiliary
+  waypoints (``Mission.auxiliary``) unnumbered in orange, as the paper hides their numbers
+  (:func:`waypoint_labels`), obstacle points, road bounds (the left panels of the paper's figures);
 * :func:`planar_grid` -- one small panel per seed, the chassis every 0.5 s, darker later (blue: the
-  EV; red: moving obstacles, e.g. experiment 3's oncoming car, at the same instants);
+  EV; red: moving obstacles, e.g. experiment 3's oncoming car, at the same instants); shared
+  limits, or each panel its own (``limits="own"``); x/y labels on the outer panels;
 * :func:`overlay` -- all seeds on one axes, the paper's digitised curves beside them;
 * :func:`states_panel` / :func:`controls_panel` -- x, y, phi, v (or a[0], a[1]) of one seed over t,
-  with the paper's seed-0 curve;
+  with the paper's seed-0 curve (headings unwrapped: :func:`unwrap_deg`);
 * :func:`experiment_figure` -- the three panels side by side, the paper's layout;
+* :func:`closed_loop_snapshot` / :func:`snapshot_figure` -- one control step of a closed loop: the
+  path so far, a fan of sampled candidates' predictions, the winner's;
+* :func:`rrt_paths_figure` -- the RRT baselines' paths beside the NN sampler's closed loops;
+* :func:`tau_comparison` / :func:`scaling_figure` -- the performance figures;
 * :func:`closed_loop_diagram` -- the paper's Fig. 1 as boxes and arrows.
 
 ``PAPER`` holds the numbers the paper prints for its five experiments (FACTS.md) and
@@ -21,6 +27,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Iterable, Sequence
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
@@ -31,6 +38,7 @@ from matplotlib.axes import Axes
 from matplotlib.figure import Figure, SubFigure
 from matplotlib.layout_engine import PlaceHolderLayoutEngine
 from matplotlib.patches import FancyArrowPatch, Polygon, Rectangle
+from matplotlib.ticker import MaxNLocator
 
 from .mission import Scenario
 from .model import chassis_world
@@ -41,6 +49,7 @@ EV_CMAP = "Blues"
 OBST_CMAP = "Reds"
 PAPER_STYLE = dict(color="black", ls="--", lw=1.0, label="paper")
 OURS_STYLE = dict(color="tab:blue", lw=1.2, label="ours")
+AUX_COLOR = "darkorange"  # auxiliary waypoints (unnumbered, as the paper hides them)
 
 matplotlib.rcParams["svg.hashsalt"] = "nnsample"
 matplotlib.rcParams["pdf.fonttype"] = 42
@@ -189,6 +198,31 @@ def _road(ax: Axes, scenario: Scenario) -> None:
             ax.plot([x0, x1], [y0, y1], color="0.3", lw=1.0, zorder=1)
 
 
+def waypoint_labels(mission) -> list[str | None]:
+    """The label of each waypoint in the figures, as the paper draws them: a single waypoint is
+    the "goal"; otherwise the mission's own waypoints are numbered 1, 2, ... in order and the
+    auxiliary setpoints (``mission.auxiliary``) get no number (``None``)."""
+    aux = set(getattr(mission, "auxiliary", ()))
+    if len(mission.waypoints) == 1 and not aux:
+        return ["goal"]
+    out: list[str | None] = []
+    k = 0
+    for i in range(len(mission.waypoints)):
+        if i in aux:
+            out.append(None)
+        else:
+            k += 1
+            out.append(str(k))
+    return out
+
+
+def _waypoint_marks(ax: Axes, scenario: Scenario, ms: float = 4, mew: float = 1.0) -> None:
+    """The waypoints as crosses: red, auxiliary setpoints in :data:`AUX_COLOR`."""
+    aux = set(scenario.mission.auxiliary)
+    for i, wp in enumerate(scenario.mission.waypoints):
+        ax.plot(wp[0], wp[1], "x", color=AUX_COLOR if i in aux else "red", ms=ms, mew=mew)
+
+
 def _static_points(ax: Axes, scenario: Scenario, size: float = 2.0) -> None:
     p = scenario.obstacle_points
     p = p[p[:, 3] == 0.0] if len(p) else p
@@ -197,24 +231,39 @@ def _static_points(ax: Axes, scenario: Scenario, size: float = 2.0) -> None:
 
 
 # ----------------------------------------------------------------------------- panels
+def metre_ticks(ax: Axes) -> None:
+    """Ticks at multiples of 1, 2, 5 or 10 m (never 2.5): the tick labels keep their width as a
+    constrained layout resizes a fixed-aspect axes, so the layout settles with the y label inside
+    the figure (with 2.5 m steps it flipped between "-10" and "-10.0" and cut the label off)."""
+    ax.xaxis.set_major_locator(MaxNLocator(nbins="auto", steps=[1, 2, 5, 10]))
+    ax.yaxis.set_major_locator(MaxNLocator(nbins="auto", steps=[1, 2, 5, 10]))
+
+
 def mission_panel(ax: Axes, scenario: Scenario, limits: Sequence[float] | None = None) -> Axes:
     """Left panel of the paper's figures: start (green arrow), numbered waypoints (red arrows),
-    obstacle points (dots), road bounds (lines); moving obstacles at t = 0 in red."""
+    auxiliary waypoints unnumbered (orange arrows), obstacle points (dots), road bounds (lines);
+    moving obstacles at t = 0 in red."""
     m = scenario.mission
     _road(ax, scenario)
     _static_points(ax, scenario, size=3.0)
     for g in moving_obstacles(scenario):
         ax.add_patch(Polygon(obstacle_box(g, 0.0), closed=True, fc="none", ec="red", lw=1.0))
         ax.plot(g[:, 0], g[:, 1], "o", color="red", ms=2.5)
-    nwp = len(m.waypoints)
     start_label = "start"
-    for k, wp in enumerate(m.waypoints):
-        label = "goal" if nwp == 1 else str(k + 1)
+    for wp, label in zip(m.waypoints, waypoint_labels(m), strict=True):
+        if label is None:  # an auxiliary setpoint: drawn, not numbered (the paper hides it)
+            _arrow(ax, wp[0], wp[1], wp[2], AUX_COLOR)
+            continue
         if np.allclose(wp[:3], m.start[:3]):  # a waypoint back at the start: "start, 4"
             start_label += f", {label}"
             continue
         _arrow(ax, wp[0], wp[1], wp[2], "red", label=label)
     _arrow(ax, m.start[0], m.start[1], m.start[2], "green", label=start_label)
+    if m.auxiliary:
+        from matplotlib.lines import Line2D
+
+        ax.legend(handles=[Line2D([], [], color=AUX_COLOR, lw=2.2, label="auxiliary waypoint")],
+                  fontsize=6, loc="lower left", handlelength=1.5)
     if limits is None:
         tips = [np.column_stack([p[:, 0] + 3.5 * np.cos(p[:, 2]), p[:, 1] + 3.5 * np.sin(p[:, 2])])
                 for p in (m.start[None], m.waypoints)]
@@ -222,6 +271,7 @@ def mission_panel(ax: Axes, scenario: Scenario, limits: Sequence[float] | None =
     ax.set_xlim(limits[0], limits[1])
     ax.set_ylim(limits[2], limits[3])
     ax.set_aspect("equal", adjustable="box")
+    metre_ticks(ax)
     ax.set_xlabel("x [m]")
     ax.set_ylabel("y [m]")
     ax.set_title("mission", fontsize=9)
@@ -248,29 +298,67 @@ def _seed_panel(ax: Axes, df: pd.DataFrame, scenario: Scenario, every_s: float =
             ax.add_patch(Polygon(obstacle_box(g, float(t[i])), closed=True, fc="none",
                                  ec=ob(shade), lw=0.6))
     ax.plot(df["x"], df["y"], color="navy", lw=0.5)
-    for wp in scenario.mission.waypoints:
-        ax.plot(wp[0], wp[1], "x", color="red", ms=4, mew=1.0)
+    _waypoint_marks(ax, scenario)
+
+
+def _fit_aspect(lim: tuple[float, float, float, float], aspect: float
+                ) -> tuple[float, float, float, float]:
+    """``lim`` (x0, x1, y0, y1) widened about its centre to height / width = ``aspect``."""
+    x0, x1, y0, y1 = lim
+    w, h = x1 - x0, y1 - y0
+    if h < aspect * w:
+        c, h = 0.5 * (y0 + y1), aspect * w
+        y0, y1 = c - 0.5 * h, c + 0.5 * h
+    else:
+        c, w = 0.5 * (x0 + x1), h / aspect
+        x0, x1 = c - 0.5 * w, c + 0.5 * w
+    return x0, x1, y0, y1
+
+
+def label_outer_xy(axes: Sequence[Axes], n_used: int, ncols: int, fontsize: float = 7) -> None:
+    """``x [m]`` under the lowest used panel of each column, ``y [m]`` left of each row (panels
+    laid out row by row, ``n_used`` of them shown); tick labels on every labelled side."""
+    for i, ax in enumerate(list(axes)[:n_used]):
+        if i % ncols == 0:
+            ax.set_ylabel("y [m]", fontsize=fontsize, labelpad=1)
+        if i + ncols >= n_used:
+            ax.set_xlabel("x [m]", fontsize=fontsize, labelpad=1)
+            ax.xaxis.set_tick_params(labelbottom=True)
 
 
 def planar_grid(trajectories_df: pd.DataFrame, scenario: Scenario, ncols: int = 5,
                 every_s: float = 0.5, fig: Figure | SubFigure | None = None,
-                summary_df: pd.DataFrame | None = None, panel_width: float | None = None
-                ) -> Figure | SubFigure:
+                summary_df: pd.DataFrame | None = None, panel_width: float | None = None,
+                limits: str = "shared") -> Figure | SubFigure:
     """One panel per seed (the paper's "planar grid"): chassis every ``every_s`` seconds, darker
-    later; moving obstacles in red at the same instants.  Panels share limits (equal aspect).
-    With ``summary_df``, each title marks a seed that failed or collided."""
+    later; moving obstacles in red at the same instants.  ``limits="shared"``: every panel has
+    the same limits (the scenario and all seeds); ``"own"``: each panel fits its own seed's
+    trajectory and the mission (widened to one common height/width ratio), for seeds of very
+    different extents (experiment 1).  Equal aspect either way; x [m] / y [m] on the outer
+    panels.  With ``summary_df``, each title marks a seed that failed or collided."""
+    if limits not in ("shared", "own"):
+        raise ValueError(f"limits must be 'shared' or 'own', got {limits!r}")
     seeds = sorted(trajectories_df["seed"].unique())
     ncols = max(1, min(ncols, len(seeds)))
     nrows = math.ceil(len(seeds) / ncols)
     frames = [trajectories_df[["x", "y"]].to_numpy()] + _scenario_xy(scenario)
-    x0, x1, y0, y1 = _extent(frames, pad=2.5)
-    aspect = (y1 - y0) / (x1 - x0)
+    shared = _extent(frames, pad=2.5)
+    aspect = (shared[3] - shared[2]) / (shared[1] - shared[0])
+    if limits == "shared":
+        lims = {s: shared for s in seeds}
+    else:
+        m = scenario.mission
+        own = {s: _extent([trajectories_df.loc[trajectories_df["seed"] == s, ["x", "y"]]
+                           .to_numpy(), m.start[None, :2], m.waypoints[:, :2]], pad=2.5)
+               for s in seeds}
+        aspect = float(np.median([(e[3] - e[2]) / (e[1] - e[0]) for e in own.values()]))
+        lims = {s: _fit_aspect(e, aspect) for s, e in own.items()}
     if fig is None:
         w = panel_width or (2.3 if ncols >= 4 else 11.0 / ncols)
-        fig = Figure(figsize=(w * ncols, max(w * aspect, 0.9) * nrows + 0.4 * nrows),
+        fig = Figure(figsize=(w * ncols + 0.3, max(w * aspect, 0.5) * nrows + 0.45 * nrows + 0.3),
                      layout="constrained")
-    axes = np.atleast_1d(fig.subplots(nrows, ncols, sharex=True, sharey=True,
-                                      squeeze=False)).ravel()
+    axes = np.atleast_1d(fig.subplots(nrows, ncols, sharex=limits == "shared",
+                                      sharey=limits == "shared", squeeze=False)).ravel()
     status = {}
     if summary_df is not None:
         for r in summary_df.itertuples(index=False):
@@ -282,13 +370,16 @@ def planar_grid(trajectories_df: pd.DataFrame, scenario: Scenario, ncols: int = 
             status[int(r.seed)] = ", ".join(bad)
     for ax, s in zip(axes, seeds, strict=False):
         _seed_panel(ax, trajectories_df[trajectories_df["seed"] == s], scenario, every_s)
+        x0, x1, y0, y1 = lims[s]
         ax.set_xlim(x0, x1)
         ax.set_ylim(y0, y1)
         ax.set_aspect("equal")
+        metre_ticks(ax)
         note = status.get(int(s), "")
         ax.set_title(f"seed {s}" + (f" ({note})" if note else ""), fontsize=7,
                      color="red" if note else "black")
         ax.tick_params(labelsize=6)
+    label_outer_xy(axes, len(seeds), ncols)
     for ax in axes[len(seeds):]:
         ax.set_visible(False)
     return fig
@@ -312,8 +403,7 @@ def overlay(trajectories_df: pd.DataFrame, paper_df: pd.DataFrame | None = None,
         if scenario is not None:
             _road(ax, scenario)
             _static_points(ax, scenario)
-            for wp in scenario.mission.waypoints:
-                ax.plot(wp[0], wp[1], "x", color="red", ms=5)
+            _waypoint_marks(ax, scenario, ms=5)
         ax.set_title(name, fontsize=9)
         ax.set_xlabel("x [m]")
         ax.grid(alpha=0.3)
@@ -332,20 +422,31 @@ def _seed0(steps_df: pd.DataFrame) -> pd.DataFrame:
     return steps_df
 
 
+def unwrap_deg(phi_deg: Any) -> np.ndarray:
+    """A heading in degrees made continuous: jumps of more than 180 deg between samples undone
+    (``np.unwrap`` with a period of 360)."""
+    a = np.asarray(phi_deg, dtype=float)
+    return np.unwrap(a, period=360.0) if len(a) else a
+
+
 def states_panel(steps_df: pd.DataFrame, paper_states_df: pd.DataFrame | None = None,
                  fig: Figure | SubFigure | None = None) -> Figure | SubFigure:
     """x [m], y [m], phi [deg], v [km/h] against t (one seed; the lowest seed if several), with
-    the paper's curve (columns ``t_s, x_m, y_m, phi_deg, v_kmh``) dashed."""
+    the paper's curve (columns ``t_s, x_m, y_m, phi_deg, v_kmh``) dashed; both headings
+    unwrapped (:func:`unwrap_deg`), so both curves are continuous."""
     df = _seed0(steps_df)
     fig = fig or Figure(figsize=(4.0, 5.0), layout="constrained")
     axes = fig.subplots(4, 1, sharex=True)
-    ours = [df["x"], df["y"], np.degrees(df["phi"]), df["v"] * KMH]
+    # one convention for the heading: continuous (the paper's CSV wraps it to [0, 360) deg)
+    ours = [df["x"], df["y"], unwrap_deg(np.degrees(df["phi"])), df["v"] * KMH]
     cols = ["x_m", "y_m", "phi_deg", "v_kmh"]
     for ax, y, col, lab in zip(axes, ours, cols, ["x [m]", "y [m]", "φ [deg]", "v [km/h]"],
                                strict=True):
         ax.plot(df["t"], y, **OURS_STYLE)
         if paper_states_df is not None:
-            ax.plot(paper_states_df["t_s"], paper_states_df[col], **PAPER_STYLE)
+            py = paper_states_df[col].to_numpy(float)
+            ax.plot(paper_states_df["t_s"], unwrap_deg(py) if col == "phi_deg" else py,
+                    **PAPER_STYLE)
         ax.axhline(0.0, color="0.6", lw=0.5, ls=":")
         ax.set_ylabel(lab, fontsize=8)
         ax.tick_params(labelsize=7)
@@ -374,9 +475,11 @@ def controls_panel(steps_df: pd.DataFrame, paper_controls_df: pd.DataFrame | Non
 
 def experiment_figure(trajectories_df: pd.DataFrame, scenario: Scenario, side: str = "states",
                       paper_side_df: pd.DataFrame | None = None, ncols: int = 5,
-                      summary_df: pd.DataFrame | None = None) -> Figure:
+                      summary_df: pd.DataFrame | None = None, grid_limits: str = "shared"
+                      ) -> Figure:
     """The paper's layout: mission panel | planar grid of all seeds | states (or controls) of the
-    lowest seed, with the paper's curve of its top-left seed."""
+    lowest seed, with the paper's curve of its top-left seed.  ``grid_limits``: see
+    :func:`planar_grid` (``limits``)."""
     if side not in ("states", "controls"):
         raise ValueError(f"side must be 'states' or 'controls', got {side!r}")
     seeds = sorted(trajectories_df["seed"].unique())
@@ -384,7 +487,8 @@ def experiment_figure(trajectories_df: pd.DataFrame, scenario: Scenario, side: s
     fig = Figure(figsize=(3.0 + 2.0 * ncols + 3.4, 4.6), layout="constrained")
     left, centre, right = fig.subfigures(1, 3, width_ratios=[3.0, 2.0 * ncols, 3.4])
     mission_panel(left.subplots(), scenario)
-    planar_grid(trajectories_df, scenario, ncols=ncols, fig=centre, summary_df=summary_df)
+    planar_grid(trajectories_df, scenario, ncols=ncols, fig=centre, summary_df=summary_df,
+                limits=grid_limits)
     if side == "states":
         states_panel(trajectories_df, paper_side_df, fig=right)
     else:
@@ -441,6 +545,69 @@ def swept_panel(ax: Axes, pose0: Sequence[float], pose1: Sequence[float], p0: np
     return ax
 
 
+# ----------------------------------------------------------------------------- RRT baselines
+def rrt_paths_figure(name: str, summary: pd.DataFrame, paths: pd.DataFrame, scenario: Scenario,
+                     combinations: Sequence[tuple[str, str]], nn: pd.DataFrame | None = None,
+                     nn_success: Any = None, ncols: int = 4) -> Figure:
+    """One panel per (planner, space) of ``combinations`` (their ``paths``, one colour per seed;
+    failed runs' approximate paths dotted grey) and, with ``nn`` (columns ``seed, x, y``), the NN
+    sampler's closed loops in a last panel (``nn_success``: seed -> solved).  All panels share
+    limits that fit every path drawn, the NN sampler's included, and the mission."""
+    panels = list(combinations) + ([("NN sampler", "closed loop")] if nn is not None else [])
+    nrows = math.ceil(len(panels) / ncols)
+    m = scenario.mission
+    frames = [paths[["x", "y"]].to_numpy(float), m.waypoints[:, :2], m.start[None, :2]]
+    if len(scenario.obstacle_points):
+        frames.append(scenario.obstacle_points[:, :2])
+    if nn is not None:
+        frames.append(nn[["x", "y"]].to_numpy(float))
+    xy = np.vstack(frames)
+    xy = xy[np.isfinite(xy).all(axis=1)]
+    x0, y0 = xy.min(0) - 2.5
+    x1, y1 = xy.max(0) + 2.5
+    fig = Figure(figsize=(3.0 * ncols, 3.0 * nrows * (y1 - y0) / (x1 - x0) + 0.6 * nrows),
+                 layout="constrained")
+    axes = fig.subplots(nrows, ncols, sharex=True, sharey=True, squeeze=False).ravel()
+    cmap = matplotlib.colormaps["rainbow"]
+    for ax, (planner, space) in zip(axes, panels, strict=False):
+        if planner == "NN sampler":
+            df, ok = nn, (nn_success if nn_success is not None else {})
+        else:
+            df = paths[(paths.planner == planner) & (paths.space == space)]
+            s = summary[(summary.planner == planner) & (summary.space == space)]
+            ok = s.set_index("seed")["success"]
+        seeds = sorted(df["seed"].unique())
+        for k, seed in enumerate(seeds):
+            d = df[df.seed == seed]
+            good = bool(ok.get(seed, False))
+            ax.plot(d["x"], d["y"], lw=0.8 if good else 0.6, ls="-" if good else ":",
+                    color=cmap(k / max(len(seeds) - 1, 1)) if good else "0.55")
+        p = scenario.obstacle_points
+        if len(p):
+            ax.plot(p[:, 0], p[:, 1], "o", color="darkred", ms=2.5)
+        aux = set(m.auxiliary)
+        for i, wp in enumerate(m.waypoints):
+            ax.annotate("", (wp[0] + 1.5 * math.cos(wp[2]), wp[1] + 1.5 * math.sin(wp[2])),
+                        (wp[0], wp[1]), arrowprops=dict(arrowstyle="-|>", lw=1.2,
+                                                        color=AUX_COLOR if i in aux else "red"))
+        st = m.start
+        ax.annotate("", (st[0] + 1.5 * math.cos(st[2]), st[1] + 1.5 * math.sin(st[2])),
+                    (st[0], st[1]), arrowprops=dict(arrowstyle="-|>", color="green", lw=1.2))
+        n_ok = int(np.sum([bool(ok.get(s_, False)) for s_ in seeds]))
+        ax.set_title(f"{planner} / {space}: {n_ok}/{len(seeds)} solved", fontsize=8)
+        ax.set_xlim(x0, x1)
+        ax.set_ylim(y0, y1)
+        ax.set_aspect("equal")
+        metre_ticks(ax)
+        ax.tick_params(labelsize=6)
+    label_outer_xy(axes, len(panels), ncols)
+    for ax in axes[len(panels):]:
+        ax.set_visible(False)
+    fig.suptitle(f"{name}: RRT paths (rear axle planned, CoG drawn; dotted grey: failed, "
+                 "approximate) beside the NN sampler", fontsize=9)
+    return fig
+
+
 # ----------------------------------------------------------------------------- Fig. 1
 def closed_loop_diagram(ax: Axes | None = None) -> Figure:
     """The paper's Fig. 1: route selection -> Navi -> Filter -> s_t -> C -> a_t -> vehicle, with the
@@ -483,17 +650,173 @@ def closed_loop_diagram(ax: Axes | None = None) -> Figure:
     return fig
 
 
+# ----------------------------------------------------------------------------- one control step
+@dataclass(frozen=True)
+class Snapshot:
+    """One control step of a closed loop, for :func:`snapshot_figure`: the path driven so far
+    (``executed``: step records 0..``step``, the last one the current pose), the planner's inputs
+    at that step, a fan of its candidates rolled out (``fan``), and the winner's prediction."""
+
+    scenario: Scenario
+    config: Any
+    seed: int
+    step: int
+    executed: pd.DataFrame
+    z: np.ndarray
+    goal_index: int
+    obstacles: np.ndarray
+    fan: Any  # nnsample.rollout.RolloutResult, record=True
+    winner: Any  # the same for theta* (one row)
+
+
+def closed_loop_snapshot(scenario: Scenario, config: Any, seed: int = 0, t_s: float = 3.0,
+                         n_fan: int = 300) -> Snapshot:
+    """Run the closed loop of ``scenario`` up to the control step at ``t_s`` (or its last step
+    if the mission ends earlier) and record that step: the planner's inputs and theta*, and
+    ``n_fan`` candidates of its first restart (drawn as the planner draws them,
+    :func:`nnsample.rng.candidates`, around the warm start) rolled out with the NumPy twin
+    :func:`nnsample.rollout.rollout_numpy` (``record=True``).  Cheap: ``t_s / T_s`` planner calls
+    and one small NumPy rollout."""
+    from . import rng
+    from .closed_loop import simulate
+    from .rollout import rollout_numpy
+    from .sampler import Planner
+
+    if scenario.layers is not None and tuple(scenario.layers) != config.layers:
+        config = config.with_(layers=tuple(scenario.layers))
+
+    class _Recording(Planner):  # the planner, keeping each call's inputs and result
+        def __init__(self, *args, **kw) -> None:
+            super().__init__(*args, **kw)
+            self.calls: list = []
+
+        def plan(self, *args, **kw):
+            res = super().plan(*args, **kw)
+            self.calls.append((args, res))
+            return res
+
+    planner = _Recording(config, scenario.vehicle)
+    k = max(int(round(t_s / config.ts)), 0)
+    run = simulate(scenario.with_(time_limit_s=(k + 1) * config.ts), config, seed,
+                   planner=planner)
+    (z, a0_prev, goal, pts, theta_ws, seed_, step), res = planner.calls[-1]
+    common = dict(z0=z, a0_prev=a0_prev, goal=goal, obstacles=pts, layers=config.layers,
+                  horizon=config.horizon, vp=scenario.vehicle, ts=config.ts,
+                  tol=config.tolerances, norm=config.normalisation, record=True,
+                  collision=config.collision)
+    cand = rng.candidates(rng.step_key(seed_, step, 0, 0), theta_ws, n_fan, *config.sigma_bounds)
+    fan = rollout_numpy(cand, **common)
+    winner = rollout_numpy(np.asarray(res.theta, np.float32)[None], **common)
+    executed = run.steps.iloc[: step + 1].reset_index(drop=True)
+    wp = int(executed["waypoint"].iloc[-1])
+    return Snapshot(scenario, config, int(seed), int(step), executed, np.asarray(z, float), wp,
+                    np.asarray(pts, float), fan, winner)
+
+
+def snapshot_figure(snap: Snapshot, limits: Sequence[float] | None = None,
+                    figsize: tuple[float, float] | None = None) -> Figure:
+    """The closed-loop idea at one control step: the path driven so far (chassis every 0.5 s,
+    darker later), the current pose (filled), a fan of sampled candidates' predictions over the
+    horizon (grey: collision-free, red: collide, green, on top: reach the active waypoint; each
+    drawn up to where its rollout stopped), the winner theta*'s prediction (bold), the mission, the
+    obstacle points the planner perceives at that step and moving obstacles at that instant."""
+    from matplotlib.collections import LineCollection
+    from matplotlib.lines import Line2D
+
+    from .rollout import COLLIDED, REACHED
+
+    sc, cfg = snap.scenario, snap.config
+    t_now = snap.step * cfg.ts
+    ex = snap.executed
+    w = snap.winner.traj[0]
+    if limits is None:
+        frames = [ex[["x", "y"]].to_numpy(), w[:, :2][np.isfinite(w[:, 0])]]
+        frames += _scenario_xy(sc)
+        limits = _extent(frames, pad=3.0)
+    x0, x1, y0, y1 = limits
+    if figsize is None:
+        width = 9.0
+        figsize = (width, min(max(0.9 * width * (y1 - y0) / (x1 - x0) + 1.6, 3.2), 9.0))
+    fig = Figure(figsize=figsize, layout="constrained")
+    ax = fig.subplots()
+    _road(ax, sc)
+    handles = []
+    for k, g in enumerate(moving_obstacles(sc)):
+        ax.add_patch(Polygon(obstacle_box(g, t_now), closed=True, fc="none", ec="red", lw=1.0))
+        if k == 0:
+            handles.append(Rectangle((0, 0), 1, 1, fc="none", ec="red", lw=1.0,
+                                     label="moving obstacle now (its points extrapolated at "
+                                           "constant velocity)"))
+    pts = snap.obstacles
+    if len(pts):
+        ax.plot(pts[:, 0], pts[:, 1], "o", color="darkred", ms=3, zorder=4)
+        handles.append(Line2D([], [], ls="none", marker="o", color="darkred", ms=3,
+                              label=f"the {len(pts)} obstacle points perceived now"))
+    status = np.asarray(snap.fan.status)
+    groups = [(~np.isin(status, [REACHED, COLLIDED]), "0.45", "are collision-free but miss it"),
+              (status == COLLIDED, "tab:red", "collide (drawn up to the contact)"),
+              (status == REACHED, "tab:green", "reach the active waypoint")]
+    for sel, color, lab in groups:
+        segs = [tr[np.isfinite(tr[:, 0]), :2] for tr in snap.fan.traj[sel]]
+        ax.add_collection(LineCollection(segs, colors=color, linewidths=0.5, alpha=0.4,
+                                         zorder=2))
+        handles.append(Line2D([], [], color=color, lw=1.0, label=f"candidates that {lab}: "
+                              f"{int(sel.sum())}"))
+    ax.plot(w[:, 0], w[:, 1], color="tab:blue", lw=2.2, zorder=6)
+    handles.append(Line2D([], [], color="tab:blue", lw=2.2,
+                          label="the winner θ*'s prediction (its first control is applied)"))
+    ev = matplotlib.colormaps[EV_CMAP]
+    t = ex["t"].to_numpy()
+    stride = max(int(round(0.5 / cfg.ts)), 1)
+    for i in range(0, len(ex) - 1, stride):
+        draw_chassis(ax, (ex["x"].iloc[i], ex["y"].iloc[i], ex["phi"].iloc[i]), sc,
+                     ev(0.3 + 0.5 * float(t[i]) / max(float(t[-1]), 1e-9)), lw=0.5)
+    ax.plot(ex["x"], ex["y"], color="navy", lw=1.4, zorder=5)
+    handles.append(Line2D([], [], color="navy", lw=1.4, label="driven so far (closed loop)"))
+    poly = chassis_world(snap.z[:3], sc.vehicle)
+    ax.add_patch(Polygon(poly, closed=True, fc="navy", alpha=0.3, ec="navy", lw=1.2, zorder=5))
+    m = sc.mission
+    for i, (wp, lab) in enumerate(zip(m.waypoints, waypoint_labels(m), strict=True)):
+        color = AUX_COLOR if lab is None else "red"
+        _arrow(ax, wp[0], wp[1], wp[2], color, length=2.0, label=lab)
+        if i == snap.goal_index:
+            ax.plot(wp[0], wp[1], "o", ms=11, mfc="none", mec=color, mew=1.2, zorder=6)
+    _arrow(ax, m.start[0], m.start[1], m.start[2], "green", length=2.0, label="start")
+    ax.set_xlim(x0, x1)
+    ax.set_ylim(y0, y1)
+    ax.set_aspect("equal")
+    metre_ticks(ax)
+    ax.set_xlabel("x [m]")
+    ax.set_ylabel("y [m]")
+    ax.set_title(f"{sc.name}, seed {snap.seed}: the control step at t = {t_now:.1f} s\n"
+                 f"{len(status)} of the {cfg.n} candidates of restart 1 (of {cfg.n_restarts}), "
+                 f"each rolled out over H = {cfg.horizon} steps; circled: the active waypoint",
+                 fontsize=8)
+    fig.legend(handles=handles, fontsize=7, loc="outside lower center", ncol=2, frameon=False)
+    return fig
+
+
 # ----------------------------------------------------------------------------- performance
 def tau_comparison(tau: pd.DataFrame) -> Figure:
-    """Our mean tau_a per experiment beside the paper's (log scale), both machines named."""
-    fig, ax = plt_figure(figsize=(7.5, 3.2))
+    """Our mean tau_a per experiment beside the paper's (linear axis, each bar labelled with its
+    value in seconds), both machines named; the real-time line at T_s = 0.1 s."""
+    fig, ax = plt_figure(figsize=(8.0, 3.4))
     x = np.arange(len(tau))
-    ax.bar(x - 0.2, tau["paper_tau_a_s"], 0.4, label=f"paper ({PAPER_MACHINE})", color="0.6")
     ours = tau["ours_machine"].iloc[0] if len(tau) else "ours"
-    ax.bar(x + 0.2, tau["ours_tau_a_s"], 0.4, label=f"ours ({ours}, CPU)", color="tab:blue")
-    ax.axhline(0.1, color="k", lw=0.8, ls="--", label="T_s = 0.1 s (real time)")
+    bars = [ax.bar(x - 0.2, tau["paper_tau_a_s"], 0.4, label=f"paper ({PAPER_MACHINE})",
+                   color="0.6"),
+            ax.bar(x + 0.2, tau["ours_tau_a_s"], 0.4, label=f"ours ({ours}, CPU)",
+                   color="tab:blue")]
+    for b in bars:
+        for t in ax.bar_label(b, fmt="%.3f", fontsize=6, padding=1.5):
+            t.set_bbox(dict(fc="white", ec="none", pad=0.6, alpha=0.85))
+    ax.axhline(0.1, color="k", lw=0.8, ls="--", label="T_s = 0.1 s (real time)", zorder=0.5)
     ax.set_xticks(x, tau["experiment"], rotation=30, ha="right", fontsize=8)
-    ax.set_yscale("log")
+    top = max(float(np.nanmax(tau[["paper_tau_a_s", "ours_tau_a_s"]].to_numpy(float)))
+              if len(tau) else 0.1, 0.1)
+    ax.set_ylim(0.0, 1.12 * top)
+    ax.yaxis.set_major_locator(MaxNLocator(nbins="auto", steps=[1, 2, 5, 10]))
+    ax.grid(axis="y", alpha=0.3)
     ax.set_ylabel("mean tau_a [s]")
     ax.legend(fontsize=7, loc="upper left")
     return fig

@@ -114,7 +114,8 @@ def exp3_auxiliary() -> Scenario:
     [25, 3.5, 0, 50 km/h] in the left lane; the oncoming car is not perceived (hidden points,
     checked by the verifier)."""
     v = 50 * KMH
-    return Scenario("exp3-auxiliary", Mission([0, 0, 0, v], [[25, 3.5, 0, v], [50, 0, 0, v]]),
+    return Scenario("exp3-auxiliary", Mission([0, 0, 0, v], [[25, 3.5, 0, v], [50, 0, 0, v]],
+                                              auxiliary=(0,)),
                     hidden_points=oncoming_vehicle_points(), road_bounds=ROAD_BOUNDS,
                     perception=RoadPerception(points_per_bound=10), time_limit_s=20.0,
                     description="oncoming car avoided through an auxiliary setpoint")
@@ -137,7 +138,8 @@ def exp5_points() -> np.ndarray:
 def exp5_3wp() -> Scenario:
     """Experiment 5, 3 waypoints: (5, 2, 0), auxiliary (0, 0, pi/2), (0, -5, pi/2); speeds 0."""
     wps = [[5, 2, 0, 0], [0, 0, math.pi / 2, 0], [0, -5, math.pi / 2, 0]]
-    return Scenario("exp5-3wp", Mission([0, 2, 0, 0], wps), obstacle_points=exp5_points(),
+    return Scenario("exp5-3wp", Mission([0, 2, 0, 0], wps, auxiliary=(1,)),
+                    obstacle_points=exp5_points(),
                     time_limit_s=60.0, description="reverse parking with 3 waypoints")
 
 
@@ -145,5 +147,6 @@ def exp5_3wp() -> Scenario:
 def exp5_2wp() -> Scenario:
     """Experiment 5, 2 waypoints: auxiliary (0, 0, pi/2), (0, -5, pi/2); speeds 0."""
     wps = [[0, 0, math.pi / 2, 0], [0, -5, math.pi / 2, 0]]
-    return Scenario("exp5-2wp", Mission([0, 2, 0, 0], wps), obstacle_points=exp5_points(),
+    return Scenario("exp5-2wp", Mission([0, 2, 0, 0], wps, auxiliary=(0,)),
+                    obstacle_points=exp5_points(),
                     time_limit_s=60.0, description="reverse parking with 2 waypoints")

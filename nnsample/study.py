@@ -42,7 +42,7 @@ READINGS: dict[str, dict[str, Any]] = {
     "vv1.5-binned20-sigma10": dict(v_virtual=1.5, reach_rank="binned", reach_bin=20,
                                    sigma_max=10.0),
 }
-STUDY_COLUMNS = ["reading", "overrides", "experiment", "seeds", "solved", "collisions",
+STUDY_COLUMNS = ["stage", "reading", "overrides", "experiment", "seeds", "solved", "collisions",
                  "v_min_kmh", "v_mean_kmh", "v_max_kmh", "P_min_m", "P_mean_m", "P_max_m",
                  "y_abs_max_m", "seed0_time_s", "three_point_turns", "tau_a_mean_s",
                  "numbers_agree", "numbers", "claims_hold", "claims", "score"]
@@ -77,14 +77,16 @@ def run_reading(name: str, overrides: dict[str, Any], seeds: int, out: Path,
     return st
 
 
-def score_rows(name: str, overrides: dict[str, Any], st: dict[str, dict[str, Any]]) -> list[dict]:
+def score_rows(name: str, overrides: dict[str, Any], st: dict[str, dict[str, Any]],
+               stage: str = "") -> list[dict]:
     """The study's rows of one reading: one per scenario, then its ``(claims)`` row."""
     num, cl = fidelity.numbers(st), fidelity.claims(st)
     rows = []
     for sc, s in st.items():
         n = num[num["experiment"] == sc]
-        rows.append(dict(reading=name, overrides=json.dumps(delta(overrides), sort_keys=True),
-                         experiment=sc, seeds=s["seeds"], solved=s["solved"],
+        rows.append(dict(stage=stage, reading=name,
+                         overrides=json.dumps(delta(overrides), sort_keys=True), experiment=sc,
+                         seeds=s["seeds"], solved=s["solved"],
                          collisions=s["collisions"], v_min_kmh=s["v_min_kmh"],
                          v_mean_kmh=s["v_mean_kmh"], v_max_kmh=s["v_max_kmh"],
                          P_min_m=s["P_min_m"], P_mean_m=s["P_mean_m"], P_max_m=s["P_max_m"],
@@ -92,8 +94,9 @@ def score_rows(name: str, overrides: dict[str, Any], st: dict[str, dict[str, Any
                          three_point_turns=s["three_point_turns"],
                          tau_a_mean_s=s["tau_a_mean_s"], numbers_agree=int(n["holds"].sum()),
                          numbers=len(n)))
-    rows.append(dict(reading=name, overrides=json.dumps(delta(overrides), sort_keys=True),
-                     experiment="(claims)", claims_hold=int(cl["holds"].sum()), claims=len(cl),
+    rows.append(dict(stage=stage, reading=name,
+                     overrides=json.dumps(delta(overrides), sort_keys=True), experiment="(claims)",
+                     claims_hold=int(cl["holds"].sum()), claims=len(cl),
                      numbers_agree=int(num["holds"].sum()), numbers=len(num),
                      score=fidelity.study_score(num, cl),
                      seeds=min(s["seeds"] for s in st.values()),
@@ -103,14 +106,14 @@ def score_rows(name: str, overrides: dict[str, Any], st: dict[str, dict[str, Any
 
 
 def main(readings: list[str], seeds: int = 5, out: Path | None = None, write: Path | None = None,
-         quick: bool = False, scenarios: list[str] | None = None) -> int:
+         quick: bool = False, scenarios: list[str] | None = None, stage: str = "") -> int:
     out = Path(out) if out else REPO / "tmp" / ("study-quick" if quick else "study")
     scs = tuple(scenarios) if scenarios else fidelity.CALIBRATION
     rows: list[dict] = []
     for spec in readings or list(READINGS):
         name, ov = parse_reading(spec)
         st = run_reading(name, ov, seeds, out, scs, quick=quick)
-        rows += score_rows(name, ov, st)
+        rows += score_rows(name, ov, st, stage)
         df = pd.DataFrame(rows, columns=STUDY_COLUMNS)
         if write:
             Path(write).parent.mkdir(parents=True, exist_ok=True)

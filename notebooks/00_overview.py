@@ -36,10 +36,10 @@ QUICK = os.environ.get("NNSAMPLE_QUICK", "0") == "1"
 OUT = os.environ.get("NNSAMPLE_OUT")
 
 # %% [markdown]
-# **Data flow.** Full mode reads the committed results `data/<scenario>/` (made by
-# `python -m nnsample run NAME` at the paper's hyperparameters) and writes figures to `figures/`
-# and tables to `data/`. Quick mode (`NNSAMPLE_QUICK=1`, CI) runs a few seeds at n = 512 and
-# writes everything under `NNSAMPLE_OUT` (a temporary folder if unset), never into tracked files.
+# **Data flow.** This notebook reads no results: it runs one short closed loop now (the first
+# second of one seed). Full mode writes its figures to `figures/`; quick mode (`NNSAMPLE_QUICK=1`,
+# CI) runs it at n = 512 and writes under `NNSAMPLE_OUT` (a temporary folder if unset), never into
+# tracked files.
 
 # %%
 import pandas as pd
@@ -47,9 +47,8 @@ from IPython.display import display
 
 from nnsample import notebook, plotting, scenarios
 
-ctx = notebook.setup("00_overview", QUICK, OUT)  # quick-mode runs go to OUT/runs/<notebook>
-FIG_DIR, PAPER_DATA = ctx.fig_dir, scenarios.DATA_PAPER
-results, problems = ctx.results, notebook.problems
+ctx = notebook.setup("00_overview", QUICK, OUT)
+FIG_DIR = ctx.fig_dir
 print(ctx.banner())
 
 
@@ -59,19 +58,36 @@ plotting.savefig(fig, "closed_loop", FIG_DIR)
 display(fig)
 
 # %% [markdown]
-# One run of experiment 1 (turn in place: $[0,0,0,0] \to [0,0,\pi,0]$), drawn in the paper's
-# layout. Full mode: the committed results, all seeds; quick mode: one seed at n = 512.
+# **One control step of the closed loop.** Experiment 3(a) (an oncoming car in the EV's lane, road
+# bounds; its 4 car points and 16 road-bound points are all the planner sees), seed 0, run up to
+# the control step at t = 1.0 s. The figure shows what the planner does at that step: from the
+# current pose (filled) it samples candidates θ + σε around its warm start (300 of restart 1's
+# n are drawn, as the planner draws them, and rolled out with the NumPy twin of the kernel), each
+# rolled out over the whole horizon with the network in the loop; the winner θ* of all restarts
+# (bold blue) gives the control applied now, and 0.1 s later everything starts again from the
+# new pose. The candidates with a small σ stay close to the warm start, those with σ near 1
+# scatter. Full mode: the paper's n = 20480; quick mode: n = 512. It costs 10 planner calls and
+# one small NumPy rollout.
 
 # %%
-scenario = scenarios.get("exp1")
-summary, traj, meta = results("exp1", seeds=1)
-print(problems(summary))
-fig = plotting.experiment_figure(traj, scenario, side="states",
-                                 paper_side_df=pd.read_csv(PAPER_DATA / "exp1_states_seed0.csv"),
-                                 summary_df=summary)
-plotting.savefig(fig, "overview_exp1", FIG_DIR)
+import nnsample as ns
+
+config = ns.PlannerConfig(n=512) if QUICK else ns.PlannerConfig()
+snap = plotting.closed_loop_snapshot(scenarios.get("exp3-explicit"), config, seed=0, t_s=1.0,
+                                     n_fan=300)
+fig = plotting.snapshot_figure(snap)
+plotting.savefig(fig, "overview_closed_loop", FIG_DIR)
 display(fig)
 
 # %%
-if QUICK:
-    assert summary["success"].all() and (summary["collisions"] == 0).all(), problems(summary)
+from nnsample.rollout import COLLIDED, REACHED, STATUS_NAMES
+
+counts = pd.Series(snap.fan.status).map(STATUS_NAMES).value_counts()
+print(f"step {snap.step} (t = {snap.step * config.ts:.1f} s): candidates by outcome:",
+      counts.to_dict(), "; the winner:", STATUS_NAMES[int(snap.winner.status[0])])
+# the winner never collides where a collision-free candidate exists (the ranking puts
+# collision-free first), and the closed loop so far is the records of the steps before this one
+assert not ((snap.fan.status != COLLIDED).any() and snap.winner.status[0] == COLLIDED)
+assert len(snap.executed) == snap.step + 1 and snap.step == 10
+if QUICK:  # true of this seed at n = 512 too
+    assert snap.winner.status[0] == REACHED

@@ -13,13 +13,22 @@
 #
 # Per control step, $N_\text{restarts}$ batches of $n$ candidates: candidate 0 is the incumbent,
 # candidate $i$ is $\theta + \sigma_i \varepsilon_i$, $\varepsilon_i \sim N(0, I)$. The paper is
-# silent on: how $\sigma$ is drawn (ours: log-uniform in [0.01, 1]); how candidates are ranked
-# (ours: reach the goal first, earlier is better; else collision-free and closest; else collide
-# later); the warm start (`last_reached`: the last $\theta^\star$ that reached the goal in
-# prediction, the paper's words; or `last_best`); restarts (`chain`: restart $i$ starts from the
-# result of $i-1$; or `independent`); and what is applied when no candidate is collision-free
-# (ours: hold the steering and brake to standstill, flagged `fallback`). Each option is measured
-# below on experiment 1 (quick: n = 512, 2 seeds; full mode: n = 2048, 3 seeds).
+# silent on how $\sigma$ is drawn, how candidates are ranked, what $\theta$ is at $t = 0$, how
+# restarts are initialised, and what is applied when no candidate is collision-free. Each choice
+# is a documented `PlannerConfig` field:
+#
+# | field | values | what it is |
+# | --- | --- | --- |
+# | `reach_rank` | `earliest`, `any`, `binned` (`reach_bin` steps) | the rank among candidates that reach the goal: earliest arrival (minimum time), any arrival alike (the sparsest reward), or arrivals in bins of `reach_bin` steps |
+# | `incumbent` | `compete`, `ties_to_new`, `replace` | the incumbent is candidate 0 and wins ties; a new candidate that ties it replaces it (drift on the plateau of a sparse reward); the best new candidate replaces it even when worse |
+# | `sigma_min`, `sigma_max`, `sigma_scale` | log-uniform range; `none` or `inv_sqrt_params` | the perturbation scale per candidate, optionally $\times\sqrt{18/|\theta|}$ so that every network's perturbation norm is NN-[5,2,2]'s |
+# | `theta_init`, `theta_init_sigma` | `zero`, `random` | $\theta^\star_{-1}$ |
+# | `v_virtual` | $\kappa \ge 0$ (1/s; 0 off) | a *virtual velocity constraint* in setpoint proximity (the idea of the cited TSHC work): a candidate is discarded, like a collision, once $|v_\text{goal} - v| > \varepsilon_v + \kappa d$, $d$ its planar distance to the goal |
+# | `restart_init` | `chain`, `independent` | restart $i$ starts from the result of restart $i-1$, or again from $\theta^\star_{t-1}$ |
+# | `warm_start` | `last_reached`, `last_best` | $\theta^\star_{t-1}$: the last $\theta^\star$ that reached the goal in prediction (the paper's words), or the last collision-free one |
+#
+# The fallback when every candidate collides is the closed loop's (notebook 00). The study below
+# chose the defaults, by a score declared before it ran.
 
 # %% tags=["parameters"]
 import os
@@ -46,32 +55,95 @@ TAB_DIR = ctx.tab_dir
 print(ctx.banner())
 
 
-# %%
-from nnsample.closed_loop import simulate
+# %% [markdown]
+# ## The fidelity score, declared before the study ran
+#
+# (`nnsample.fidelity`; committed in 3725bde before any study run.)
+#
+# **Numbers.** 53 numbers: the speeds the paper prints (min / mean / max over all seeds'
+# closed-loop speeds), its path lengths (min / mean / max over seeds) and Table II's $|y|_\max$,
+# plus what its figure data give for the seed it shows: the time to goal of experiment 1 and of
+# both experiment-5 missions, and in experiment 5 the shares of steps with $|a[1]| \ge 0.99$ and
+# $|a[0]| \ge 0.99$. A number *agrees* when $|\text{ours} - \text{paper}| \le
+# \max(0.25\,|\text{paper}|, \text{floor})$, with floors 5 km/h (speeds), 2 m (path lengths),
+# 0.1 m ($|y|_\max$), 1 s (times) and 0.15 (shares).
+#
+# **Moves and 3-point turns.** A move is a stretch driven in one direction, its length the
+# distance driven ($\sum v_k T_s$); moves shorter than 1 m are dropped and their neighbours join
+# when they then share a direction. A 3-point turn has exactly two reversals between moves. The
+# paper's own experiment-1 seed 0 is +10.3, −7.9, +3.7 m (checked below and in the tests).
+#
+# **Claims.** Each holds or not on our runs (`fidelity.claims`): every mission solved without
+# collision; a 3-point turn in at least 8 of 10 seeds of experiment 1; larger NN, smaller
+# $|y|_\max$ (strictly, [5,2,2] > [5,10,2] > [5,10,10,2]); the 25 m goal gives a smaller
+# $|y|_\max$; larger NN, larger $\bar\tau_a$; the auxiliary setpoint of experiment 3 is smoother
+# ($\sum|\Delta a|$ per metre); obstacle points raise $\bar\tau_a$ (both experiment-3 variants
+# above experiment 2's NN-[5,2,2]); forward and reverse alternate in every seed of experiment 4
+# (each seed has a forward and a reverse move); the third waypoint makes experiment 5 more
+# consistent (range of $P$); steering saturates in experiment 5, absolute and rate (each mission's
+# shares of $|a[0]| \ge 0.99$ and of steps at the rate limit at least half the paper's seed-0
+# shares: 0.37 / 0.59 with three waypoints, 0.34 / 0.65 with two).
+#
+# **Sets.** Experiments 1 and 2 (all four Table II rows) calibrate: the readings are compared on
+# them. Experiments 3, 4 and 5 are the test set, run only with the chosen reading and reported as
+# out of sample (notebook 11). The study's objective is numbers agreeing plus claims holding on
+# the calibration set, every mission solved.
+#
+# **Procedure** (paper hyperparameters, n = 20480, H = 200, $N_\text{restarts}$ = 15;
+# `python -m nnsample study`): stage 1, every reading on experiment 1 and experiment 2
+# NN-[5,2,2], 5 seeds; stage 2, the best readings on all five calibration rows, 5 seeds (with
+# and without `sigma_scale`, which only matters for the larger networks); stage 3, the finalists
+# on all five rows, 10 seeds. The winner of stage 3 is the default.
 
-N, SEEDS = (512, 2) if QUICK else (2048, 3)
-base = ns.PlannerConfig(n=N)
-options = {"default (log-uniform σ, last_reached, chain)": base,
-           "σ fixed 0.1": base.with_(sigma_min=0.1, sigma_max=0.1),
-           "warm start last_best": base.with_(warm_start="last_best"),
-           "restarts independent": base.with_(restart_init="independent")}
-sc = scenarios.get("exp1")
-rows = []
-for label, cfg in options.items():
-    for seed in range(SEEDS):
-        r = simulate(sc, cfg, seed=seed)
-        m = metrics.summarize(r)
-        rows.append(dict(option=label, seed=seed, success=m["success"],
-                         time_to_goal_s=m["sim_time_s"], reversals=m["reversals"],
-                         path_len_m=m["path_len_m"], fallbacks=m["fallbacks"]))
-runs_df = pd.DataFrame(rows)
-effect = runs_df.groupby("option", sort=False).agg(
-    solved=("success", "sum"), time_to_goal_s=("time_to_goal_s", "mean"),
-    reversals=("reversals", "mean"), path_len_m=("path_len_m", "mean"))
-TAB_DIR.mkdir(parents=True, exist_ok=True)
-effect.to_csv(TAB_DIR / "tshc_options.csv")
-display(runs_df)
-display(effect)
+# %%
+import json
+
+from nnsample import fidelity, study
+
+d0 = pd.read_csv(ctx.repo / "data" / "paper" / "exp1_states_seed0.csv")
+moves0 = metrics.moves(d0["v_kmh"].to_numpy() / 3.6)
+print("paper exp1 seed 0, moves [m]:", [round(m, 1) for m in moves0])
+assert [round(m, 1) for m in moves0] == [10.3, -7.9, 3.7]
+printed = pd.DataFrame([dict(experiment=n, quantity=q, kind=k, paper=v,
+                             set="calibration" if n in fidelity.CALIBRATION else "test")
+                        for n, items in fidelity.PRINTED.items() for q, k, v in items])
+print(printed.groupby("set").size().to_dict(), "numbers")
+print("readings:", {k: study.delta({**study.BEFORE, **v}) for k, v in study.READINGS.items()})
+
+# %% [markdown]
+# ## The study
+#
+# Full mode shows the committed `data/fidelity_study.csv` (one row per stage, reading and
+# scenario with the score's components, and a `(claims)` row per reading with its total). Quick
+# mode runs two readings for one seed at n = 512 on one scenario, which exercises the code but
+# says nothing about the readings.
+
+# %%
+if QUICK:
+    STUDY = ctx.base / "data" / "fidelity_study.csv"
+    study.main(["before", "vv1.5"], seeds=1, out=ctx.base / "runs" / "04_tshc",
+               write=STUDY, quick=True, scenarios=["exp2-nn522-25m"], stage="quick")
+else:
+    STUDY = ctx.repo / "data" / "fidelity_study.csv"
+fs = pd.read_csv(STUDY)
+totals = fs[fs["experiment"] == "(claims)"].sort_values(["stage", "score"], ascending=[True, False])
+display(totals[["stage", "reading", "overrides", "numbers_agree", "numbers", "claims_hold",
+                "claims", "score", "solved", "seeds"]])
+per_exp = fs[fs["experiment"] != "(claims)"]
+display(per_exp.pivot_table(index=["stage", "reading"], columns="experiment",
+                            values="numbers_agree", aggfunc="first"))
+final_stage = str(totals["stage"].astype(str).max())
+fin = totals[totals["stage"].astype(str) == final_stage]
+best = fin.sort_values("score", ascending=False).iloc[0]
+print(f"stage {final_stage}: best reading {best['reading']} ({best['overrides']}), score "
+      f"{int(best['score'])} = {int(best['numbers_agree'])}/{int(best['numbers'])} numbers + "
+      f"{int(best['claims_hold'])}/{int(best['claims'])} claims")
+assert len(totals) >= 2 and totals["numbers"].min() > 0
+if not QUICK:  # the default is the winner
+    chosen = json.loads(best["overrides"])
+    default = ns.PlannerConfig()
+    for k, v in {**study.BEFORE, **chosen}.items():
+        assert getattr(default, k) == v, (k, getattr(default, k), v)
 
 # %% [markdown]
 # ## Ranking, on one batch
@@ -81,10 +153,12 @@ display(effect)
 # %%
 from nnsample.rollout import REACHED, STATUS_NAMES, rollout_numpy
 
+base = ns.PlannerConfig(n=512)
 cand = np.random.default_rng(0).normal(size=(256, base.n_params)).astype(np.float32)
 res = rollout_numpy(cand, z0=np.zeros(4), a0_prev=0.0, goal=np.array([5.0, 0.0, 0.0, 0.0]),
                     obstacles=np.zeros((0, 4)), layers=base.layers, horizon=100,
-                    vp=sc.vehicle, ts=0.1, tol=base.tolerances, norm=base.normalisation)
+                    vp=scenarios.get("exp1").vehicle, ts=0.1, tol=base.tolerances,
+                    norm=base.normalisation)
 best = int(np.argmin(res.key))
 counts = pd.Series([STATUS_NAMES[int(s)] for s in res.status]).value_counts()
 print(counts.to_dict(), "-> winner", best, STATUS_NAMES[int(res.status[best])])
@@ -93,10 +167,11 @@ if (res.status == REACHED).any():
     assert res.value[best] == res.value[res.status == REACHED].min()
 
 # %% [markdown]
-# ## Fallback: how often no candidate is collision-free (experiment 5, quick)
+# ## Fallback: how often no candidate is collision-free (experiment 5, n = 512)
 
 # %%
+from nnsample.closed_loop import simulate
+
 r5 = simulate(scenarios.get("exp5-3wp"), base, seed=0)
 print(f"exp5-3wp seed 0: {int(r5.steps['fallback'].sum())} fallback steps of {len(r5.steps) - 1}, "
       f"solved {r5.success}")
-assert runs_df.groupby("option", sort=False)["success"].sum().iloc[0] == SEEDS

@@ -21,9 +21,12 @@
 # Choices where the paper is silent (`nnsample.scenarios`): the oncoming car is 3.8 m × 2 m,
 # centred at (40, 0), heading π; its 4 perceived points are the centre of its front edge and three
 # points 1.9 m apart along the side the EV passes. Road bounds are perceived as points spaced
-# 1.9 m (< the 2 m chassis width) from 3.8 m behind the EV (8 per bound in (a), 10 in (b)). The
-# auxiliary setpoint of (b) lies in the left-lane centre (y = 3.5 m) before the goal
-# [50, 0, 0, 50 km/h]; its exact value is printed below from `nnsample.scenarios.exp3_auxiliary`. In (b) the oncoming car is not given to the planner,
+# 1.9 m (< the 2 m chassis width) starting 1.0 m behind the EV's projection on the bound
+# (`nnsample.mission.RoadPerception`: `spacing`, `behind`; 8 per bound in (a), 10 in (b); the
+# values are printed and checked below). The auxiliary setpoint of (b) lies in the left-lane
+# centre (y = 3.5 m) before the goal [50, 0, 0, 50 km/h]; its exact value is printed below from
+# `nnsample.scenarios.exp3_auxiliary` (in the figures: the orange cross; it is
+# `Mission.auxiliary`). In (b) the oncoming car is not given to the planner,
 # but our collision count checks it ("hidden points"). *Smoothness* is measured as
 # `smoothness_per_m` = $\sum |\Delta a[0]| + |\Delta a[1]|$ per metre driven (smaller: smoother).
 
@@ -54,9 +57,15 @@ print(ctx.banner())
 # %%
 NAMES = ["exp3-explicit", "exp3-auxiliary"]
 runs = {name: results(name, seeds=2) for name in NAMES}
-aux = scenarios.get("exp3-auxiliary").mission.waypoints[0]
+mission_b = scenarios.get("exp3-auxiliary").mission
+aux = mission_b.waypoints[mission_b.auxiliary[0]]
 print(f"auxiliary setpoint: x = {aux[0]:g} m, y = {aux[1]:g} m, phi = {aux[2]:g}, "
       f"v = {aux[3] * 3.6:g} km/h")
+for name in NAMES:
+    rp = scenarios.get(name).perception
+    print(f"{name}: road bounds perceived as {rp.points_per_bound} points per bound, "
+          f"{rp.spacing:g} m apart, from {rp.behind:g} m behind the EV")
+    assert (rp.spacing, rp.behind) == (1.9, 1.0)  # what the text above says
 for name, run in runs.items():
     print(f"{name}: {problems(run[0])}")
     display(run[0][["seed", "success", "collisions", "min_clearance_m", "y_abs_max_m",

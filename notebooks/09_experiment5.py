@@ -17,8 +17,10 @@
 # (a) $\bar\tau_a = 0.088$ s, v −17.3/−1.2/16.2 km/h, P 13.8/14.3/15.2 m; (b) 0.088 s,
 # −16.4/−1.5/19.1 km/h, 12.5/15.7/17.8 m; the steering saturates in value and rate.
 #
-# Choices where the paper is silent: the waypoint speeds are 0; a run ends unsolved after 60 s;
-# the paper does not draw the auxiliary waypoint, we do (numbered in order).
+# Choices where the paper is silent: the waypoint speeds are 0; a run ends unsolved after 60 s.
+# The paper hides the auxiliary waypoint (0, 0, π/2) and numbers only the others ("1", "2" in
+# (a), "1" in (b)); we number them the same way and draw the auxiliary one unnumbered, in orange
+# (`Mission.auxiliary` of `nnsample.scenarios.exp5_3wp` / `exp5_2wp`).
 
 # %% tags=["parameters"]
 import os
@@ -46,6 +48,11 @@ print(ctx.banner())
 
 # %%
 NAMES = ["exp5-3wp", "exp5-2wp"]
+for name in NAMES:
+    m = scenarios.get(name).mission
+    print(f"{name}: waypoint labels {plotting.waypoint_labels(m)} (None: auxiliary, unnumbered)")
+assert plotting.waypoint_labels(scenarios.get("exp5-3wp").mission) == ["1", None, "2"]
+assert plotting.waypoint_labels(scenarios.get("exp5-2wp").mission) == [None, "1"]
 runs = {name: results(name, seeds=2) for name in NAMES}
 paper_controls = {name: pd.read_csv(PAPER_DATA / f"exp5_{name[5:]}_controls_seed0.csv")
                   for name in NAMES}

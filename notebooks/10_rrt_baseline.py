@@ -44,11 +44,9 @@ import math
 import warnings
 from pathlib import Path
 
-import matplotlib
 import numpy as np
 import pandas as pd
 from IPython.display import Markdown, display
-from matplotlib.figure import Figure
 
 import nnsample as ns
 from nnsample import plotting, scenarios
@@ -137,69 +135,17 @@ def nn_summary(exp: str) -> pd.DataFrame:
 
 # %% [markdown]
 # ## Paths: one panel per planner and space, the NN sampler's trajectories beside them
+# The panels share limits fitted to every path drawn (the NN sampler's closed loops included,
+# which swing wider than the RRT paths: the planner's search space is bounded, the closed loop
+# is not).
 
 # %%
 COMBOS = list(rrt.COMBINATIONS)
-
-
-def comparison_figure(exp: str) -> Figure:
-    summary, paths = RESULTS[exp]
-    sc = scenarios.get(exp)
-    chk = rrt.ValidityChecker(sc, CONFIG.margin_m)
-    panels = COMBOS + ([("NN sampler", "closed loop")] if exp in NN else [])
-    ncols = 4
-    nrows = math.ceil(len(panels) / ncols)
-    xs = [paths["x"].to_numpy(), sc.mission.waypoints[:, 0], [sc.mission.start[0]]]
-    ys = [paths["y"].to_numpy(), sc.mission.waypoints[:, 1], [sc.mission.start[1]]]
-    if exp in NN:
-        xs.append(NN[exp]["x"].to_numpy())
-        ys.append(NN[exp]["y"].to_numpy())
-    b = chk.bounds
-    x0 = max(min(np.nanmin(np.concatenate(xs)) - 2.5, 0), b[0] - 2.5)
-    x1 = min(max(np.nanmax(np.concatenate(xs)) + 2.5, 0), b[1] + 2.5)
-    y0 = max(min(np.nanmin(np.concatenate(ys)) - 2.5, 0), b[2] - 2.5)
-    y1 = min(max(np.nanmax(np.concatenate(ys)) + 2.5, 0), b[3] + 2.5)
-    fig = Figure(figsize=(3.0 * ncols, 3.0 * nrows * (y1 - y0) / (x1 - x0) + 0.5 * nrows),
-                 layout="constrained")
-    axes = fig.subplots(nrows, ncols, sharex=True, sharey=True, squeeze=False).ravel()
-    cmap = matplotlib.colormaps["rainbow"]
-    for ax, (planner, space) in zip(axes, panels, strict=False):
-        if planner == "NN sampler":
-            df, ok = NN[exp], nn_summary(exp).set_index("seed")["success"]
-        else:
-            df = paths[(paths.planner == planner) & (paths.space == space)]
-            s = summary[(summary.planner == planner) & (summary.space == space)]
-            ok = s.set_index("seed")["success"]
-        seeds = sorted(df["seed"].unique())
-        for k, seed in enumerate(seeds):
-            d = df[df.seed == seed]
-            good = bool(ok.get(seed, False))
-            ax.plot(d["x"], d["y"], lw=0.8 if good else 0.6, ls="-" if good else ":",
-                    color=cmap(k / max(len(seeds) - 1, 1)) if good else "0.55")
-        p = sc.obstacle_points
-        if len(p):
-            ax.plot(p[:, 0], p[:, 1], "o", color="darkred", ms=2.5)
-        for wp in sc.mission.waypoints:
-            ax.annotate("", (wp[0] + 1.5 * math.cos(wp[2]), wp[1] + 1.5 * math.sin(wp[2])),
-                        (wp[0], wp[1]), arrowprops=dict(arrowstyle="-|>", color="red", lw=1.2))
-        st = sc.mission.start
-        ax.annotate("", (st[0] + 1.5 * math.cos(st[2]), st[1] + 1.5 * math.sin(st[2])),
-                    (st[0], st[1]), arrowprops=dict(arrowstyle="-|>", color="green", lw=1.2))
-        n_ok = int(np.sum([bool(ok.get(s_, False)) for s_ in seeds]))
-        ax.set_title(f"{planner} / {space}: {n_ok}/{len(seeds)} solved", fontsize=8)
-        ax.set_xlim(x0, x1)
-        ax.set_ylim(y0, y1)
-        ax.set_aspect("equal")
-        ax.tick_params(labelsize=6)
-    for ax in axes[len(panels):]:
-        ax.set_visible(False)
-    fig.suptitle(f"{exp}: RRT paths (rear axle planned, CoG drawn; dotted grey: failed, "
-                 "approximate) beside the NN sampler", fontsize=9)
-    return fig
-
-
 for exp in rrt.EXPERIMENTS:
-    fig = comparison_figure(exp)
+    summary, paths = RESULTS[exp]
+    nn_ok = nn_summary(exp).set_index("seed")["success"] if exp in NN else None
+    fig = plotting.rrt_paths_figure(exp, summary, paths, scenarios.get(exp), COMBOS,
+                                    nn=NN.get(exp), nn_success=nn_ok)
     plotting.savefig(fig, f"rrt_{exp}", FIGS)
     display(fig)
 

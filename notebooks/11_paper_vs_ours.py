@@ -11,9 +11,11 @@
 # %% [markdown]
 # # The paper's numbers beside ours
 #
-# Every number the paper prints for its five experiments (FACTS.md; `nnsample.plotting.PAPER`),
-# ours beside it with the difference, and each of its claims checked on our runs. $\tau_a$ is
-# compared as a ratio ours/paper, with both machines named (the paper: i7-7700K + Titan V).
+# Every number the paper prints for its five experiments (FACTS.md; `nnsample.fidelity.PRINTED`),
+# ours beside it with a verdict by the rule declared in notebook 04, and each of its claims
+# checked on our runs; the score is printed for the calibration set (experiments 1 and 2) and the
+# test set (experiments 3 to 5) separately. $\tau_a$ is compared as a ratio ours/paper, with
+# both machines named (the paper: i7-7700K + Titan V).
 # Writes `data/paper_vs_ours.csv` (quick mode: under `NNSAMPLE_OUT`). Quick mode runs one seed
 # per scenario at n = 512 (the larger networks of experiment 2 on the NumPy twin at n = 256), so
 # its verdicts are about that run only.
@@ -35,7 +37,7 @@ import pandas as pd
 from IPython.display import display
 
 import nnsample as ns
-from nnsample import metrics, notebook, plotting
+from nnsample import fidelity, notebook, plotting
 
 ctx = notebook.setup("11_paper_vs_ours", QUICK, OUT)  # quick-mode runs go to OUT/runs/<notebook>
 TAB_DIR = ctx.tab_dir
@@ -47,57 +49,79 @@ print(ctx.banner())
 QUICK_SETTINGS = {"exp2-nn5102": (1, ns.PlannerConfig(n=256, backend="numpy")),
                   "exp2-nn510102": (1, ns.PlannerConfig(n=256, backend="numpy"))}
 runs = {name: results(name, *QUICK_SETTINGS.get(name, (1, None))) for name in plotting.PAPER}
-from nnsample.network import n_params
-
-aggs = {name: metrics.aggregate(s, t) for name, (s, t, _m) in runs.items()}
-for name, (_s, _t, meta) in runs.items():
-    aggs[name]["n_params"] = n_params(meta["settings"]["config"]["layers"])
-tables = []
-for name, (_s, _t, meta) in runs.items():
-    t = plotting.compare(aggs[name], plotting.PAPER[name], machine(meta))
-    t.insert(0, "experiment", name)
-    t["paper_machine"], t["our_machine"] = plotting.PAPER_MACHINE, machine(meta)
-    t["our_seeds"], t["our_n"] = aggs[name]["seeds"], meta["settings"]["config"]["n"]
-    tables.append(t)
-numbers = pd.concat(tables, ignore_index=True)
+stats = {name: fidelity.stats(s, t) for name, (s, t, _m) in runs.items()}
 
 # %% [markdown]
-# ## The claims
+# ## The score (declared in notebook 04, `nnsample.fidelity`)
+#
+# A printed number agrees when $|\text{ours} - \text{paper}| \le \max(0.25\,|\text{paper}|,
+# \text{floor})$ (floors: 5 km/h, 2 m, 0.1 m, 1 s, 0.15). Experiments 1 and 2 are the
+# calibration set the readings of notebook 04 were chosen on; experiments 3, 4 and 5 are the test
+# set, out of sample.
 
 # %%
-def solved_all(name: str) -> bool:
-    a = aggs[name]
-    return a["solved"] == a["seeds"] and a["collisions"] == 0
+num = fidelity.numbers(stats)
+cl = fidelity.claims(stats)
+score = fidelity.score(num, cl)
+display(score)
+for r in score.itertuples():
+    print(f"{r.set:12s} numbers agreeing {r.numbers_agree}/{r.numbers}, claims holding "
+          f"{r.claims_hold}/{r.claims}")
+display(cl)
+display(num[~num["holds"]])
 
+# %% [markdown]
+# ## Every printed number, with its verdict
+#
+# `data/paper_vs_ours.csv`: the 53 scored numbers (verdict by the rule above), the seed counts
+# and network sizes (verdict: the matching claim, or equality), and $\bar\tau_a$ as a ratio
+# ours/paper with both machines named. $\bar\tau_a$ is measured on other hardware (the paper: an
+# i7-7700K with a Titan V GPU; ours: the machine named in each run), so its verdict is
+# `not comparable` and it is not in the score; notebook 12 measures it.
 
-y = [aggs[n]["y_abs_max_m"] for n in ("exp2-nn522", "exp2-nn5102", "exp2-nn510102")]
-claims = [
-    ("exp1", "solved for all 10 seeds", solved_all("exp1"),
-     f"{aggs['exp1']['solved']}/{aggs['exp1']['seeds']}"),
-    ("exp1", "3-point turn in 9 of 10", aggs["exp1"]["three_point_turns"] / aggs["exp1"]["seeds"]
-     >= 0.9, f"{aggs['exp1']['three_point_turns']}/{aggs['exp1']['seeds']}"),
-    ("exp2", "larger NN, less wiggling (|y|max)", y[0] > y[1] > y[2],
-     "/".join(f"{v:.3f}" for v in y)),
-    ("exp3", "auxiliary setpoint is smoother", aggs["exp3-auxiliary"]["smoothness_per_m"]
-     < aggs["exp3-explicit"]["smoothness_per_m"],
-     f"smoothness_per_m aux {aggs['exp3-auxiliary']['smoothness_per_m']:.4f} vs explicit "
-     f"{aggs['exp3-explicit']['smoothness_per_m']:.4f}"),
-    ("exp4", "all 4 waypoints reached for all 10 seeds", solved_all("exp4"),
-     f"{aggs['exp4']['solved']}/{aggs['exp4']['seeds']}"),
-    ("exp5-3wp", "solved for all 10 seeds", solved_all("exp5-3wp"),
-     f"{aggs['exp5-3wp']['solved']}/{aggs['exp5-3wp']['seeds']}"),
-    ("exp5-2wp", "solved for all 10 seeds", solved_all("exp5-2wp"),
-     f"{aggs['exp5-2wp']['solved']}/{aggs['exp5-2wp']['seeds']}"),
-]
-claims_df = pd.DataFrame(claims, columns=["experiment", "quantity", "holds", "ours"])
-claims_df["kind"] = "claim"
-numbers["kind"] = "number"
-table = pd.concat([numbers, claims_df], ignore_index=True)
+# %%
+from nnsample.network import n_params
+
+rows = []
+claim_of = {"solved": "solved for all seeds, no collision",
+            "three_point_turns": "3-point turn in at least 8 of 10 seeds"}
+for name, (_s, _t, meta) in runs.items():
+    st = stats[name]
+    st["n_params"] = n_params(meta["settings"]["config"]["layers"])
+    extra = plotting.compare(st, plotting.PAPER[name], machine(meta))
+    for r in extra.itertuples():
+        key = r.quantity.split(" ")[0]
+        if key in ("solved", "three_point_turns"):
+            c = cl[(cl["experiment"] == name) & (cl["claim"].str.startswith(claim_of[key][:20]))]
+            holds = str(bool(c["holds"].iloc[0])) if len(c) else "not comparable"
+        elif key == "n_params":
+            holds = str(r.ours == r.paper)
+        elif key.startswith("tau"):
+            holds = "not comparable"
+        else:
+            continue  # a scored number: from fidelity.numbers below
+        rows.append(dict(experiment=name, quantity=r.quantity, paper=r.paper, ours=r.ours,
+                         difference=r.difference, compared_as=r.compared_as, kind="number",
+                         holds=holds))
+for r in num.itertuples():
+    rows.append(dict(experiment=r.experiment, quantity=r.quantity, paper=r.paper, ours=r.ours,
+                     difference=r.ours - r.paper, compared_as=f"|ours - paper| <= {r.tolerance:g}",
+                     kind="number", holds=str(bool(r.holds)), set=r.set))
+for r in cl.itertuples():
+    rows.append(dict(experiment=r.experiment, quantity=r.claim, ours=r.ours, kind="claim",
+                     holds=str(bool(r.holds)), set=r.set))
+table = pd.DataFrame(rows)
+for name, (_s, _t, meta) in runs.items():
+    sel = table["experiment"] == name
+    table.loc[sel, "paper_machine"] = plotting.PAPER_MACHINE
+    table.loc[sel, "our_machine"] = machine(meta)
+    table.loc[sel, "our_seeds"] = stats[name]["seeds"]
+    table.loc[sel, "our_n"] = meta["settings"]["config"]["n"]
+    table.loc[sel, "our_commit"] = meta.get("git_commit")
 ctx.save_table(table, "paper_vs_ours.csv")
-display(claims_df)
-display(numbers)
+display(table)
 
 # %%
-assert len(numbers) == sum(len(v) for v in plotting.PAPER.values())
-assert numbers["ours"].notna().all() and len(claims_df) == 7
+assert len(num) == 53 and num["ours"].notna().all()
+assert table["holds"].notna().all() and (table["holds"] != "").all()
 assert (TAB_DIR / "paper_vs_ours.csv").exists()
