@@ -237,3 +237,10 @@ def study_score(num: pd.DataFrame, cl: pd.DataFrame) -> int:
     """The study's objective on one reading: numbers agreeing plus claims holding (each claim
     counts as one number)."""
     return int(num["holds"].sum()) + int(cl["holds"].sum())
+
+
+def closeness(num: pd.DataFrame) -> float:
+    """The study's tie-break: the mean of ``|ours - paper| / tolerance`` over the numbers, each
+    capped at 10 (a missing number counts 10); smaller is closer."""
+    e = (num["ours"] - num["paper"]).abs() / num["tolerance"]
+    return float(e.fillna(10.0).clip(upper=10.0).mean()) if len(num) else float("nan")

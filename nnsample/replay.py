@@ -17,13 +17,14 @@ import pandas as pd
 from . import scenarios
 from .closed_loop import simulate
 from .features import Normalisation, Tolerances
-from .sampler import PlannerConfig
+from .sampler import LEGACY_FIELDS, PlannerConfig
 
 COLS = ["x", "y", "phi", "v", "a0", "a1", "waypoint"]
 
 
 def config_from_dict(d: dict) -> PlannerConfig:
-    d = dict(d)
+    """The PlannerConfig of a run.json; fields it predates take their legacy values."""
+    d = {**LEGACY_FIELDS, **d}
     d["tolerances"] = Tolerances(**d["tolerances"])
     d["normalisation"] = Normalisation(**d["normalisation"])
     d["layers"] = tuple(d["layers"])

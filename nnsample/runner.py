@@ -22,7 +22,7 @@ import pandas as pd
 from . import metrics, scenarios
 from .closed_loop import SimResult, simulate
 from .paths import REPO
-from .sampler import PlannerConfig
+from .sampler import LEGACY_FIELDS, PlannerConfig
 
 TRAJ_COLUMNS = ["seed", "t", "x", "y", "phi", "v", "a0", "a1", "waypoint"]
 
@@ -202,10 +202,10 @@ def run_experiment(name: str, seeds: int = 10, quick: bool = False, arch: str | 
         def _norm(d):
             d = {k: v for k, v in (d or {}).items() if v is not None}
             if isinstance(d.get("config"), dict) and planner == "nn":
-                c = dict(d["config"])
-                # runs made before PlannerConfig.collision existed checked at the samples only;
-                # without obstacle points or road bounds the check makes no difference
-                c.setdefault("collision", "samples")
+                # fields a run.json predates had their legacy values (the collision check at
+                # the samples only, the pre-study readings); without obstacle points or road
+                # bounds the collision check makes no difference
+                c = {**LEGACY_FIELDS, **d["config"]}
                 if no_points:
                     c.pop("collision")
                 d["config"] = c

@@ -36,6 +36,10 @@ INCUMBENT_MODES = ("compete", "ties_to_new", "replace")
 REACH_RANKS = ("earliest", "any", "binned")
 SIGMA_SCALES = ("none", "inv_sqrt_params")
 THETA_INITS = ("zero", "random")
+#: Fields added after runs were first stored, with the value a run.json without them implies
+#: (the check at the samples, and the readings before the fidelity study).
+LEGACY_FIELDS = dict(collision="samples", incumbent="compete", reach_bin=10, v_virtual=0.0,
+                     sigma_scale="none", theta_init="zero", theta_init_sigma=1.0)
 SIGMA_REF_PARAMS = 18  # NN-[5,2,2]: sigma_scale="inv_sqrt_params" leaves its draws unchanged
 
 

@@ -41,17 +41,29 @@ READINGS: dict[str, dict[str, Any]] = {
     "vv1.5-binned20": dict(v_virtual=1.5, reach_rank="binned", reach_bin=20),
     "vv1.5-binned20-sigma10": dict(v_virtual=1.5, reach_rank="binned", reach_bin=20,
                                    sigma_max=10.0),
+    # stage 1b, added after stage 1: the best stage-1 reading (vv1) refined and combined with
+    # the next best
+    "vv0.75": dict(v_virtual=0.75),
+    "vv1-binned20": dict(v_virtual=1.0, reach_rank="binned", reach_bin=20),
+    "vv1-sigma10": dict(v_virtual=1.0, sigma_max=10.0),
+    "vv1-independent": dict(v_virtual=1.0, restart_init="independent"),
+    "vv1-binned20-sigma10": dict(v_virtual=1.0, reach_rank="binned", reach_bin=20,
+                                 sigma_max=10.0),
 }
+STAGE_1B = ("vv0.75", "vv1-binned20", "vv1-sigma10", "vv1-independent", "vv1-binned20-sigma10")
 STUDY_COLUMNS = ["stage", "reading", "overrides", "experiment", "seeds", "solved", "collisions",
                  "v_min_kmh", "v_mean_kmh", "v_max_kmh", "P_min_m", "P_mean_m", "P_max_m",
                  "y_abs_max_m", "seed0_time_s", "three_point_turns", "tau_a_mean_s",
-                 "numbers_agree", "numbers", "claims_hold", "claims", "score"]
+                 "numbers_agree", "numbers", "claims_hold", "claims", "score", "error"]
 
 
 def parse_reading(spec: str) -> tuple[str, dict[str, Any]]:
-    """A reading by name (:data:`READINGS`) or as ``FIELD=VALUE,FIELD=VALUE`` (named after it)."""
+    """A reading by name (:data:`READINGS`; ``NAME+scaled`` adds ``sigma_scale=
+    "inv_sqrt_params"``) or as ``FIELD=VALUE,FIELD=VALUE`` (named after it)."""
     if spec in READINGS:
         return spec, {**BEFORE, **READINGS[spec]}
+    if spec.endswith("+scaled") and spec[:-7] in READINGS:  # with sigma_scale="inv_sqrt_params"
+        return spec, {**BEFORE, **READINGS[spec[:-7]], "sigma_scale": "inv_sqrt_params"}
     if "=" not in spec:
         raise ValueError(f"study: unknown reading {spec!r}; known: {sorted(READINGS)} or "
                          f"FIELD=VALUE,...")
@@ -98,7 +110,7 @@ def score_rows(name: str, overrides: dict[str, Any], st: dict[str, dict[str, Any
                      overrides=json.dumps(delta(overrides), sort_keys=True), experiment="(claims)",
                      claims_hold=int(cl["holds"].sum()), claims=len(cl),
                      numbers_agree=int(num["holds"].sum()), numbers=len(num),
-                     score=fidelity.study_score(num, cl),
+                     score=fidelity.study_score(num, cl), error=fidelity.closeness(num),
                      seeds=min(s["seeds"] for s in st.values()),
                      solved=sum(s["solved"] for s in st.values()),
                      collisions=sum(s["collisions"] for s in st.values())))

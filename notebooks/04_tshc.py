@@ -91,9 +91,13 @@ print(ctx.banner())
 #
 # **Procedure** (paper hyperparameters, n = 20480, H = 200, $N_\text{restarts}$ = 15;
 # `python -m nnsample study`): stage 1, every reading on experiment 1 and experiment 2
-# NN-[5,2,2], 5 seeds; stage 2, the best readings on all five calibration rows, 5 seeds (with
-# and without `sigma_scale`, which only matters for the larger networks); stage 3, the finalists
-# on all five rows, 10 seeds. The winner of stage 3 is the default.
+# NN-[5,2,2], 5 seeds; stage 1b (added after stage 1 had shown the virtual velocity constraint
+# with $\kappa = 1$ best, and $\kappa = 1.5$ no better than before), $\kappa = 0.75$ and
+# $\kappa = 1$ combined with the next-best readings, the same way; stage 2, the four best of
+# stages 1 and 1b on all five calibration rows, 5 seeds, the two best also with
+# `sigma_scale="inv_sqrt_params"` (it only changes the larger networks); stage 3, the two best
+# of stage 2 on all five rows, 10 seeds. Ties go to the smaller mean distance to the paper
+# (`fidelity.closeness`). The winner of stage 3 is the default.
 
 # %%
 import json

@@ -120,3 +120,16 @@ def test_cli_errors_exit_2_with_one_line(args, match):
     lines = [ln for ln in r.stderr.strip().splitlines() if not ln.startswith("[Taichi]")]
     assert len(lines) == 1 and match in lines[0], r.stderr
     assert "Traceback" not in r.stderr
+
+
+@pytest.mark.parametrize("aux", [(2,), (-1,), (0.5,), (True,), ("0",), 3])
+def test_mission_auxiliary_must_index_waypoints(aux):
+    with pytest.raises(ValueError, match="Mission.auxiliary"):
+        ns.Mission(start=[0, 0, 0, 0], waypoints=[[1, 0, 0, 0], [2, 0, 0, 0]], auxiliary=aux)
+
+
+def test_auxiliary_waypoints_of_the_experiments():
+    assert ns.scenarios.get("exp5-3wp").mission.auxiliary == (1,)
+    assert ns.scenarios.get("exp5-2wp").mission.auxiliary == (0,)
+    assert ns.scenarios.get("exp3-auxiliary").mission.auxiliary == (0,)
+    assert ns.scenarios.get("exp1").mission.auxiliary == ()
