@@ -200,7 +200,8 @@ def run_experiment(name: str, seeds: int = 10, quick: bool = False, arch: str | 
                      and scenario.road_bounds is None)
 
         def _norm(d):
-            d = {k: v for k, v in (d or {}).items() if v is not None}
+            # more (or fewer) seeds extend the same run: the per-seed files are independent
+            d = {k: v for k, v in (d or {}).items() if v is not None and k != "seeds"}
             if isinstance(d.get("config"), dict) and planner == "nn":
                 # fields a run.json predates had their legacy values (the collision check at
                 # the samples only, the pre-study readings); without obstacle points or road

@@ -172,3 +172,17 @@ def test_study_quick_runs_and_scores(tmp_path, ti_cpu):
     assert cfgs[0]["reach_rank"] == "earliest" and cfgs[1]["reach_rank"] == "binned"
     with pytest.raises(ValueError, match="unknown reading"):
         study.parse_reading("no-such-reading")
+
+
+def test_more_seeds_extend_a_run(tmp_path, ti_cpu):
+    from nnsample import runner
+
+    cfg = ns.PlannerConfig(n=64, n_restarts=2)
+    d = runner.run_experiment("exp2-nn522-25m", seeds=1, out=tmp_path, config=cfg, progress=False)
+    first = (d / "seeds" / "seed_0.csv").read_text()
+    runner.run_experiment("exp2-nn522-25m", seeds=2, out=tmp_path, config=cfg, progress=False)
+    assert (d / "seeds" / "seed_0.csv").read_text() == first  # kept, not rerun
+    assert len(pd.read_csv(d / "summary.csv")) == 2
+    with pytest.raises(ValueError, match="other settings"):
+        runner.run_experiment("exp2-nn522-25m", seeds=2, out=tmp_path, progress=False,
+                              config=cfg.with_(v_virtual=1.0))
