@@ -4,8 +4,10 @@ NumPy twin.
 Per control step, for ``restart = 1 .. N_restarts`` and ``iteration = 1 .. N_iter_max``: draw
 ``n`` candidates around the incumbent (candidate 0 is the unperturbed incumbent, candidate ``i`` is
 ``theta + sigma_i eps_i`` with ``eps_i ~ N(0, I)`` and ``sigma_i`` log-uniform in
-``[sigma_min, sigma_max]``), roll them all out, and make the best (lexicographic key, see
-:mod:`nnsample.rollout`) the incumbent.  Restart 1 starts from ``theta*_{t-1}``; restart ``i``
+``[sigma_min, sigma_max] * sqrt(18 / |theta|)``), roll them all out, and make the best
+(lexicographic key, see :mod:`nnsample.rollout`: arrivals ranked in 2 s bins, the virtual velocity
+constraint with kappa = 1 / s) the incumbent.  These defaults won the fidelity study of notebook
+04 (``python -m nnsample study``); every alternative it measured is a ``PlannerConfig`` option.  Restart 1 starts from ``theta*_{t-1}``; restart ``i``
 starts from the result of restart ``i - 1`` (``restart_init="chain"``, the default reading of the
 paper's ``theta(i) = theta(i - 1)``) or again from ``theta*_{t-1}`` (``"independent"``, the best of
 the independent batches wins).
@@ -60,11 +62,12 @@ class PlannerConfig:
     restart_init: str = "chain"
     warm_start: str = "last_reached"
     # the rank among candidates that reach the goal: "earliest" arrival, "any" (every arrival
-    # alike), or "binned" (arrivals in bins of reach_bin steps)
-    reach_rank: str = "earliest"
-    reach_bin: int = 10
+    # alike), or "binned" (arrivals in bins of reach_bin steps; the default, chosen by the
+    # fidelity study of notebook 04 with the two fields below)
+    reach_rank: str = "binned"
+    reach_bin: int = 20
     # the virtual velocity constraint kappa (1/s; 0: off): |v_goal - v| <= eps_v + kappa d
-    v_virtual: float = 0.0
+    v_virtual: float = 1.0
     # does the incumbent compete in each batch?  "compete": it is candidate 0 and wins ties;
     # "ties_to_new": a new candidate that ties it (same status, same ranking value) replaces it
     # (neutral drift on the plateau of a sparse reward); "replace": the best new candidate is taken
@@ -72,7 +75,7 @@ class PlannerConfig:
     incumbent: str = "compete"
     # "none": sigma as drawn; "inv_sqrt_params": sigma * sqrt(18 / |theta|), so that every network's
     # expected perturbation norm sigma sqrt(|theta|) is NN-[5,2,2]'s (whose draws are unchanged)
-    sigma_scale: str = "none"
+    sigma_scale: str = "inv_sqrt_params"
     # theta at t = 0: "zero", or "random": N(0, theta_init_sigma^2) per parameter, keyed by the seed
     theta_init: str = "zero"
     theta_init_sigma: float = 1.0
