@@ -150,6 +150,30 @@ if not QUICK:  # the default is the winner
         assert getattr(default, k) == v, (k, getattr(default, k), v)
 
 # %% [markdown]
+# ### What the study found (full mode, `data/fidelity_study.csv`)
+#
+# * **Stage 1** (exp1 and exp2 NN-[5,2,2], 5 seeds each, 11 numbers and 3 claims): the
+#   pre-study reading scored 4; minimum time (`earliest`) drives experiment 1 in loops at up to
+#   52 km/h and experiment 2 at up to 74 km/h. `any` (sparse reward, the incumbent kept while it
+#   reaches) fixes experiment 2's speeds but wanders in experiment 1 (17.6–20 s, up to 125 m);
+#   drifting among reaching candidates (`any-drift`) is no better and 5–9x more expensive; a
+#   replacing incumbent changes nothing; a random wide $\theta_0$ breaks experiment 2. The
+#   virtual velocity constraint with $\kappa = 1$/s was the best single reading (3-point turns in
+#   4 of 5 seeds, speeds −20…28 km/h as the paper's −29…26); $\kappa = 1.5$ loops again.
+# * **Stage 2** (all five calibration rows, 5 seeds): $\kappa = 1$ with arrivals in 2 s bins
+#   scored 24 of 32, and 25 with σ scaled by $\sqrt{18/|\theta|}$ — the only reading under which
+#   every calibration claim held, the larger networks' $|y|_\max$ ordering included.
+# * **Stage 3** (10 seeds): the scaled reading won, 15 of 23 numbers and 8 of 9 claims (the
+#   pre-study reading: 7 and 6). It is the default.
+#
+# **What no reading reproduced.** Experiment 2's $|y|_\max$ stays at 1.3–2.1 m (the paper:
+#   0.26–0.51 m) and its lowest speed at 44–48 km/h (the paper: 28–38): ours never slows down as
+#   the paper's seeds 8 and 9 do. 3-point turns come in 6 of 10 seeds (the paper: 9; the claim
+#   asks 8); the other seeds turn with one reversal or a loop. The best reading on $|y|_\max$
+#   alone, σ up to 10, drives experiment 2 at minimum time (up to 75 km/h). Notebook 11 scores
+#   the test set (experiments 3 to 5), run only with the chosen reading.
+
+# %% [markdown]
 # ## Ranking, on one batch
 # The winner of a batch is the argmin of a packed int64 key (status, value, index); reached
 # candidates beat collision-free ones, which beat colliding ones.

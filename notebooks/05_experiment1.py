@@ -57,7 +57,7 @@ display(summary[["seed", "success", "sim_time_s", "reversals", "three_point_turn
 # %% [markdown]
 # The paper's layout: mission (left), the planar grid of all seeds with the chassis every 0.5 s,
 # darker later (centre), and the states of the top-left seed beside the paper's own seed-0 curve
-# (right, dashed; `data/paper/exp1_states_seed0.csv`). The seeds' loops differ in size by a
+# (right, dashed; `data/paper/exp1_states_seed0.csv`). The seeds' paths differ in size by a
 # factor of three, so each grid panel has its own limits (equal aspect, the same height/width
 # ratio; read the scale off its ticks). The paper's CSV wraps φ to [0°, 360°); ours is
 # continuous (a goal heading of π is reached at any π + 2kπ), so the paper's φ is unwrapped
