@@ -217,8 +217,7 @@ def numpy_bench(args, info) -> list[dict]:
     rt = rollout_taichi(theta, z0, 0.0, goal, pts, cfg)
     t_ti = time.perf_counter() - t0
     t0 = time.perf_counter()
-    rn = rollout_numpy(theta, z0, 0.0, goal, pts, cfg.layers, cfg.horizon, sc.vehicle, cfg.ts,
-                       cfg.tolerances, cfg.normalisation)
+    rn = rollout_numpy(theta, z0, 0.0, goal, pts, vp=sc.vehicle, **cfg.twin_kwargs())
     t_np = time.perf_counter() - t0
     rows = [_meta(info, bench="numpy-rollouts", n=cfg.n, horizon=cfg.horizon, obstacles=len(pts),
                   nn=args.nn, lanes=cfg.lane_count, taichi_s=t_ti, numpy_s=t_np,

@@ -700,10 +700,8 @@ def closed_loop_snapshot(scenario: Scenario, config: Any, seed: int = 0, t_s: fl
     run = simulate(scenario.with_(time_limit_s=(k + 1) * config.ts), config, seed,
                    planner=planner)
     (z, a0_prev, goal, pts, theta_ws, seed_, step), res = planner.calls[-1]
-    common = dict(z0=z, a0_prev=a0_prev, goal=goal, obstacles=pts, layers=config.layers,
-                  horizon=config.horizon, vp=scenario.vehicle, ts=config.ts,
-                  tol=config.tolerances, norm=config.normalisation, record=True,
-                  collision=config.collision)
+    common = dict(z0=z, a0_prev=a0_prev, goal=goal, obstacles=pts, vp=scenario.vehicle,
+                  record=True, **config.twin_kwargs())
     cand = rng.candidates(rng.step_key(seed_, step, 0, 0), theta_ws, n_fan, *config.sigma_bounds)
     fan = rollout_numpy(cand, **common)
     winner = rollout_numpy(np.asarray(res.theta, np.float32)[None], **common)

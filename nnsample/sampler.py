@@ -7,13 +7,15 @@ Per control step, for ``restart = 1 .. N_restarts`` and ``iteration = 1 .. N_ite
 ``[sigma_min, sigma_max] * sqrt(18 / |theta|)``), roll them all out, and make the best
 (lexicographic key, see :mod:`nnsample.rollout`: arrivals ranked in 2 s bins, the virtual velocity
 constraint with kappa = 1 / s) the incumbent.  These defaults won the fidelity study of notebook
-04 (``python -m nnsample study``); every alternative it measured is a ``PlannerConfig`` option.  Restart 1 starts from ``theta*_{t-1}``; restart ``i``
-starts from the result of restart ``i - 1`` (``restart_init="chain"``, the default reading of the
-paper's ``theta(i) = theta(i - 1)``) or again from ``theta*_{t-1}`` (``"independent"``, the best of
-the independent batches wins).
+04 (``python -m nnsample study``); every alternative it measured is a ``PlannerConfig`` option.
+Restart 1 starts from ``theta*_{t-1}``; restart ``i`` starts from the result of restart
+``i - 1`` (``restart_init="chain"``, the default reading of the paper's
+``theta(i) = theta(i - 1)``) or again from ``theta*_{t-1}`` (``"independent"``, the best of the
+independent batches wins).
 
-Early termination (``early_exit=True``) evaluates the incumbent first; when it reaches the goal at
-step k*, the batch runs at most k* - 1 steps and prunes candidates that can no longer reach it.
+Early termination (``early_exit=True``) evaluates the incumbent first; when it reaches the goal in
+arrival bin b (bins of ``q`` steps, ``q = 1`` for the earliest arrival), the batch runs at most
+``q b - 1`` steps (``PlannerConfig.batch_bound``) and prunes candidates that can no longer reach.
 The selected theta is identical with and without it (tested).  The incumbent is rolled out once
 per control step: after that it is always the last batch's winner, rolled out from the same state,
 so its result is that winner's key (at index 0, so that it still wins ties).
@@ -153,6 +155,12 @@ class PlannerConfig:
         if self.lanes is not None:
             return self.lanes
         return 8 if self.n_params <= 32 else 2
+
+    def twin_kwargs(self) -> dict:
+        """The settings :func:`nnsample.rollout.rollout_numpy` takes from this config."""
+        return dict(layers=self.layers, horizon=self.horizon, ts=self.ts, tol=self.tolerances,
+                    norm=self.normalisation, collision=self.collision,
+                    reach_quantum=self.reach_quantum, v_virtual=self.v_virtual)
 
     @property
     def reach_quantum(self) -> int:
@@ -417,11 +425,9 @@ class Planner:
 
     def _plan_numpy(self, z, a0_prev, goal, obstacles, theta_ws, seed, step) -> PlanResult:
         cfg = self.config
-        n, H = cfg.n, cfg.horizon
-        common = dict(z0=z, a0_prev=a0_prev, goal=goal, obstacles=obstacles, layers=cfg.layers,
-                      horizon=H, vp=self.vehicle, ts=cfg.ts, tol=cfg.tolerances,
-                      norm=cfg.normalisation, collision=cfg.collision,
-                      reach_quantum=cfg.reach_quantum, v_virtual=cfg.v_virtual)
+        n = cfg.n
+        common = dict(z0=z, a0_prev=a0_prev, goal=goal, obstacles=obstacles, vp=self.vehicle,
+                      **cfg.twin_kwargs())
         theta_inc = theta_ws.astype(np.float32)
         work = 0
         keys: list[int] = []

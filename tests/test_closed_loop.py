@@ -26,7 +26,12 @@ def test_exp1_reaches_goal_without_collision(exp1_runs):
         assert not reached(df[["x", "y", "phi", "v"]].iloc[-2].to_numpy(), np.array([0, 0, math.pi, 0]))
         s = metrics.summarize(r)
         assert s["collisions"] == 0 and s["fallbacks"] == 0
-        assert s["reversals"] >= 1  # a turn in place needs reverse driving
+        # a turn in place either reverses or drives at least half a circle of the smallest
+        # turning radius L / tan(delta_max)
+        vp = r.scenario.vehicle
+        if s["reversals"] == 0:
+            assert s["path_len_m"] >= math.pi * vp.wheelbase / math.tan(vp.delta_max)
+        assert s["reversals"] == len(metrics.moves(df["v"].to_numpy())) - 1
 
 
 def test_records_respect_actuator_limits(exp1_runs):

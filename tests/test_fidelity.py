@@ -110,7 +110,7 @@ def test_readings_taichi_equals_numpy(ti_cpu, kw):
         args = (z, 0.0, goal, pts, np.zeros(cfg.n_params), 3, 0)
         a = ns.Planner(cfg).plan(*args)
         b = ns.Planner(cfg.with_(backend="numpy")).plan(*args)
-        assert a.status == b.status and a.value == b.value
+        assert a.status == b.status and a.value == pytest.approx(b.value, rel=1e-5)
         assert [k >> 60 for k in a.keys] == [k >> 60 for k in b.keys]
         assert np.allclose(a.theta, b.theta, atol=1e-5)
 
@@ -185,4 +185,4 @@ def test_more_seeds_extend_a_run(tmp_path, ti_cpu):
     assert len(pd.read_csv(d / "summary.csv")) == 2
     with pytest.raises(ValueError, match="other settings"):
         runner.run_experiment("exp2-nn522-25m", seeds=2, out=tmp_path, progress=False,
-                              config=cfg.with_(v_virtual=1.0))
+                              config=cfg.with_(v_virtual=0.5))

@@ -24,8 +24,7 @@ def cfg(ti_cpu):
 
 
 def _numpy(theta, z0, a0, goal, obs, cfg, **kw):
-    return rollout_numpy(theta, z0, a0, goal, obs, cfg.layers, cfg.horizon, VP, cfg.ts,
-                         cfg.tolerances, cfg.normalisation, **kw)
+    return rollout_numpy(theta, z0, a0, goal, obs, vp=VP, **{**cfg.twin_kwargs(), **kw})
 
 
 def test_fastmath_against_numpy(ti_cpu):
@@ -109,7 +108,11 @@ def _moving_obstacles(r, m=20):
 
 @pytest.mark.parametrize("with_obstacles", [False, True])
 @pytest.mark.parametrize("bound", [None, 40])
-def test_rollout_statuses_match_numpy(cfg, with_obstacles, bound):
+@pytest.mark.parametrize("kappa,horizon", [(0.0, 200), (1.0, 100)])
+def test_rollout_statuses_match_numpy(cfg, with_obstacles, bound, kappa, horizon):
+    # random networks' float32 and float64 rollouts part after ~150 steps; the virtual velocity
+    # constraint is a threshold on the state, so it is compared over the steps where they agree
+    cfg = cfg.with_(v_virtual=kappa, horizon=horizon)
     r = np.random.default_rng(1 + with_obstacles)
     theta = r.normal(size=(cfg.n, 18)) * 0.7
     obs = _moving_obstacles(r) if with_obstacles else np.zeros((0, 4))
@@ -126,6 +129,8 @@ def test_rollout_statuses_match_numpy(cfg, with_obstacles, bound):
     if bound is not None:
         assert np.all(t.status != FREE) and np.all(t.steps <= bound)
         assert (t.status == PRUNED).any()
+    if kappa > 0 and not with_obstacles:  # only the virtual constraint can discard here
+        assert (t.status == COLLIDED).any()
 
 
 def test_whole_rollouts_h200_with_moving_obstacles(cfg):
