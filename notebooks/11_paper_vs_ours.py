@@ -71,6 +71,29 @@ display(cl)
 display(num[~num["holds"]])
 
 # %% [markdown]
+# **Measured on the committed runs** (10 seeds per scenario, e379ffd; the default the study of
+# notebook 04 chose): the calibration set agrees in 15 of 23 numbers and 8 of 9 claims, the test
+# set in 19 of 30 numbers and 6 of 10 claims, 34 of 53 numbers in all. Before the study
+# (99ffceb's runs, scored by the same rule): 7 of 23 and 6 of 9, 15 of 30 and 8 of 10, 22 of 53.
+#
+# What does not reproduce, with the evidence above and in `data/fidelity_study.csv`:
+# * **Experiment 2's lateral deviation and slow seeds.** $|y|_\max$ is 1.3–2.1 m (the paper
+#   0.26–0.51 m) and no seed slows below 44 km/h (the paper's slowest: 28–38 km/h). No reading of
+#   the study came within tolerance on both; the closest on $|y|_\max$ (σ up to 10) drove at
+#   minimum time.
+# * **3-point turns** in 6 of 10 seeds (the paper: 9); the others loop or reverse once.
+# * **Bang-bang controls.** The paper's controls saturate (experiment 5: $|a[1]| = 1$ in 51 % and
+#   79 % of the steps); ours are smooth (12 % and 2 %), so the saturation shares and the steering
+#   claim fail, and the paper's jittery speed profiles are clean ramps here.
+# * **Obstacle points raise $\bar\tau_a$** no longer holds for experiment 3(b): its incumbent
+#   reaches the goal at most steps, and under the binned ranking a reaching incumbent leaves the
+#   batches little to roll out (0.007 s against experiment 2's 0.024 s).
+# * **The third waypoint is more consistent** fails: with three waypoints the paths spread over
+#   15.3–23.3 m, with two over 15.4–18.0 m (the paper: 13.8–15.2 m and 12.5–17.8 m).
+# * Experiment 4 drives both ways in 8 of 10 seeds (the paper: every seed), and its longest
+#   mission is 157 m (the paper 110 m).
+
+# %% [markdown]
 # ## Every printed number, with its verdict
 #
 # `data/paper_vs_ours.csv`: the 53 scored numbers (verdict by the rule above), the seed counts

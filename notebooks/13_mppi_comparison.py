@@ -152,9 +152,10 @@ if bench_file.exists():
 # **The NN default changed after this calibration** (the fidelity study of notebook 04: a
 # virtual velocity constraint and arrival ranked in 2 s bins). The MPPI runs were not rerun for
 # it: equal-time's K is pinned to the NN's τ̄_a at the calibration's commit, and the committed NN
-# runs' τ̄_a, printed below beside that reference, is below it on every experiment where the check
-# runs, so MPPI still gets at least the time the NN takes per step. Its RRT counterpart
-# (notebook 10) has no per-step budget and is unaffected.
+# runs' τ̄_a, printed below beside that reference, is below it on every experiment (at 10 seeds,
+# e379ffd: 0.13 s against 0.21 s on experiment 1, 0.024 s against 0.13 s on experiment 2), so
+# "equal time" now gives MPPI 1.6–5.3x the time the NN takes per step: the comparison favours MPPI.
+# The RRT baseline (notebook 10) has no per-step budget and is unaffected.
 
 # %%
 if not QUICK and bench_file.exists():
