@@ -752,7 +752,9 @@ def snapshot_figure(snap: Snapshot, limits: Sequence[float] | None = None,
                               label=f"the {len(pts)} obstacle points perceived now"))
     status = np.asarray(snap.fan.status)
     groups = [(~np.isin(status, [REACHED, COLLIDED]), "0.45", "are collision-free but miss it"),
-              (status == COLLIDED, "tab:red", "collide (drawn up to the contact)"),
+              (status == COLLIDED, "tab:red",
+               "collide or break the virtual velocity constraint (drawn up to the stop)"
+               if cfg.v_virtual > 0 else "collide (drawn up to the contact)"),
               (status == REACHED, "tab:green", "reach the active waypoint")]
     for sel, color, lab in groups:
         segs = [tr[np.isfinite(tr[:, 0]), :2] for tr in snap.fan.traj[sel]]
