@@ -60,6 +60,27 @@ def reversals(v: np.ndarray, ts: float = 0.1) -> int:
     return max(len(moves(v, ts)) - 1, 0)
 
 
+def wilson_interval(k: int, n: int, z: float = 1.959964) -> tuple[float, float]:
+    """The Wilson score interval of a success rate ``k / n`` (95 % by default)."""
+    if n <= 0:
+        return math.nan, math.nan
+    p = k / n
+    den = 1.0 + z * z / n
+    mid = (p + z * z / (2 * n)) / den
+    half = z * math.sqrt(p * (1 - p) / n + z * z / (4 * n * n)) / den
+    return max(mid - half, 0.0), min(mid + half, 1.0)
+
+
+def bootstrap_interval(values: np.ndarray, stat=np.mean, n_boot: int = 10000, seed: int = 0,
+                       level: float = 0.95) -> tuple[float, float]:
+    """Percentile bootstrap interval of ``stat`` over per-seed ``values`` (seeded, so stable)."""
+    v = np.asarray(values, dtype=float)
+    r = np.random.default_rng(seed)
+    boots = np.array([stat(v[r.integers(0, len(v), len(v))]) for _ in range(n_boot)])
+    a = (1.0 - level) / 2.0
+    return float(np.quantile(boots, a)), float(np.quantile(boots, 1.0 - a))
+
+
 def path_length(x: np.ndarray, y: np.ndarray) -> float:
     return float(np.sum(np.hypot(np.diff(x), np.diff(y))))
 

@@ -169,7 +169,8 @@ if not QUICK:  # the default is the winner
 # **What no reading reproduced.** Experiment 2's $|y|_\max$ stays at 1.3–2.1 m (the paper:
 #   0.26–0.51 m) and its lowest speed at 44–48 km/h (the paper: 28–38): ours never slows down as
 #   the paper's seeds 8 and 9 do. 3-point turns come in 6 of 10 seeds (the paper: 9; the claim
-#   asks 8); the other seeds turn with one reversal or a loop. The best reading on $|y|_\max$
+#   asks 8), and in only 30 of 100 (notebook 05): the study's 10 seeds flattered the winner; the
+#   other seeds turn with one reversal or a loop. The best reading on $|y|_\max$
 #   alone, σ up to 10, drives experiment 2 at minimum time (up to 75 km/h). Notebook 11 scores
 #   the test set (experiments 3 to 5), run only with the chosen reading.
 

@@ -101,3 +101,35 @@ assert len(table) == len(plotting.PAPER[NAME]) and table["paper"].notna().all()
 if QUICK:  # real properties, even at n = 512
     assert summary["success"].all() and (summary["collisions"] == 0).all(), problems(summary)
     assert (summary["waypoints_reached"] == 1).all()
+
+# %% [markdown]
+# ## 100 seeds: how sure is "3-point turn in 9 of 10"?
+#
+# Ten seeds carry wide uncertainty. Full mode reads `data/seeds100/exp1` (100 seeds at the
+# paper's hyperparameters, `python -m nnsample run exp1 --seeds 100 --out data/seeds100`; seeds
+# 0–9 are the committed runs above) and gives the 3-point-turn rate with its Wilson 95 % interval
+# and the mean path length with a bootstrap 95 % interval, each beside the paper's 10-seed value.
+# Quick mode computes the same on its two quick seeds (it exercises the code, nothing more).
+
+# %%
+from nnsample import fidelity, metrics, runner
+
+if QUICK:
+    s100, t100 = summary, traj
+else:
+    s100, t100, _m100 = runner.load(ctx.repo / "data" / "seeds100" / "exp1")
+st100 = fidelity.stats(s100, t100)
+n100, k100 = st100["seeds"], st100["three_point_turns"]
+lo, hi = metrics.wilson_interval(k100, n100)
+plo, phi_ = metrics.bootstrap_interval(s100["path_len_m"].to_numpy())
+rows100 = [dict(quantity="solved", ours=f"{st100['solved']}/{n100}", paper="10/10"),
+           dict(quantity="3-point turns", ours=f"{k100}/{n100} ({k100 / n100:.2f}, 95 % "
+                f"[{lo:.2f}, {hi:.2f}])", paper="9/10 (0.90)",
+                paper_inside=lo <= 0.9 <= hi),
+           dict(quantity="P_mean_m", ours=f"{st100['P_mean_m']:.1f} (95 % [{plo:.1f}, {phi_:.1f}])",
+                paper="26.7", paper_inside=plo <= 26.7 <= phi_),
+           dict(quantity="v min / mean / max [km/h]",
+                ours=f"{st100['v_min_kmh']:.1f} / {st100['v_mean_kmh']:.1f} / "
+                     f"{st100['v_max_kmh']:.1f}", paper="-29 / -1.1 / 26")]
+display(pd.DataFrame(rows100))
+assert n100 == len(s100) and 0 <= lo <= k100 / n100 <= hi <= 1

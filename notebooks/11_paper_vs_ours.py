@@ -81,7 +81,10 @@ display(num[~num["holds"]])
 #   0.26–0.51 m) and no seed slows below 44 km/h (the paper's slowest: 28–38 km/h). No reading of
 #   the study came within tolerance on both; the closest on $|y|_\max$ (σ up to 10) drove at
 #   minimum time.
-# * **3-point turns** in 6 of 10 seeds (the paper: 9); the others loop or reverse once.
+# * **3-point turns** in 6 of 10 seeds (the paper: 9); the others loop or reverse once. Over 100
+#   seeds (notebook 05, `data/seeds100/exp1`) the rate is 30 of 100 (Wilson 95 % interval
+#   0.22–0.40) and the mean path 35.9 m (bootstrap 95 % interval 33.3–38.5 m; the paper 26.7 m):
+#   the 10 seeds were a lucky draw, and the paper's 9 of 10 is far outside.
 # * **Bang-bang controls.** The paper's controls saturate (experiment 5: $|a[1]| = 1$ in 51 % and
 #   79 % of the steps); ours are smooth (12 % and 2 %), so the saturation shares and the steering
 #   claim fail, and the paper's jittery speed profiles are clean ramps here.

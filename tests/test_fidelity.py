@@ -186,3 +186,14 @@ def test_more_seeds_extend_a_run(tmp_path, ti_cpu):
     with pytest.raises(ValueError, match="other settings"):
         runner.run_experiment("exp2-nn522-25m", seeds=2, out=tmp_path, progress=False,
                               config=cfg.with_(v_virtual=0.5))
+
+
+def test_wilson_and_bootstrap_intervals():
+    lo, hi = metrics.wilson_interval(9, 10)
+    assert (round(lo, 3), round(hi, 3)) == (0.596, 0.982)
+    assert metrics.wilson_interval(0, 10)[0] == 0.0
+    assert metrics.wilson_interval(10, 10)[1] == pytest.approx(1.0)
+    v = np.arange(100.0)
+    lo, hi = metrics.bootstrap_interval(v, n_boot=2000)
+    assert lo < 49.5 < hi and hi - lo < 15
+    assert metrics.bootstrap_interval(v, n_boot=500) == metrics.bootstrap_interval(v, n_boot=500)
