@@ -83,19 +83,38 @@ def paper_shares(name: str) -> dict[str, float]:
     return shares(d["a0"].to_numpy(), d["a1"].to_numpy(), a0_first_prev=0.0)
 
 
-def shares(a0: np.ndarray, a1: np.ndarray, a0_first_prev: float = 0.0) -> dict[str, float]:
-    """Shares of control steps with |a[1]| and |a[0]| saturated, and with a[0] at its rate
-    limit; ``a0_first_prev`` is the steering before the first step (0 in every experiment)."""
+def _control_flags(a0: np.ndarray, a1: np.ndarray, a0_first_prev: float = 0.0):
+    """Per control step: |a[1]| saturated, |a[0]| saturated, a[0] at its rate limit."""
     a0, a1 = np.asarray(a0, float), np.asarray(a1, float)
     ok = np.isfinite(a0) & np.isfinite(a1)
     a0, a1 = a0[ok], a1[ok]
-    if not len(a0):
-        return dict(a1_saturated_share=math.nan, a0_saturated_share=math.nan,
-                    a0_rate_share=math.nan)
     da = np.abs(np.diff(np.r_[a0_first_prev, a0]))
-    return dict(a1_saturated_share=float(np.mean(np.abs(a1) >= SAT)),
-                a0_saturated_share=float(np.mean(np.abs(a0) >= SAT)),
-                a0_rate_share=float(np.mean(da >= RATE_SAT)))
+    return np.abs(a1) >= SAT, np.abs(a0) >= SAT, da >= RATE_SAT
+
+
+def _shares(flags: list[tuple[np.ndarray, np.ndarray, np.ndarray]]) -> dict[str, float]:
+    cols = [np.concatenate([f[i] for f in flags]) for i in range(3)]
+    names = ("a1_saturated_share", "a0_saturated_share", "a0_rate_share")
+    return {k: float(c.mean()) if len(c) else math.nan for k, c in zip(names, cols, strict=True)}
+
+
+def shares(a0: np.ndarray, a1: np.ndarray, a0_first_prev: float = 0.0) -> dict[str, float]:
+    """Shares of control steps with |a[1]| and |a[0]| saturated, and with a[0] at its rate
+    limit; ``a0_first_prev`` is the steering before the first step (0 in every experiment)."""
+    return _shares([_control_flags(a0, a1, a0_first_prev)])
+
+
+def seed_moves(traj: pd.DataFrame, ts: float = 0.1) -> pd.DataFrame:
+    """Per seed of a run's trajectories: its moves (:func:`nnsample.metrics.moves`), reversals,
+    and the distances driven forward and in reverse."""
+    rows = []
+    for seed, g in traj.groupby("seed", sort=True):
+        mv = metrics.moves(g["v"].to_numpy(), ts)
+        rows.append(dict(seed=int(seed), moves=len(mv), reversals=max(len(mv) - 1, 0),
+                         forward_m=sum(m for m in mv if m > 0),
+                         reverse_m=-sum(m for m in mv if m < 0),
+                         signed_moves_m=" ".join(f"{m:+.1f}" for m in mv)))
+    return pd.DataFrame(rows)
 
 
 def stats(summary: pd.DataFrame, traj: pd.DataFrame, ts: float = 0.1) -> dict[str, Any]:
@@ -104,23 +123,11 @@ def stats(summary: pd.DataFrame, traj: pd.DataFrame, ts: float = 0.1) -> dict[st
     out: dict[str, Any] = dict(metrics.aggregate(summary, traj))
     s0 = summary[summary["seed"] == summary["seed"].min()].iloc[0]
     out["seed0_time_s"] = float(s0["sim_time_s"]) if bool(s0["success"]) else math.nan
-    per_seed = []
-    pooled_a0, pooled_a1, pooled_rate = [], [], []
-    for seed, g in traj.groupby("seed", sort=True):
-        mv = metrics.moves(g["v"].to_numpy(), ts)
-        per_seed.append(dict(seed=int(seed), reversals=max(len(mv) - 1, 0),
-                             forward=any(m > 0 for m in mv), reverse=any(m < 0 for m in mv)))
-        a0, a1 = g["a0"].to_numpy(), g["a1"].to_numpy()
-        ok = np.isfinite(a0) & np.isfinite(a1)
-        pooled_a0.append(np.abs(a0[ok]) >= SAT)
-        pooled_a1.append(np.abs(a1[ok]) >= SAT)
-        pooled_rate.append(np.abs(np.diff(np.r_[0.0, a0[ok]])) >= RATE_SAT)
-    ps = pd.DataFrame(per_seed)
+    ps = seed_moves(traj, ts)
     out["three_point_turns"] = int((ps["reversals"] == 2).sum())
-    out["both_directions_seeds"] = int((ps["forward"] & ps["reverse"]).sum())
-    out["a0_saturated_share"] = float(np.concatenate(pooled_a0).mean())
-    out["a1_saturated_share"] = float(np.concatenate(pooled_a1).mean())
-    out["a0_rate_share"] = float(np.concatenate(pooled_rate).mean())
+    out["both_directions_seeds"] = int(((ps["forward_m"] > 0) & (ps["reverse_m"] > 0)).sum())
+    out.update(_shares([_control_flags(g["a0"].to_numpy(), g["a1"].to_numpy())
+                        for _seed, g in traj.groupby("seed", sort=True)]))
     out["P_range_m"] = out["P_max_m"] - out["P_min_m"]
     return out
 
@@ -155,8 +162,16 @@ def numbers(st: dict[str, dict[str, Any]]) -> pd.DataFrame:
     return pd.DataFrame(rows)
 
 
-def _solved(s: dict[str, Any]) -> bool:
+THREE_POINT_SHARE = 0.8  # the claim: 3-point turns in at least 8 of 10 seeds
+
+
+def solved(s: dict[str, Any]) -> bool:
+    """Every seed solved the mission, without a collision."""
     return s["solved"] == s["seeds"] and s["collisions"] == 0
+
+
+def three_point_claim(s: dict[str, Any]) -> bool:
+    return s["three_point_turns"] >= THREE_POINT_SHARE * s["seeds"]
 
 
 def claims(st: dict[str, dict[str, Any]]) -> pd.DataFrame:
@@ -170,10 +185,10 @@ def claims(st: dict[str, dict[str, Any]]) -> pd.DataFrame:
                              set="calibration" if all(n in CALIBRATION for n in need) else "test"))
 
     g = st.get
-    add(["exp1"], "exp1", "solved for all seeds, no collision", lambda: _solved(g("exp1")),
+    add(["exp1"], "exp1", "solved for all seeds, no collision", lambda: solved(g("exp1")),
         lambda: f"{g('exp1')['solved']}/{g('exp1')['seeds']}")
     add(["exp1"], "exp1", "3-point turn in at least 8 of 10 seeds",
-        lambda: g("exp1")["three_point_turns"] >= 0.8 * g("exp1")["seeds"],
+        lambda: three_point_claim(g("exp1")),
         lambda: f"{g('exp1')['three_point_turns']}/{g('exp1')['seeds']}")
     nets = ["exp2-nn522", "exp2-nn5102", "exp2-nn510102"]
     add(nets, "exp2", "larger NN, smaller |y|max",
@@ -186,7 +201,7 @@ def claims(st: dict[str, dict[str, Any]]) -> pd.DataFrame:
         lambda: g(nets[0])["tau_a_mean_s"] < g(nets[1])["tau_a_mean_s"] < g(nets[2])["tau_a_mean_s"],
         lambda: " < ".join(f"{g(n)['tau_a_mean_s']:.3f}" for n in nets))
     for n in ("exp2-nn522", "exp2-nn5102", "exp2-nn510102", "exp2-nn522-25m"):
-        add([n], n, "solved for all seeds, no collision", lambda n=n: _solved(g(n)),
+        add([n], n, "solved for all seeds, no collision", lambda n=n: solved(g(n)),
             lambda n=n: f"{g(n)['solved']}/{g(n)['seeds']}")
     add(["exp3-explicit", "exp3-auxiliary"], "exp3", "the auxiliary setpoint is smoother",
         lambda: g("exp3-auxiliary")["smoothness_per_m"] < g("exp3-explicit")["smoothness_per_m"],
@@ -199,15 +214,15 @@ def claims(st: dict[str, dict[str, Any]]) -> pd.DataFrame:
                 f" > {g('exp2-nn522')['tau_a_mean_s']:.3f} (exp2 NN-[5,2,2])",
         need=["exp3-explicit", "exp3-auxiliary", "exp2-nn522"])
     for n in ("exp3-explicit", "exp3-auxiliary"):
-        add([n], n, "solved for all seeds, no collision", lambda n=n: _solved(g(n)),
+        add([n], n, "solved for all seeds, no collision", lambda n=n: solved(g(n)),
             lambda n=n: f"{g(n)['solved']}/{g(n)['seeds']}")
     add(["exp4"], "exp4", "all 4 waypoints reached in every seed, no collision",
-        lambda: _solved(g("exp4")), lambda: f"{g('exp4')['solved']}/{g('exp4')['seeds']}")
+        lambda: solved(g("exp4")), lambda: f"{g('exp4')['solved']}/{g('exp4')['seeds']}")
     add(["exp4"], "exp4", "forward and reverse alternate in every seed",
         lambda: g("exp4")["both_directions_seeds"] == g("exp4")["seeds"],
         lambda: f"{g('exp4')['both_directions_seeds']}/{g('exp4')['seeds']} seeds drive both ways")
     for n in ("exp5-3wp", "exp5-2wp"):
-        add([n], n, "solved for all seeds, no collision", lambda n=n: _solved(g(n)),
+        add([n], n, "solved for all seeds, no collision", lambda n=n: solved(g(n)),
             lambda n=n: f"{g(n)['solved']}/{g(n)['seeds']}")
     add(["exp5-3wp", "exp5-2wp"], "exp5", "the third waypoint is more consistent (range of P)",
         lambda: g("exp5-3wp")["P_range_m"] < g("exp5-2wp")["P_range_m"],

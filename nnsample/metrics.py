@@ -8,9 +8,9 @@ Definitions the paper leaves open:
 
 * a *move* is a stretch driven in one direction, its length the distance driven (sum of
   ``v_k T_s``); moves shorter than 1 m are merged away, so that a creep at a standstill is no
-  reversal.  A *direction reversal* is the
-  boundary between two moves, and a *3-point turn* is a run with exactly two reversals.  The
-  paper's own Experiment 1 seed 0 comes out as +10.3, -7.9, +3.7 m (tested);
+  reversal.  A *direction reversal* is the boundary between two moves, and a *3-point turn* is
+  a run with exactly two reversals.  The paper's own Experiment 1 seed 0 comes out as +10.3,
+  -7.9, +3.7 m (tested);
 * *collisions* counts the recorded poses whose chassis strictly contains a true obstacle point
   (hidden points included) or crosses a road bound; *min clearance* is the smallest
   chassis-to-point/bound distance over the run (shapely, independent of the planner's code);

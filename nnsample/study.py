@@ -18,13 +18,13 @@ import pandas as pd
 
 from . import fidelity, runner
 from .paths import REPO
+from .sampler import LEGACY_FIELDS
 
 #: The pre-study choices of every field the study varies: a reading is these plus its own
 #: overrides, so that a reading means the same after the default has changed.
-BEFORE: dict[str, Any] = dict(reach_rank="earliest", reach_bin=10, incumbent="compete",
-                              sigma_min=0.01, sigma_max=1.0, sigma_scale="none",
-                              theta_init="zero", theta_init_sigma=1.0, restart_init="chain",
-                              v_virtual=0.0)
+BEFORE: dict[str, Any] = {**{k: v for k, v in LEGACY_FIELDS.items() if k != "collision"},
+                          "reach_rank": "earliest", "sigma_min": 0.01, "sigma_max": 1.0,
+                          "restart_init": "chain"}
 #: The readings measured, by name: their overrides of :data:`BEFORE`.
 READINGS: dict[str, dict[str, Any]] = {
     "before": {},

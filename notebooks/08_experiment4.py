@@ -35,7 +35,7 @@ OUT = os.environ.get("NNSAMPLE_OUT")
 import pandas as pd
 from IPython.display import display
 
-from nnsample import metrics, notebook, plotting, scenarios
+from nnsample import fidelity, notebook, plotting, scenarios
 
 ctx = notebook.setup("08_experiment4", QUICK, OUT)  # quick-mode runs go to OUT/runs/<notebook>
 FIG_DIR = ctx.fig_dir
@@ -72,13 +72,7 @@ display(table)
 
 # %%
 TS = float(meta["settings"]["config"].get("ts", 0.1))
-rows = []
-for seed, g in traj.groupby("seed"):
-    mv = metrics.moves(g["v"].to_numpy(), TS)
-    rows.append(dict(seed=int(seed), moves=len(mv), forward_m=sum(m for m in mv if m > 0),
-                     reverse_m=-sum(m for m in mv if m < 0),
-                     signed_moves_m=" ".join(f"{m:+.1f}" for m in mv)))
-directions = pd.DataFrame(rows)
+directions = fidelity.seed_moves(traj, TS)
 directions["forward_and_reverse"] = (directions["forward_m"] > 0) & (directions["reverse_m"] > 0)
 display(directions.round(2))
 both = bool(directions["forward_and_reverse"].all())

@@ -109,17 +109,15 @@ display(num[~num["holds"]])
 from nnsample.network import n_params
 
 rows = []
-claim_of = {"solved": "solved for all seeds, no collision",
-            "three_point_turns": "3-point turn in at least 8 of 10 seeds"}
+verdict_of = {"solved": fidelity.solved, "three_point_turns": fidelity.three_point_claim}
 for name, (_s, _t, meta) in runs.items():
     st = stats[name]
     st["n_params"] = n_params(meta["settings"]["config"]["layers"])
     extra = plotting.compare(st, plotting.PAPER[name], machine(meta))
     for r in extra.itertuples():
         key = r.quantity.split(" ")[0]
-        if key in ("solved", "three_point_turns"):
-            c = cl[(cl["experiment"] == name) & (cl["claim"].str.startswith(claim_of[key][:20]))]
-            holds = str(bool(c["holds"].iloc[0])) if len(c) else "not comparable"
+        if key in verdict_of:  # the verdict of the matching claim
+            holds = str(bool(verdict_of[key](st)))
         elif key == "n_params":
             holds = str(r.ours == r.paper)
         elif key.startswith("tau"):
