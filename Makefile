@@ -1,5 +1,7 @@
-# nnsample: `make reproduce` regenerates every figure and table; `make test` runs the test suite.
-# Both create .venv when it is missing and install the package into it (from scratch).
+# nnsample: `make reproduce` reruns the paper's experiments and regenerates every figure and table;
+# `make test` runs the test suite; `make baselines` runs the RRT and MPPI peers; `make figures` only
+# re-executes the notebooks from the committed results. Each creates .venv when it is missing and
+# installs the package into it (from scratch).
 PY ?= python3
 VENV := .venv
 BIN := $(VENV)/bin
@@ -7,7 +9,7 @@ STAMP := $(VENV)/.installed
 export TI_SKIP_VERSION_CHECK := ON
 export MPLBACKEND := Agg
 
-.PHONY: venv test reproduce lab lint bench clean-venv
+.PHONY: venv test reproduce baselines figures lab lint bench clean-venv
 
 venv: $(STAMP)
 
@@ -25,6 +27,12 @@ test: $(STAMP)
 
 reproduce: $(STAMP)
 	$(BIN)/python -m nnsample reproduce
+
+baselines: $(STAMP)
+	$(BIN)/python -m nnsample baselines
+
+figures: $(STAMP)
+	$(BIN)/python -m nnsample figures
 
 bench: $(STAMP)
 	$(BIN)/python -m nnsample bench all --out data/bench

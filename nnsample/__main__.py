@@ -1,4 +1,4 @@
-"""Command line: ``python -m nnsample {run,study,reproduce,bench,replay,verify,list} ...``.
+"""Command line: ``python -m nnsample {run,study,reproduce,baselines,figures,bench,replay,verify,list} ...``.
 
 Errors in the input (unknown scenario, ``--seeds 0``, an unwritable ``--out``, CUDA where there is
 none) end with exit code 2 and one line on stderr.
@@ -66,6 +66,10 @@ def build_parser() -> argparse.ArgumentParser:
     rp.add_argument("--seeds", type=_positive_int, default=10)
     rp.add_argument("--skip-runs", action="store_true", help="only execute the notebooks")
     rp.add_argument("--only", nargs="*", default=None, help="notebooks whose name contains one of these")
+    bl = sub.add_parser("baselines", help="the RRT protocol and the MPPI peer into data/ (resumable)")
+    bl.add_argument("--seeds", type=_positive_int, default=10)
+    fg = sub.add_parser("figures", help="execute every notebook in full mode from the committed results")
+    fg.add_argument("--only", nargs="*", default=None, help="notebooks whose name contains one of these")
     from . import bench
 
     bench.add_parser(sub)
@@ -118,6 +122,14 @@ def main(argv: list[str] | None = None) -> int:
             from . import reproduce
 
             return reproduce.main(seeds=args.seeds, skip_runs=args.skip_runs, only=args.only)
+        if args.cmd == "baselines":
+            from . import reproduce
+
+            return reproduce.baselines(seeds=args.seeds)
+        if args.cmd == "figures":
+            from . import reproduce
+
+            return reproduce.figures(args.only)
         if args.cmd == "bench":
             from . import bench
 

@@ -1,56 +1,110 @@
-"""``make reproduce``: every experiment at the paper's hyperparameters, then every notebook.
+"""``make reproduce``, ``make baselines``, ``make figures``: the paper, its peers, the notebooks.
 
-1. ``python -m nnsample run all --seeds 10`` into ``data/`` (resumes per seed after a stop);
-2. the RRT baseline (``python -m nnsample rrt``) for experiments 1 and 5 into ``data/rrt/``,
-   skipped where its ``summary.csv`` exists;
-3. the benchmarks (``bench all``) into ``data/bench/``, skipped where ``kernel.csv`` exists;
-4. the MPPI peer (``python -m nnsample run NAME --planner mppi --budget B``) for its five
-   experiments at both budgets into ``data/mppi/<budget>/`` (resumes per seed; needs the
-   ``mppi`` extra, which ``make`` installs);
-5. every notebook executed in full mode (papermill), regenerating ``figures/`` and the tables
-   under ``data/`` from the committed runs.
+* :func:`paper` (``make reproduce``) reruns the paper's ten scenarios at its hyperparameters,
+  10 seeds each, into a scratch store ``tmp/reproduce/`` (per-seed files, so a stop resumes where
+  it left off), compares every seed's states and controls bit for bit with the committed run under
+  ``data/`` (``tmp/reproduce/comparison.csv``), adopts the rerun as ``data/<scenario>/`` (so the
+  figures are drawn from the reader's own runs and ``git diff data`` shows what moved), and then
+  executes every notebook (:func:`figures`).
+* :func:`baselines` (``make baselines``) runs the peers into ``data/``: the OMPL RRT protocol
+  (skipped per experiment where its ``summary.csv`` exists) and the MPPI peer at both budgets
+  (resumes per seed); each shows a progress bar with an ETA.
+* :func:`figures` (``make figures``) only executes the notebooks in full mode (papermill), from
+  the committed results, regenerating ``figures/`` and the tables under ``data/``.
 """
 
 from __future__ import annotations
 
+import io
 import os
+import shutil
 import subprocess
 import sys
+import tempfile
 import time
 from pathlib import Path
 
+import numpy as np
+import pandas as pd
+
 from . import runner, scenarios
 from .paths import REPO
+from .replay import COLS
+
+SCRATCH = REPO / "tmp" / "reproduce"
 
 
-def main(seeds: int = 10, skip_runs: bool = False, skip_bench: bool = False,
-         only: list[str] | None = None) -> int:
+def compare_seed(new_csv: Path, old_csv: Path) -> str:
+    """'identical', 'differs from step K (max |difference| D)', or 'no committed seed'."""
+    if not old_csv.exists():
+        return "no committed seed"
+    old = pd.read_csv(old_csv, float_precision="round_trip")
+    new = pd.read_csv(io.StringIO(new_csv.read_text()), float_precision="round_trip")
+    n = min(len(old), len(new))
+    a, b = old[COLS].to_numpy()[:n], new[COLS].to_numpy()[:n]
+    same = (a == b) | (np.isnan(a) & np.isnan(b))
+    if len(old) == len(new) and same.all():
+        return "identical"
+    bad = np.nonzero(~same.all(axis=1))[0]
+    first = int(bad[0]) if len(bad) else n
+    return (f"differs from step {first} (max |difference| {float(np.nanmax(np.abs(a - b))):.3g}; "
+            f"{len(old)} committed records, {len(new)} rerun)")
+
+
+def paper(seeds: int = 10, notebooks: bool = True, only: list[str] | None = None,
+          scratch: Path = SCRATCH, data: Path = REPO / "data", names: list[str] | None = None,
+          quick: bool = False) -> int:
+    """Rerun the scenarios (default: the paper's ten), compare with the runs stored under ``data``,
+    adopt the reruns there, run the notebooks.  ``quick`` (small n) is for the tests only."""
     t0 = time.perf_counter()
-    if not skip_runs:
-        for name in scenarios.names():
-            runner.run_experiment(name, seeds=seeds, quick=False)
-        print(f"runs done in {time.perf_counter() - t0:.0f} s", flush=True)
-    if not skip_runs:
-        from .baselines import rrt
+    names = names or scenarios.names()
+    scratch.mkdir(parents=True, exist_ok=True)
+    rows = []
+    for i, name in enumerate(names, 1):
+        print(f"[{i}/{len(names)}] {name}", flush=True)
+        d = runner.run_experiment(name, seeds=seeds, quick=quick, out=scratch)
+        for k in range(seeds):
+            rows.append(dict(scenario=name, seed=k, verdict=compare_seed(
+                d / "seeds" / f"seed_{k}.csv", data / name / "seeds" / f"seed_{k}.csv")))
+    table = pd.DataFrame(rows)
+    table.to_csv(scratch / "comparison.csv", index=False)
+    same = int((table.verdict == "identical").sum())
+    print(f"runs done in {time.perf_counter() - t0:.0f} s; {same} of {len(table)} seeds identical to "
+          f"the committed runs (table: {scratch / 'comparison.csv'})", flush=True)
+    for name in names:  # adopt: the notebooks draw the reader's own runs
+        dst = data / name
+        if dst.exists():
+            shutil.rmtree(dst)
+        shutil.copytree(scratch / name, dst)
+    rc = figures(only) if notebooks else 0
+    print(f"reproduce finished in {time.perf_counter() - t0:.0f} s", flush=True)
+    return rc
 
-        for exp in rrt.EXPERIMENTS:
-            if not (REPO / "data" / "rrt" / exp / "summary.csv").exists():
-                rrt.run_experiment(exp, seeds=seeds, out_dir=REPO / "data", progress=True)
-    if not skip_runs:
-        from .baselines import mppi
 
-        for budget in mppi.BUDGETS:
-            for exp in mppi.EXPERIMENTS:
-                runner.run_experiment(exp, seeds=seeds, planner="mppi", budget=budget)
-    if not skip_bench and not skip_runs and not (REPO / "data" / "bench" / "kernel.csv").exists():
-        subprocess.run([sys.executable, "-m", "nnsample", "bench", "all", "--out",
-                        str(REPO / "data" / "bench")], check=True)
+def baselines(seeds: int = 10) -> int:
+    """The RRT protocol and the MPPI peer at both budgets into ``data/`` (resumable)."""
+    from .baselines import mppi, rrt
+
+    t0 = time.perf_counter()
+    for exp in rrt.EXPERIMENTS:
+        if not (REPO / "data" / "rrt" / exp / "summary.csv").exists():
+            rrt.run_experiment(exp, seeds=seeds, out_dir=REPO / "data", progress=True)
+        else:
+            print(f"rrt {exp}: stored under data/rrt/{exp}, skipped", flush=True)
+    for budget in mppi.BUDGETS:
+        for exp in mppi.EXPERIMENTS:
+            runner.run_experiment(exp, seeds=seeds, planner="mppi", budget=budget)
+    print(f"baselines finished in {time.perf_counter() - t0:.0f} s", flush=True)
+    return 0
+
+
+def figures(only: list[str] | None = None) -> int:
+    """Execute every notebook (or those whose name contains one of ``only``) in full mode."""
+    t0 = time.perf_counter()
     env = dict(os.environ, NNSAMPLE_QUICK="0", NNSAMPLE_REPO=str(REPO),
                TI_SKIP_VERSION_CHECK="ON", MPLBACKEND="Agg")
     env.pop("NNSAMPLE_OUT", None)
-    import tempfile
-
-    work = Path(tempfile.mkdtemp(prefix="nnsample-reproduce-"))
+    work = Path(tempfile.mkdtemp(prefix="nnsample-figures-"))
     failed = []
     for nb in sorted((REPO / "notebooks").glob("[0-9][0-9]_*.py")):
         if only and not any(o in nb.stem for o in only):
@@ -65,8 +119,14 @@ def main(seeds: int = 10, skip_runs: bool = False, skip_bench: bool = False,
         print(f"{nb.name}: {'ok' if r.returncode == 0 else 'FAILED'}", flush=True)
         if r.returncode:
             failed.append(nb.name)
-    print(f"reproduce finished in {time.perf_counter() - t0:.0f} s; failed: {failed or 'none'}")
+    print(f"notebooks done in {time.perf_counter() - t0:.0f} s; failed: {failed or 'none'}",
+          flush=True)
     return 1 if failed else 0
+
+
+def main(seeds: int = 10, skip_runs: bool = False, only: list[str] | None = None) -> int:
+    """``reproduce [--skip-runs]``: :func:`paper`, or only :func:`figures`."""
+    return figures(only) if skip_runs else paper(seeds=seeds, only=only)
 
 
 if __name__ == "__main__":
