@@ -1,0 +1,223 @@
+# ---
+# jupyter:
+#   jupytext:
+#     formats: ipynb,py:percent
+#   kernelspec:
+#     display_name: Python 3
+#     language: python
+#     name: python3
+# ---
+
+# %% [markdown]
+# # 100 seeds: how sure are the paper's 10-seed numbers?
+#
+# The paper runs 10 seeds per experiment and prints aggregates over them: $v^\min$ is the
+# minimum over all seeds' speeds, $\bar v$ the mean over all their speed records, $\bar P$ the
+# mean of the seeds' path lengths, $|y|_\max$ the maximum over the seeds, and counts such as
+# "solved for all 10" or "a 3-point turn in 9 of 10". With 10 seeds, each of these carries wide
+# uncertainty. Here experiment 1, the four rows of Table II, experiment 3 (a, b) and
+# experiment 5 (3 waypoints) are run with 100 seeds at the paper's hyperparameters
+# (`python -m nnsample run NAME --seeds 100 --out data/seeds100`), and for every number the paper
+# prints:
+#
+# * the **per-seed distribution** of the value it reduces (per-seed minimum, mean and maximum
+#   speed, path length, $|y|_\max$, mean $\tau_a$, time to goal), with the paper's value marked;
+# * the **bootstrap 95 % interval of the 10-seed statistic**: 10 seeds drawn with replacement
+#   from our 100, the statistic computed as the paper computes it (e.g. the minimum of the 10
+#   seeds' minima), repeated; the paper's value is *inside* when it lies in the central 95 % of
+#   these draws. For a mean, also the interval of our 100-seed mean. The paper's time to goal
+#   and control shares are those of the one seed it shows, so their interval is the central
+#   95 % of our per-seed values;
+# * for a **seed count** (solved, 3-point turns) the rate with its Wilson 95 % interval, ours
+#   over 100 seeds and the paper's over 10.
+#
+# The statistics are `nnsample.fidelity.stats` (the score's own), per seed and over all seeds;
+# the reductions and the bootstrap are `nnsample.statistics`. $\tau_a$ was measured on other
+# hardware (the paper: i7-7700K + Titan V; ours: the machine each run names), so its interval is
+# shown but not compared.
+
+# %% tags=["parameters"]
+import os
+
+QUICK = os.environ.get("NNSAMPLE_QUICK", "0") == "1"
+OUT = os.environ.get("NNSAMPLE_OUT")
+
+# %% [markdown]
+# **Data flow.** Both modes read the committed 100-seed runs `data/seeds100/<scenario>/` (a
+# scenario whose folder holds no `summary.csv` yet is reported and skipped; experiment 1 must be
+# there). Full mode draws 10 000 bootstrap resamples and writes `figures/statistics_*.png` and
+# `data/seeds100/statistics.csv`; quick mode (`NNSAMPLE_QUICK=1`, CI) draws 1 000 and writes
+# the same files under `NNSAMPLE_OUT` (a temporary folder if unset), never into tracked files.
+# The draws come from `numpy.random.default_rng([0, k])`, k the scenario's index in
+# `nnsample.statistics.SCENARIOS`, so the table is the same on every run.
+
+# %%
+import numpy as np
+import pandas as pd
+from IPython.display import display
+
+from nnsample import fidelity, notebook, plotting
+from nnsample import statistics as seedstats
+
+ctx = notebook.setup("17_statistics", QUICK, OUT)
+FIG_DIR, TAB_DIR = ctx.fig_dir, ctx.tab_dir
+SEEDS100 = ctx.repo / "data" / "seeds100"
+N_BOOT = 1_000 if QUICK else 10_000
+print(ctx.banner())
+print(f"reading {SEEDS100}; {N_BOOT} bootstrap resamples per scenario, seed {seedstats.BOOT_SEED}")
+
+# %% [markdown]
+# ## The runs
+#
+# One line per scenario: the seeds read (checked against what its `run.json` asked for), the
+# commit and machine it ran on, how many seeds solved the mission without collision, and
+# whether its seeds 0–9 are record for record the committed 10-seed run `data/<scenario>/`.
+
+# %%
+runs, lines = {}, []
+for name in seedstats.SCENARIOS:
+    r = seedstats.load(SEEDS100 / name)
+    if r is None:
+        print(f"{name}: no finished 100-seed run under {SEEDS100 / name}: skipped")
+        continue
+    s, t, meta = r
+    assert len(s) == int(meta["settings"]["seeds"]) == t["seed"].nunique()
+    assert meta["settings"]["quick"] is False  # the paper's hyperparameters
+    runs[name] = r
+    ref = ctx.repo / "data" / name / "trajectories.csv"
+    same = seedstats.same_first_seeds(t, pd.read_csv(ref)) if ref.exists() else None
+    clean = int((s["success"].astype(bool) & (s["collisions"] == 0)).sum())
+    lines.append(dict(scenario=name, seeds=len(s), commit=meta.get("git_commit"),
+                      machine=notebook.machine(meta), solved_clean=clean,
+                      seeds_0_9_as_committed=same))
+assert "exp1" in runs, f"no 100-seed run of exp1 under {SEEDS100}"
+display(pd.DataFrame(lines))
+
+# %% [markdown]
+# ## Each printed number beside the distribution of its 10-seed statistic
+#
+# `ours` is the statistic over all our seeds, `ours_seeds0_9` over seeds 0–9 alone;
+# `boot_lo`–`boot_hi` the 95 % interval of the paper's statistic over 10 of our seeds;
+# `inside` whether the paper's value lies in it; `tail` the share of draws at or beyond the
+# paper's value (on its side of their median: small means the paper's value is rare among our
+# 10-seed draws); `mean_lo`–`mean_hi` the interval of our 100-seed mean; for seed counts
+# `rate` and `wilson_lo`–`wilson_hi` ours, `paper_rate` and `paper_wilson_*` the paper's.
+
+# %%
+parts, per_seed, boots = [], {}, {}
+for name, (s, t, _meta) in runs.items():
+    rows, ps, b = seedstats.scenario_table(name, s, t, n_boot=N_BOOT)
+    parts.append(rows)
+    per_seed[name], boots[name] = ps, b
+    st = fidelity.stats(s, t)
+    every = np.arange(len(ps))
+    for q in rows["quantity"]:  # the per-seed rows reduce to the score's own statistic
+        if seedstats.QUANTITIES[q].paper_seeds > 1 and q != "solved":
+            assert np.isclose(float(seedstats.reduce(ps, q, every)), st[q]), (name, q)
+    ours_solved = rows.set_index("quantity").loc["solved", "ours"]
+    assert (ours_solved == len(ps)) == fidelity.solved(st) and ours_solved <= st["solved"]
+table = seedstats.table(parts)
+(TAB_DIR / "seeds100").mkdir(parents=True, exist_ok=True)
+path = ctx.save_table(table, "seeds100/statistics.csv")
+print(f"{len(table)} rows written to {path}")
+with pd.option_context("display.max_columns", 30, "display.width", 250):
+    display(table.drop(columns=["statistic", "n_boot"]).round(4))
+
+# %% [markdown]
+# ## Per-seed distributions
+#
+# One figure per scenario (`figures/statistics_<scenario>.png`), one panel per printed number:
+# our per-seed values of what it reduces (grey, one dot per seed), the 95 % interval of the
+# paper's statistic over 10 of our seeds (blue bar) with our 100-seed value (diamond), and the
+# paper's value (dashed). For a minimum or maximum, the 100-seed value lies at the end of the
+# 10-seed interval: 100 seeds reach further into the tails than 10.
+
+# %%
+for name, ps in per_seed.items():
+    rows = table[(table["scenario"] == name) & table["rate"].isna()]
+    columns = {q: seedstats.QUANTITIES[q].column for q in rows["quantity"]}
+    fig = plotting.seed_statistics_figure(rows, ps, columns,
+                                          title=f"{name}: {len(ps)} seeds beside the paper's 10")
+    plotting.savefig(fig, f"statistics_{name}", FIG_DIR)
+    display(fig)
+
+# %% [markdown]
+# ## Seed counts with Wilson intervals
+#
+# `figures/statistics_rates.png`: the share of seeds that solved the mission (every scenario)
+# and of 3-point turns (experiment 1), ours over 100 seeds (blue) and the paper's over 10 (grey),
+# each with its Wilson 95 % interval.
+
+# %%
+rates = table[table["rate"].notna()].reset_index(drop=True)
+fig = plotting.rates_figure(rates)
+plotting.savefig(fig, "statistics_rates", FIG_DIR)
+display(fig)
+
+# %% [markdown]
+# ## What the numbers show
+#
+# Computed from the table above: per scenario, the paper's numbers outside the 95 % interval of
+# their 10-seed statistic (with the interval and the tail share), those inside, and the seed
+# counts.
+
+# %%
+def fmt(x: float) -> str:
+    return f"{x:.3g}" if abs(x) < 10 else f"{x:.1f}"
+
+
+comparable = table[table["inside"] != "not comparable"]
+for name in runs:
+    sel = comparable[comparable["scenario"] == name]
+    n = int(sel["n_seeds"].iloc[0])
+    out = sel[sel["inside"] == "no"]
+    print(f"{name} ({n} seeds): the paper's value lies outside the 95 % interval of its "
+          f"10-seed statistic for {len(out)} of {len(sel)} numbers")
+    for r in out.itertuples():
+        ours = f"{int(r.ours)} of {n}" if pd.notna(r.rate) else f"{fmt(r.ours)} over {n} seeds"
+        print(f"    {r.quantity}: paper {fmt(r.paper)}, {int(r.paper_seeds)}-seed interval "
+              f"[{fmt(r.boot_lo)}, {fmt(r.boot_hi)}], share of draws at or beyond it {r.tail:.4f};"
+              f" ours {ours}")
+    inside = sel[sel["inside"] == "yes"]["quantity"].tolist()
+    print(f"    inside: {', '.join(inside) or 'none'}")
+    for r in sel[sel["rate"].notna()].itertuples():
+        print(f"    {r.quantity}: ours {int(r.ours)}/{n} = {r.rate:.2f} (Wilson 95 % "
+              f"[{r.wilson_lo:.2f}, {r.wilson_hi:.2f}]); the paper {int(r.paper)}/"
+              f"{int(r.paper_seeds)} = {r.paper_rate:.2f} ([{r.paper_wilson_lo:.2f}, "
+              f"{r.paper_wilson_hi:.2f}])")
+tot = int((comparable["inside"] == "no").sum())
+print(f"\nin all: {tot} of {len(comparable)} comparable numbers outside, over {len(runs)} "
+      f"scenarios; tau_a ({int((table['inside'] == 'not comparable').sum())} numbers) not compared")
+mean_rows = table[table["mean_lo"].notna() & (table["inside"] != "not comparable")]
+far = mean_rows[(mean_rows["paper"] < mean_rows["mean_lo"]) | (mean_rows["paper"] > mean_rows["mean_hi"])]
+print(f"means: the 95 % interval of our all-seed mean (where our planner's mean lies; it does not "
+      f"allow for the paper's own 10-seed spread, the 10-seed interval above does) excludes the "
+      f"paper's value for {len(far)} of {len(mean_rows)}: "
+      + (", ".join(f"{r.scenario} {r.quantity}" for r in far.itertuples()) or "none"))
+
+# %% [markdown]
+# Checks (both modes): every interval is ordered and holds our value where it must (a 10-seed
+# interval of a mean, minimum or maximum holds our value over all seeds, that of a count our
+# rate times 10; the interval
+# of a 100-seed mean holds that mean), the Wilson bounds lie in [0, 1] around the rate, the
+# draws are reproducible, and the table has one row per printed number of every scenario read.
+
+# %%
+multi = table[table["paper_seeds"] > 1]
+scaled = np.where(multi["rate"].notna(), multi["rate"] * multi["paper_seeds"], multi["ours"])  # counts
+assert (table["boot_lo"] <= table["boot_hi"]).all()
+assert ((multi["boot_lo"] <= scaled + 1e-9) & (scaled <= multi["boot_hi"] + 1e-9)).all()
+means = table[table["mean_lo"].notna()]
+assert ((means["mean_lo"] <= means["ours"]) & (means["ours"] <= means["mean_hi"])).all()
+assert ((0 <= rates["wilson_lo"]) & (rates["wilson_lo"] <= rates["rate"])
+        & (rates["rate"] <= rates["wilson_hi"]) & (rates["wilson_hi"] <= 1)).all()
+assert ((0 <= rates["paper_wilson_lo"]) & (rates["paper_wilson_hi"] <= 1)).all()
+assert (multi["n_boot"] == N_BOOT).all() and (table["n_seeds"] >= 1).all()
+assert table["inside"].isin(["yes", "no", "not comparable"]).all()
+for name in runs:
+    assert (table["scenario"] == name).sum() == len(seedstats.paper_values(name))
+again, _ps, _b = seedstats.scenario_table("exp1", *runs["exp1"][:2], n_boot=N_BOOT)
+pd.testing.assert_frame_equal(again.reindex(columns=table.columns),
+                              table[table["scenario"] == "exp1"].reset_index(drop=True),
+                              check_dtype=False)
+assert (FIG_DIR / "statistics_exp1.png").exists() and (FIG_DIR / "statistics_rates.png").exists()
