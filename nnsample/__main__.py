@@ -1,4 +1,4 @@
-"""Command line: ``python -m nnsample {run,study,reproduce,baselines,figures,bench,replay,verify,list} ...``.
+"""Command line: ``python -m nnsample {run,sweep,study,reproduce,baselines,figures,bench,replay,verify,list}``
 
 Errors in the input (unknown scenario, ``--seeds 0``, an unwritable ``--out``, CUDA where there is
 none) end with exit code 2 and one line on stderr.
@@ -43,6 +43,23 @@ def build_parser() -> argparse.ArgumentParser:
     r.add_argument("--set", action="append", default=[], metavar="FIELD=VALUE",
                    help="override a PlannerConfig field, e.g. --set reach_rank=any --set n=4096; "
                         "results go to DIR/NAME--FIELD-VALUE")
+    r.add_argument("--scheduler", nargs="?", const="local", default=None, metavar="ADDRESS",
+                   help="one Dask task per seed on the scheduler at ADDRESS (tcp://host:8786); "
+                        "without ADDRESS a LocalCluster here, one worker per core")
+    sw = sub.add_parser("sweep", help="a grid of PlannerConfig values, each variant stored as "
+                        "run --set stores it, all (variant, seed) tasks on one cluster")
+    sw.add_argument("name")
+    sw.add_argument("--grid", action="append", default=[], required=True,
+                    metavar="FIELD=V1,V2", help="values of one field (layers: 5,2,2;5,10,2); "
+                    "several --grid: their cartesian product")
+    sw.add_argument("--seeds", type=_positive_int, default=10)
+    sw.add_argument("--scheduler", nargs="?", const="local", default=None, metavar="ADDRESS",
+                    help="as for run; without --scheduler the seeds run here, one by one")
+    sw.add_argument("--quick", action="store_true")
+    sw.add_argument("--out", type=Path)
+    sw.add_argument("--force", action="store_true")
+    sw.add_argument("--arch", choices=["cpu", "cuda"])
+    sw.add_argument("--threads", type=_positive_int)
     sy = sub.add_parser("study", help="the fidelity study: readings on experiments 1 and 2, "
                         "scored by the declared rule (nnsample.fidelity)")
     sy.add_argument("readings", nargs="*", help="names of nnsample.study.READINGS or "
@@ -100,9 +117,15 @@ def main(argv: list[str] | None = None) -> int:
                 d = runner.run_experiment(name, seeds=args.seeds, quick=args.quick, arch=args.arch,
                                           out=args.out, force=args.force, planner=args.planner,
                                           threads=args.threads, overrides=overrides,
-                                          budget=args.budget)
+                                          budget=args.budget, scheduler=args.scheduler)
                 print(d)
             return 0
+        if args.cmd == "sweep":
+            from . import cluster
+
+            return cluster.sweep_main(args.name, args.grid, args.seeds, scheduler=args.scheduler,
+                                      quick=args.quick, out=args.out, force=args.force,
+                                      arch=args.arch, threads=args.threads)
         if args.cmd == "study":
             from . import study
 

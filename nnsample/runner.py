@@ -3,7 +3,9 @@
 Layout of ``DIR/NAME/``: ``seeds/seed_K.csv`` (the step records) and ``seeds/seed_K.json`` (the
 summary row), each written to a temporary name and renamed, so a run stopped at any point leaves
 only complete seeds; ``summary.csv``, ``trajectories.csv`` and ``run.json`` are rebuilt from them
-after every seed.  A rerun skips finished seeds (same settings) unless ``force``.
+after every seed.  A rerun skips finished seeds (same settings) unless ``force``.  The seeds
+run here one after the other, or one Dask task each (``--scheduler``, :mod:`nnsample.cluster`);
+either way this process writes the store.
 """
 
 from __future__ import annotations
@@ -14,6 +16,7 @@ import platform
 import subprocess
 import sys
 import time
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
@@ -21,6 +24,7 @@ import pandas as pd
 
 from . import metrics, scenarios
 from .closed_loop import SimResult, simulate
+from .mission import Scenario
 from .paths import REPO
 from .sampler import LEGACY_FIELDS, PlannerConfig
 
@@ -147,9 +151,44 @@ def run_experiment(name: str, seeds: int = 10, quick: bool = False, arch: str | 
                    threads: int | None = None, progress: bool = True,
                    config: PlannerConfig | None = None,
                    overrides: dict[str, Any] | None = None, budget: str = "equal-time",
-                   store_as: str | None = None) -> Path:
+                   store_as: str | None = None, scheduler: str | None = None) -> Path:
     """Run ``seeds`` seeds of scenario ``name``; returns ``out/name`` (``out/name--field-value``
-    with config ``overrides``, ``out/store_as`` when given)."""
+    with config ``overrides``, ``out/store_as`` when given).  ``scheduler``: None runs the seeds
+    here, one after the other; a Dask scheduler address (or ``"local"``, a LocalCluster) runs
+    one task per seed there (:mod:`nnsample.cluster`)."""
+    plan = prepare_run(name, seeds=seeds, quick=quick, arch=arch, out=out, force=force,
+                       planner=planner, threads=threads, config=config, overrides=overrides,
+                       budget=budget, store_as=store_as, here=scheduler is None)
+    execute([plan], scheduler=scheduler, progress=progress, desc=name)
+    return plan.dirpath
+
+
+# --- one run's seeds: prepare, run one, store one; the same for serial and Dask runs ---------
+@dataclass
+class RunPlan:
+    """A prepared run: its store, what one seed runs, and the seeds left to run."""
+
+    name: str
+    dirpath: Path
+    scenario: Scenario
+    cfg: Any  # PlannerConfig (the NN planner) or None (MPPI builds its own)
+    planner: str
+    quick: bool
+    budget: str
+    arch: str | None
+    threads: int | None
+    seeds: int
+    todo: list[int]
+
+
+def prepare_run(name: str, seeds: int = 10, quick: bool = False, arch: str | None = None,
+                out: Path | None = None, force: bool = False, planner: str = "nn",
+                threads: int | None = None, config: PlannerConfig | None = None,
+                overrides: dict[str, Any] | None = None, budget: str = "equal-time",
+                store_as: str | None = None, here: bool = True) -> RunPlan:
+    """Check the settings against the store, write ``run.json`` and list the seeds left
+    (all with ``force``).  ``here``: the seeds run in this process, which initialises Taichi;
+    otherwise workers do (the backend in ``run.json`` is then theirs, see :func:`record_backend`)."""
     if isinstance(seeds, bool) or not isinstance(seeds, int) or seeds <= 0:
         raise ValueError(f"--seeds must be a positive integer, got {seeds!r}")
     scenario = scenarios.get(name)
@@ -172,8 +211,8 @@ def run_experiment(name: str, seeds: int = 10, quick: bool = False, arch: str | 
     from .runtime import current, init
 
     info = current()
-    if planner == "nn" and (info is None or (arch is not None and info.arch != arch)
-                            or (threads is not None and info.threads != threads)):
+    if here and planner == "nn" and (info is None or (arch is not None and info.arch != arch)
+                                     or (threads is not None and info.threads != threads)):
         info = init(arch=arch, threads=threads)
     cfg = config or (quick_config() if quick else paper_config())
     if scenario.layers is not None:
@@ -220,60 +259,77 @@ def run_experiment(name: str, seeds: int = 10, quick: bool = False, arch: str | 
     if force and (dirpath / "seeds").exists():
         for f in (dirpath / "seeds").iterdir():
             f.unlink()
+    if here:
+        backend = None if info is None or planner != "nn" else dict(
+            arch=info.arch, threads=info.threads, device=info.device, source=info.source)
+    else:  # until the first seed comes back with its worker's (record_backend)
+        backend = None if planner != "nn" else dict(arch=arch, threads=threads, device=None,
+                                                    source="dask workers")
     meta = dict(settings=settings, package_version=_version(), git_commit=git_commit(),
                 machine=dict(node=platform.node(), platform=platform.platform(),
                              python=platform.python_version(), cpu_count=os.cpu_count()),
-                backend=None if info is None or planner != "nn" else dict(
-                    arch=info.arch, threads=info.threads, device=info.device, source=info.source),
-                started=None, **extra_meta)
+                backend=backend, started=None, **extra_meta)
     _atomic_write(run_json, json.dumps(json.loads(json.dumps(meta, default=str)), indent=1) + "\n")
     todo = [k for k in range(seeds) if force or not (dirpath / "seeds" / f"seed_{k}.json").exists()]
-    bar = None
-    if progress:
-        from tqdm.auto import tqdm
+    return RunPlan(name=name, dirpath=dirpath, scenario=scenario,
+                   cfg=cfg if planner == "nn" else None, planner=planner, quick=quick,
+                   budget=budget, arch=arch, threads=threads, seeds=seeds, todo=todo)
 
-        bar = tqdm(total=seeds, initial=seeds - len(todo), desc=f"{name}", unit="seed")
-    for k in todo:
-        lock = dirpath / "seeds" / f"seed_{k}.lock"
-        (dirpath / "seeds").mkdir(parents=True, exist_ok=True)
-        try:  # another process running the same experiment takes other seeds
-            fd = os.open(lock, os.O_CREAT | os.O_EXCL | os.O_WRONLY)
-            os.write(fd, str(os.getpid()).encode())
-            os.close(fd)
-        except FileExistsError:
-            if _lock_alive(lock):
-                continue
-            lock.write_text(str(os.getpid()))
-        if (dirpath / "seeds" / f"seed_{k}.json").exists() and not force:
-            lock.unlink(missing_ok=True)
-            continue
+
+def run_seed(plan: RunPlan, k: int) -> tuple[SimResult, float]:
+    """Seed ``k`` of ``plan`` (Taichi already initialised); the result and its wall time."""
+    t0 = time.perf_counter()
+    if plan.planner == "nn":
+        res = simulate(plan.scenario, plan.cfg, seed=k)
+    else:  # pragma: no cover - needs the optional torch extra
+        from .baselines import mppi
+
+        res = mppi.simulate(plan.scenario, seed=k, quick=plan.quick, budget=plan.budget)
+    return res, time.perf_counter() - t0
+
+
+def store_seed(plan: RunPlan, result: SimResult, wall_s: float) -> None:
+    """Seed files (atomic), then the run's tables: after every seed, so a stop loses none."""
+    save_seed(plan.dirpath, result, dict(wall_s=wall_s))
+    rebuild(plan.dirpath)
+
+
+def record_backend(plan: RunPlan, backend: dict[str, Any]) -> None:
+    """``run.json``'s backend: that of the worker which ran a seed of a Dask run."""
+    run_json = plan.dirpath / "run.json"
+    meta = json.loads(run_json.read_text())
+    meta["backend"] = backend
+    _atomic_write(run_json, json.dumps(json.loads(json.dumps(meta, default=str)), indent=1) + "\n")
+
+
+def execute(plans: list[RunPlan], scheduler: str | None = None, progress: bool = True,
+            desc: str | None = None) -> None:
+    """The seeds left in ``plans``: here one after the other (``scheduler`` None), else one
+    Dask task each (:func:`nnsample.cluster.run_plans`)."""
+    if scheduler is not None:
+        from . import cluster
+
+        cluster.run_plans(plans, scheduler, progress=progress, desc=desc)
+    else:
+        bar = None
+        if progress:
+            from tqdm.auto import tqdm
+
+            total = sum(p.seeds for p in plans)
+            bar = tqdm(total=total, initial=total - sum(len(p.todo) for p in plans),
+                       desc=desc, unit="seed")
         try:
-            t0 = time.perf_counter()
-            if planner == "nn":
-                res = simulate(scenario, cfg, seed=k)
-            else:  # pragma: no cover - needs the optional torch extra
-                from .baselines import mppi
-
-                res = mppi.simulate(scenario, seed=k, quick=quick, budget=budget)
-            save_seed(dirpath, res, dict(wall_s=time.perf_counter() - t0))
+            for plan in plans:
+                for k in plan.todo:
+                    store_seed(plan, *run_seed(plan, k))
+                    if bar is not None:
+                        bar.update(1)
         finally:
-            lock.unlink(missing_ok=True)
-        rebuild(dirpath)
-        if bar is not None:
-            bar.update(1)
-    if bar is not None:
-        bar.close()
-    rebuild(dirpath)
-    return dirpath
-
-
-def _lock_alive(lock: Path) -> bool:
-    try:
-        pid = int(lock.read_text().strip() or 0)
-        os.kill(pid, 0)
-        return pid != os.getpid()
-    except (ValueError, OSError):
-        return False
+            if bar is not None:
+                bar.close()
+    for plan in plans:
+        rebuild(plan.dirpath)
+# --- end of the shared seed path ---------------------------------------------------------------
 
 
 def load(dirpath: Path) -> tuple[pd.DataFrame, pd.DataFrame, dict]:
