@@ -11,6 +11,10 @@
         z_{t+1}   = f(z_t, a_t)                                step 6 (the plant: float64 Euler)
         if z_{t+1} reaches goal within tolerance: next waypoint (step 7)
 
+A scenario with a ``world`` (a CommonRoad scene) ends by the world's own test instead
+(:func:`mission_step`): the run succeeds at the first state the world's goal test accepts;
+the planner keeps tracking the last waypoint after reaching it.
+
 Choices the paper leaves open: theta is 0 at t = 0 (``theta_init``); the warm start
 ``theta*_ws`` is the last theta* that reached the goal in prediction
 (``warm_start="last_reached"``, the paper's words) or the last collision-free theta*
@@ -77,6 +81,20 @@ def next_waypoint(z: np.ndarray, waypoints: np.ndarray, wp: int, tol) -> tuple[i
     return wp, wp == len(waypoints)
 
 
+def mission_step(scenario: Scenario, z: np.ndarray, t: float, wp: int, tol
+                 ) -> tuple[int, bool, str]:
+    """Step 7 for state ``z`` at time ``t``: (active waypoint, mission complete, why).  Without a
+    world: :func:`next_waypoint`; with one, its ``goal_reached(z, t)`` decides and the index
+    stays on the last waypoint."""
+    wps = scenario.mission.waypoints
+    if scenario.world is None:
+        wp, done = next_waypoint(z, wps, wp, tol)
+        return wp, done, "all waypoints reached"
+    wp, _ = next_waypoint(z, wps, wp, tol)
+    return min(wp, len(wps) - 1), bool(scenario.world.goal_reached(z, t)), \
+        scenario.world.success_reason
+
+
 def fallback_control(z: np.ndarray, a_prev: np.ndarray, vp, ts: float) -> np.ndarray:
     uv = min(max(-z[3] / ts, vp.uv_min), vp.uv_max)
     a1 = 2.0 * (uv - vp.uv_min) / (vp.uv_max - vp.uv_min) - 1.0
@@ -99,6 +117,8 @@ def simulate(scenario: Scenario, config: PlannerConfig | None = None, seed: int 
     config = config or PlannerConfig()
     if scenario.layers is not None and tuple(scenario.layers) != config.layers:
         config = config.with_(layers=tuple(scenario.layers))
+    if scenario.tolerances is not None and scenario.tolerances != config.tolerances:
+        config = config.with_(tolerances=scenario.tolerances)
     if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or seed < 0:
         raise ValueError(f"seed must be a non-negative integer, got {seed!r}")
     vp = scenario.vehicle
@@ -140,9 +160,9 @@ def simulate(scenario: Scenario, config: PlannerConfig | None = None, seed: int 
         a_prev = a
         if bar is not None:
             bar.update(1)
-        wp, done = next_waypoint(z, wps, wp, config.tolerances)
+        wp, done, why = mission_step(scenario, z, (t + 1) * ts, wp, config.tolerances)
         if done:
-            success, reason = True, "all waypoints reached"
+            success, reason = True, why
             break
     if bar is not None:
         bar.close()

@@ -5,17 +5,25 @@
 velocity -- the ground truth that both the planner's perception and the verifier use), optional
 road bounds (segments perceived as points near the vehicle, see :class:`RoadPerception`), the
 vehicle and a time limit after which a run ends with ``success = False``.
+
+A scenario with a ``world`` (a CommonRoad scene, :mod:`nnsample.commonroad_scene`) takes its
+perception from it instead: ``world.perceive(z, t)`` gives the obstacle points at their recorded
+state at time ``t`` and the road points near ``z``; ``world.goal_reached(z, t)`` is its success
+test (:func:`nnsample.closed_loop.mission_step`); ``tolerances`` (when given) replace the config's
+goal tolerances.  Without a world nothing changes.
 """
 
 from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
+from typing import Any
 
 import numpy as np
 
 from . import hostmath
 from .collision import collides, halfplanes
+from .features import Tolerances
 from .model import VehicleParams
 from .validation import check_array, check_positive, check_positive_int
 
@@ -108,6 +116,8 @@ class Scenario:
     hidden_points: np.ndarray | None = None  # real points the planner is not given (verifier only)
     layers: tuple[int, ...] | None = None  # the network this experiment prescribes (None: config's)
     description: str = ""
+    world: Any = None  # time-varying obstacles, road and goal test (a CommonRoadWorld), or None
+    tolerances: Tolerances | None = None  # goal tolerances this scenario prescribes (None: config's)
 
     def __post_init__(self) -> None:
         if not isinstance(self.name, str) or not self.name:
@@ -127,6 +137,12 @@ class Scenario:
             rb = _frozen(rb)
         object.__setattr__(self, "road_bounds", rb)
         check_positive("Scenario.time_limit_s", self.time_limit_s)
+        if self.tolerances is not None and not isinstance(self.tolerances, Tolerances):
+            raise ValueError(f"Scenario.tolerances must be a Tolerances, got {self.tolerances!r}")
+        if self.world is not None and not all(callable(getattr(self.world, m, None)) for m in
+                                              ("perceive", "points", "goal_reached")):
+            raise ValueError(f"Scenario.world must have perceive, points and goal_reached, got "
+                             f"{self.world!r}")
         if not isinstance(self.vehicle, VehicleParams):
             raise ValueError(f"Scenario.vehicle must be a VehicleParams, got {self.vehicle!r}")
         hp = halfplanes(self.vehicle.chassis)
@@ -144,12 +160,17 @@ class Scenario:
     @property
     def n_obstacle_points(self) -> int:
         """Points the planner perceives per step (moving/static points plus road-bound points)."""
+        if self.world is not None:
+            return len(self.world.perceive(self.mission.start, 0.0))
         nb = 0 if self.road_bounds is None else len(self.road_bounds)
         return len(self.obstacle_points) + nb * self.perception.points_per_bound
 
     def points_at(self, t: float, hidden: bool = False) -> np.ndarray:
         """The scenario's 4-D points at time ``t`` (constant-velocity ground truth); with
-        ``hidden=True`` also the points the planner is not given."""
+        ``hidden=True`` also the points the planner is not given.  With a world: its obstacle
+        points at their recorded state at ``t``."""
+        if self.world is not None:
+            return self.world.points(t)
         p = np.array(self.obstacle_points)
         if hidden:
             p = np.vstack([p, self.hidden_points]).reshape(-1, 4)
@@ -178,6 +199,8 @@ class Scenario:
 
     def perceive(self, z: np.ndarray, t: float) -> np.ndarray:
         """``m_t^ext``: every obstacle point the planner gets at time ``t`` in state ``z``."""
+        if self.world is not None:
+            return self.world.perceive(z, t)
         return np.vstack([self.points_at(t), self.road_points(z)]).reshape(-1, 4)
 
     def with_(self, **kw) -> Scenario:

@@ -206,7 +206,7 @@ def prepare_run(name: str, seeds: int = 10, quick: bool = False, arch: str | Non
                 budget = stored
             out = out / "mppi" / stored
     out = check_out_dir(Path(out))
-    dirpath = out / (store_as or variant_name(name, overrides))
+    dirpath = out / (store_as or variant_name(scenario.name, overrides))  # a safe folder name
     dirpath.mkdir(parents=True, exist_ok=True)
     from .runtime import current, init
 
@@ -217,6 +217,8 @@ def prepare_run(name: str, seeds: int = 10, quick: bool = False, arch: str | Non
     cfg = config or (quick_config() if quick else paper_config())
     if scenario.layers is not None:
         cfg = cfg.with_(layers=tuple(scenario.layers))
+    if scenario.tolerances is not None:
+        cfg = cfg.with_(tolerances=scenario.tolerances)
     if overrides:
         cfg = cfg.with_(**overrides)
     settings = dict(scenario=name, planner=planner, quick=quick, seeds=seeds,
@@ -236,7 +238,7 @@ def prepare_run(name: str, seeds: int = 10, quick: bool = False, arch: str | Non
     if run_json.exists() and not force:
         old = json.loads(run_json.read_text())
         no_points = (len(scenario.obstacle_points) == 0 and len(scenario.hidden_points) == 0
-                     and scenario.road_bounds is None)
+                     and scenario.road_bounds is None and scenario.world is None)
 
         def _norm(d):
             # more (or fewer) seeds extend the same run: the per-seed files are independent

@@ -1,6 +1,8 @@
 """The paper's experiments as named scenarios (FACTS.md), and a registry for new ones.
 
 ``get(name)`` returns a frozen :class:`~nnsample.mission.Scenario`; ``names()`` lists them.
+``get("commonroad:FILE[:PROBLEM]")`` reads a CommonRoad file (:func:`from_commonroad`; FILE
+absolute or relative to the repository, else to the working directory).
 Choices where the paper is silent are stated in each docstring (and in the experiment notebooks):
 
 * waypoint speeds of experiments 4 and 5 are 0 (the natural reading);
@@ -20,7 +22,9 @@ Choices where the paper is silent are stated in each docstring (and in the exper
 from __future__ import annotations
 
 import math
+import re
 from collections.abc import Callable
+from pathlib import Path
 
 import numpy as np
 
@@ -44,9 +48,35 @@ def names() -> list[str]:
     return list(_REGISTRY)
 
 
+def from_commonroad(path: str | Path, planning_problem_id: int | None = None, **kw) -> Scenario:
+    """A CommonRoad file's scenario and planning problem (:mod:`nnsample.commonroad_scene`)."""
+    from .commonroad_scene import from_commonroad as _from
+
+    return _from(path, planning_problem_id, **kw)
+
+
+COMMONROAD = "commonroad:"
+
+
+def commonroad_spec(name: str) -> tuple[Path, int | None]:
+    """``"commonroad:FILE[:PROBLEM]"`` -> (the file, the planning problem id or None)."""
+    spec = name[len(COMMONROAD):]
+    m = re.fullmatch(r"(.+):(\d+)", spec)
+    file, pid = (m.group(1), int(m.group(2))) if m else (spec, None)
+    if not file:
+        raise ValueError(f"scenario {name!r}: expected commonroad:FILE[:PROBLEM_ID]")
+    p = Path(file)
+    if not p.is_absolute():
+        p = REPO / p if (REPO / p).exists() or not Path(file).exists() else Path(file).resolve()
+    return p, pid
+
+
 def get(name: str) -> Scenario:
+    if isinstance(name, str) and name.startswith(COMMONROAD):
+        return from_commonroad(*commonroad_spec(name))
     if name not in _REGISTRY:
-        raise ValueError(f"unknown scenario {name!r}; known: {', '.join(_REGISTRY)}")
+        raise ValueError(f"unknown scenario {name!r}; known: {', '.join(_REGISTRY)}, or "
+                         f"commonroad:FILE[:PROBLEM_ID]")
     return _REGISTRY[name]()
 
 

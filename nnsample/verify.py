@@ -11,6 +11,11 @@ For every stored run (``DIR/NAME/seeds/seed_K.csv``) and its scenario:
 * **limits**: ``|a| <= 1``, the per-step steering-rate limit, and the plant equation
   ``z_{t+1} = f(z_t, a_t)`` at every step.
 
+A CommonRoad scenario (one with a ``world``) is checked against its real obstacle shapes over
+time and its road with ``commonroad-drivability-checker``, and its success re-derived with
+CommonRoad's ``GoalRegion.is_reached`` (:meth:`nnsample.commonroad_scene.CommonRoadWorld.verify`);
+the limits as above.
+
 ``python -m nnsample verify DIR [NAME ...] [--write FILE]`` prints one line per run with its
 minimum clearance (``--write`` also stores the verdicts as CSV: ``data/verification.csv`` is the
 committed record that ``make test`` checks the committed results against).
@@ -58,7 +63,10 @@ def road_lines(sc: Scenario) -> list[LineString]:
 def chassis_contact(sc: Scenario, pose: np.ndarray, t: float,
                     bounds: list[LineString]) -> tuple[float, bool, bool]:
     """The chassis at ``pose`` and time ``t`` against the scenario's true points (hidden ones
-    included) and road bounds: (clearance, a point strictly inside, a bound crossing it)."""
+    included) and road bounds: (clearance, a point strictly inside, a bound crossing it).  With
+    a world: its real shapes at ``t`` and its road (an obstacle overlapped, the road left)."""
+    if sc.world is not None:
+        return sc.world.contact(pose, t, sc.vehicle)
     poly = Polygon(chassis_world(pose, sc.vehicle))
     clear, point_hit, bound_hit = math.inf, False, False
     pts = sc.points_at(t, hidden=True)
@@ -97,6 +105,13 @@ def verify_steps(sc: Scenario, df: pd.DataFrame, ts: float = 0.1,
         err = np.abs(nxt - z[1:]).max()
         if err > 1e-6:
             problems.append(f"states do not follow the model (max error {err:.2e})")
+    if sc.world is not None:  # CommonRoad: its goal test, real shapes, the drivability checker
+        success, min_clear, geo = sc.world.verify(z, vp, ts, max_gap)
+        if claimed_success is not None and bool(claimed_success) != success:
+            problems.append(f"claimed success={claimed_success} but GoalRegion.is_reached says "
+                            f"{success}")
+        uniq = list(dict.fromkeys(problems + geo))
+        return success, min_clear, uniq[:5] + ([f"... {len(uniq) - 5} more"] if len(uniq) > 5 else [])
     # success, re-derived: waypoints in order
     wps = sc.mission.waypoints
     wp = 0

@@ -59,7 +59,7 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
-from ..closed_loop import SimResult, fallback_control, final_row, next_waypoint, step_row
+from ..closed_loop import SimResult, fallback_control, final_row, mission_step, step_row
 from ..collision import chassis_radius, collides_swept, extrapolate, halfplanes, swept_margin
 from ..features import Normalisation, Tolerances, wrap_angle
 from ..mission import Scenario
@@ -501,6 +501,8 @@ def simulate(scenario: Scenario, seed: int = 0, budget: str | int = "equal-time"
     unknown = set(mppi_kw) - {f for f in MPPIConfig.__dataclass_fields__}
     if unknown:
         raise ValueError(f"unknown MPPI setting(s) {sorted(unknown)}")
+    if scenario.tolerances is not None:  # the goal tolerances the scenario prescribes
+        mppi_kw.setdefault("tolerances", scenario.tolerances)
     cfg = MPPIConfig(K=K, horizon=horizon, budget=label, **mppi_kw)
     torch = _torch()
     torch.set_num_threads(cfg.threads)
@@ -554,9 +556,9 @@ def simulate(scenario: Scenario, seed: int = 0, budget: str | int = "equal-time"
             a_prev = a
             if bar is not None:
                 bar.update(1)
-            wp, done = next_waypoint(z, wps, wp, cfg.tolerances)
+            wp, done, why = mission_step(scenario, z, (t + 1) * ts, wp, cfg.tolerances)
             if done:
-                success, reason = True, "all waypoints reached"
+                success, reason = True, why
                 break
     if bar is not None:
         bar.close()
