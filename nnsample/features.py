@@ -2,7 +2,9 @@
 
 ``s_{t+h} = [(xi_g - xi)/D_xi, (eta_g - eta)/D_eta, wrap(phi_g - phi)/D_phi, (v_g - v)/D_v,
 a_{t-1+h}[0]]``: the goal's deviations in the frame of the (predicted) vehicle at ``t+h``
-(EV-aligned coordinates xi forward, eta left), normalised by the paper's constants.  The heading is
+(EV-aligned coordinates xi forward, eta left), normalised by the paper's constants.  (The paper's
+"EV-aligned coordinate system" can also be read as the vehicle's frame at ``t``, fixed over the
+horizon: ``PlannerConfig.feature_frame="start"``.)  The heading is
 continuous (experiment 1 runs past 360 deg), so its error is wrapped to (-pi, pi] before it enters
 the features and the tolerance check.  A waypoint counts as reached when every deviation is inside
 its tolerance (``<=``) in that same frame.
@@ -50,11 +52,13 @@ def wrap_angle(d: np.ndarray) -> np.ndarray:
     return d - two_pi * np.ceil((d - np.pi) / two_pi)
 
 
-def deviations(z: np.ndarray, goal: np.ndarray) -> np.ndarray:
-    """Goal deviations ``[xi, eta, wrapped phi, v]`` in the frame of ``z`` (``z[..., 4]``)."""
+def deviations(z: np.ndarray, goal: np.ndarray, frame: np.ndarray | float | None = None) -> np.ndarray:
+    """Goal deviations ``[xi, eta, wrapped phi, v]`` in the frame of ``z`` (``z[..., 4]``), or in
+    the frame of heading ``frame`` (the vehicle's at the start of a rollout) when given."""
     z = np.asarray(z)
     goal = np.asarray(goal)
-    c, s = hostmath.cos(z[..., 2]), hostmath.sin(z[..., 2])
+    ang = z[..., 2] if frame is None else np.broadcast_to(np.asarray(frame, dtype=float), z[..., 2].shape)
+    c, s = hostmath.cos(ang), hostmath.sin(ang)
     dx, dy = goal[..., 0] - z[..., 0], goal[..., 1] - z[..., 1]
     out = np.empty(np.broadcast(z[..., 0], goal[..., 0]).shape + (4,), dtype=np.result_type(z, goal))
     out[..., 0] = c * dx + s * dy

@@ -31,7 +31,7 @@ from .rng import C1, C2, C3, C4, C5, sigma_word
 
 # prm layout (float32)
 P_Z0, P_AP, P_GOAL, P_TS, P_L, P_KR, P_DMAX, P_RATE, P_UVMIN, P_UVMAX = 0, 4, 5, 9, 10, 11, 12, 13, 14, 15
-P_TOL, P_INORM, P_SMIN, P_SMAX, P_SECB, P_TDMAX, P_RANK, P_RC, P_VV, N_PRM = 16, 20, 24, 25, 26, 27, 28, 29, 30, 31
+P_TOL, P_INORM, P_SMIN, P_SMAX, P_SECB, P_TDMAX, P_RANK, P_RC, P_VV, P_FF, N_PRM = 16, 20, 24, 25, 26, 27, 28, 29, 30, 31, 32
 FILTER_SLACK = 0.05  # m, covers float32 rounding in the group filter of the collision check
 
 
@@ -252,6 +252,7 @@ def build(layers: tuple[int, ...], lanes: int, hp: tuple[tuple[float, float, flo
             last = ti.min(bound, horizon)
             rc = prm[P_RC]
             kvv = prm[P_VV]
+            ffr = prm[P_FF] > 0.5  # deviations in the start frame (feature_frame="start")
             vob1 = 0.0  # largest point speed (L1), for the swept margin
             for j in range(n_obs):
                 vob1 = ti.max(vob1, ti.abs(obsv[j, 2]) + ti.abs(obsv[j, 3]))
@@ -290,6 +291,8 @@ def build(layers: tuple[int, ...], lanes: int, hp: tuple[tuple[float, float, flo
             # the time loop cannot be hoisted by the compiler (the loop may run zero times)
             wts = load_w(cand, idx)
             s, c = sincos_fast(ph)
+            c0v = c
+            s0v = s
             dxg = xg - x
             dyg = yg - y
             f0 = (c * dxg + s * dyg) * ixi
@@ -343,8 +346,13 @@ def build(layers: tuple[int, ...], lanes: int, hp: tuple[tuple[float, float, flo
                 s, c = sincos_fast(ph)
                 dxg = xg - x
                 dyg = yg - y
-                xi = c * dxg + s * dyg
-                eta = -s * dxg + c * dyg
+                cfr = c
+                sfr = s
+                if ffr:
+                    cfr = c0v
+                    sfr = s0v
+                xi = cfr * dxg + sfr * dyg
+                eta = -sfr * dxg + cfr * dyg
                 dph = wrap_pi(pg - ph)
                 dv = vg - v
                 f0 = xi * ixi

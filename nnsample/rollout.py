@@ -27,6 +27,11 @@ The rank among REACHED candidates is ``reach step // reach_quantum`` (:func:`pac
 earliest arrival (1), every arrival alike (``reach_rank="any"``), or arrivals in bins of steps
 (``"binned"``); the study of notebook 04 measures them.
 
+The deviations (features and the tolerance check) are taken in the predicted vehicle's frame at
+each step (``feature_frame="predicted"``, the default) or in the vehicle's frame at the start of
+the rollout, fixed over the horizon (``"start"``); the paper's "EV-aligned coordinate system"
+allows both readings.
+
 The virtual velocity constraint (``v_virtual = kappa > 0``, off by default) discards a
 candidate, like a collision at that step, once ``|v_goal - v| > eps_v + kappa d`` with ``d`` its
 planar distance to the goal: near the setpoint the speed must approach the goal speed.
@@ -58,6 +63,7 @@ COLLIDED_BASE = 1 << 20
 PRUNE_MARGIN_REL = 1e-3
 PRUNE_MARGIN_ABS = 1e-3
 COLLISION_CHECKS = ("swept", "samples")
+FEATURE_FRAMES = ("predicted", "start")
 ANY_QUANTUM = 1 << 20  # a reach-step quantum beyond any horizon: every arrival ties
 
 
@@ -148,10 +154,13 @@ def rollout_numpy(
     reach_quantum: int = 1,
     collision: str = "swept",
     v_virtual: float = 0.0,
+    feature_frame: str = "predicted",
 ) -> RolloutResult:
     """Roll out every row of ``theta`` (n x |theta|); see the module docstring."""
     if collision not in COLLISION_CHECKS:
         raise ValueError(f"collision must be one of {COLLISION_CHECKS}, got {collision!r}")
+    if feature_frame not in FEATURE_FRAMES:
+        raise ValueError(f"feature_frame must be one of {FEATURE_FRAMES}, got {feature_frame!r}")
     radius = chassis_radius(vp.chassis)
     theta = np.asarray(theta, dtype=np.float64)
     n = theta.shape[0]
@@ -177,7 +186,8 @@ def rollout_numpy(
             status[:] = COLLIDED
             value[:] = 0
             active[:] = False
-    dev = deviations(z, goal)
+    frame = None if feature_frame == "predicted" else float(np.asarray(z0, dtype=float)[2])
+    dev = deviations(z, goal, frame)
     scale = np.array([1 / norm.xi, 1 / norm.eta, 1 / norm.phi, 1 / norm.v])
     for h in range(last):
         if not active.any():
@@ -195,7 +205,7 @@ def rollout_numpy(
         if record:
             traj[idx, h + 1] = z[idx]
             ctrl[idx, h] = a[idx]
-        dev = deviations(z, goal)
+        dev = deviations(z, goal, frame)
         if len(obstacles):
             pts = extrapolate(obstacles, h + 1, ts)
             if collision == "swept":

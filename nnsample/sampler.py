@@ -32,7 +32,15 @@ from . import network, rng
 from .collision import chassis_radius, halfplanes
 from .features import Normalisation, Tolerances
 from .model import VehicleParams
-from .rollout import ANY_QUANTUM, COLLIDED, COLLISION_CHECKS, INDEX_BITS, REACHED, rollout_numpy
+from .rollout import (
+    ANY_QUANTUM,
+    COLLIDED,
+    COLLISION_CHECKS,
+    FEATURE_FRAMES,
+    INDEX_BITS,
+    REACHED,
+    rollout_numpy,
+)
 from .validation import check_array, check_positive, check_positive_int
 
 _KERNELS: dict = {}
@@ -43,7 +51,8 @@ THETA_INITS = ("zero", "random")
 #: Fields added after runs were first stored, with the value a run.json without them implies
 #: (the check at the samples, and the readings before the fidelity study).
 LEGACY_FIELDS = dict(collision="samples", incumbent="compete", reach_bin=10, v_virtual=0.0,
-                     sigma_scale="none", theta_init="zero", theta_init_sigma=1.0)
+                     sigma_scale="none", theta_init="zero", theta_init_sigma=1.0,
+                     feature_frame="predicted")
 SIGMA_REF_PARAMS = 18  # NN-[5,2,2]: sigma_scale="inv_sqrt_params" leaves its draws unchanged
 
 
@@ -70,6 +79,9 @@ class PlannerConfig:
     reach_bin: int = 20
     # the virtual velocity constraint kappa (1/s; 0: off): |v_goal - v| <= eps_v + kappa d
     v_virtual: float = 1.0
+    # the frame of the goal deviations over the horizon: the predicted vehicle's at each step, or
+    # the vehicle's at the start of the rollout ("start"); the paper allows both readings
+    feature_frame: str = "predicted"
     # does the incumbent compete in each batch?  "compete": it is candidate 0 and wins ties;
     # "ties_to_new": a new candidate that ties it (same status, same ranking value) replaces it
     # (neutral drift on the plateau of a sparse reward); "replace": the best new candidate is taken
@@ -126,7 +138,7 @@ class PlannerConfig:
             raise ValueError(f"PlannerConfig.v_virtual must be a finite number >= 0 (0: off), got "
                              f"{self.v_virtual!r}")
         for name, allowed in (("incumbent", INCUMBENT_MODES), ("sigma_scale", SIGMA_SCALES),
-                              ("theta_init", THETA_INITS)):
+                              ("theta_init", THETA_INITS), ("feature_frame", FEATURE_FRAMES)):
             if getattr(self, name) not in allowed:
                 raise ValueError(f"PlannerConfig.{name} must be one of {allowed}, got "
                                  f"{getattr(self, name)!r}")
@@ -160,7 +172,8 @@ class PlannerConfig:
         """The settings :func:`nnsample.rollout.rollout_numpy` takes from this config."""
         return dict(layers=self.layers, horizon=self.horizon, ts=self.ts, tol=self.tolerances,
                     norm=self.normalisation, collision=self.collision,
-                    reach_quantum=self.reach_quantum, v_virtual=self.v_virtual)
+                    reach_quantum=self.reach_quantum, v_virtual=self.v_virtual,
+                    feature_frame=self.feature_frame)
 
     @property
     def reach_quantum(self) -> int:
@@ -326,6 +339,7 @@ class Planner:
         p[K.P_TDMAX] = math.tan(vp.delta_max)
         p[K.P_RANK] = cfg.reach_quantum
         p[K.P_VV] = cfg.v_virtual
+        p[K.P_FF] = 1.0 if cfg.feature_frame == "start" else 0.0
         p[K.P_RC] = chassis_radius(vp.chassis)
         return p
 
