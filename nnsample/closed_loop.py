@@ -104,7 +104,7 @@ def fallback_control(z: np.ndarray, a_prev: np.ndarray, vp, ts: float) -> np.nda
 def applied_control(z, goal, a_prev, theta, config: PlannerConfig, vp) -> np.ndarray:
     s = feature_vector(np.asarray(z, float), np.asarray(goal, float), a_prev[0],
                        config.normalisation)
-    o = network.forward(s, np.asarray(theta, dtype=np.float64), config.layers)
+    o = network.forward(s, np.asarray(theta, dtype=np.float64), config.layers, config.output)
     a0 = float(rate_limit_steering(o[0], a_prev[0], vp.rate_limit(config.ts)))
     return np.array([a0, float(o[1])])
 

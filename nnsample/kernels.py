@@ -31,7 +31,7 @@ from .rng import C1, C2, C3, C4, C5, sigma_word
 
 # prm layout (float32)
 P_Z0, P_AP, P_GOAL, P_TS, P_L, P_KR, P_DMAX, P_RATE, P_UVMIN, P_UVMAX = 0, 4, 5, 9, 10, 11, 12, 13, 14, 15
-P_TOL, P_INORM, P_SMIN, P_SMAX, P_SECB, P_TDMAX, P_RANK, P_RC, P_VV, P_FF, N_PRM = 16, 20, 24, 25, 26, 27, 28, 29, 30, 31, 32
+P_TOL, P_INORM, P_SMIN, P_SMAX, P_SECB, P_TDMAX, P_RANK, P_RC, P_VV, P_FF, P_OUT, N_PRM = 16, 20, 24, 25, 26, 27, 28, 29, 30, 31, 32, 33
 FILTER_SLACK = 0.05  # m, covers float32 rounding in the group filter of the collision check
 
 
@@ -253,6 +253,7 @@ def build(layers: tuple[int, ...], lanes: int, hp: tuple[tuple[float, float, flo
             rc = prm[P_RC]
             kvv = prm[P_VV]
             ffr = prm[P_FF] > 0.5  # deviations in the start frame (feature_frame="start")
+            clipo = prm[P_OUT] > 0.5  # output layer linear, clipped to [-1, 1] (output="clip")
             vob1 = 0.0  # largest point speed (L1), for the swept margin
             for j in range(n_obs):
                 vob1 = ti.max(vob1, ti.abs(obsv[j, 2]) + ti.abs(obsv[j, 3]))
@@ -324,7 +325,10 @@ def build(layers: tuple[int, ...], lanes: int, hp: tuple[tuple[float, float, flo
                             a_ = wt(cand, wts, slices[li][1] + o, l, idx)
                             for k in ti.static(range(slices[li][2])):
                                 a_ += wt(cand, wts, slices[li][0] + o * slices[li][2] + k, l, idx) * act[k, l]
-                            nxt[o, l] = tanh_fast(a_)
+                            if ti.static(li == NL - 1):
+                                nxt[o, l] = ti.select(clipo, ti.min(ti.max(a_, -1.0), 1.0), tanh_fast(a_))
+                            else:
+                                nxt[o, l] = tanh_fast(a_)
                     act = nxt
                 o0 = ti.Vector([act[0, l] for l in ti.static(range(L))])
                 a1 = ti.Vector([act[1, l] for l in ti.static(range(L))])

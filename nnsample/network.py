@@ -3,7 +3,9 @@
 Flat parameter layout (documented, used by every kernel): for each layer ``l`` mapping ``n_in``
 to ``n_out`` units, first the weight matrix ``W_l`` row-major (``n_out`` rows of ``n_in``), then
 the bias ``b_l`` (``n_out``).  ``|theta| = 18, 82, 192`` for NN-[5,2,2], [5,10,2], [5,10,10,2].
-tanh on the output layer keeps a in [-1, 1]^2 (the paper does not name its activations).
+tanh on the output layer keeps a in [-1, 1]^2 (the paper does not name its activations);
+``output="clip"`` reads the output layer as linear, clipped to [-1, 1] (the paper's plotted
+controls sit at exactly +-1 in most steps, with almost no values between 0.9 and 0.99).
 """
 
 from __future__ import annotations
@@ -42,16 +44,24 @@ def layer_slices(layers: Sequence[int]) -> list[tuple[int, int, int, int]]:
     return out
 
 
-def forward(s: np.ndarray, theta: np.ndarray, layers: Sequence[int]) -> np.ndarray:
+OUTPUTS = ("tanh", "clip")
+
+
+def forward(s: np.ndarray, theta: np.ndarray, layers: Sequence[int], output: str = "tanh") -> np.ndarray:
     """X(s, theta): ``s[..., 5]`` features, ``theta[..., n_params]`` -> ``a[..., 2]``.
 
-    Leading dimensions of ``s`` and ``theta`` broadcast (one theta per candidate).
+    Leading dimensions of ``s`` and ``theta`` broadcast (one theta per candidate).  Hidden layers
+    are tanh; the output layer is tanh, or linear clipped to [-1, 1] (``output="clip"``).
     """
     layers = validate_layers(layers)
+    if output not in OUTPUTS:
+        raise ValueError(f"output must be one of {OUTPUTS}, got {output!r}")
     h = np.asarray(s)
     theta = np.asarray(theta)
-    for woff, boff, ni, no in layer_slices(layers):
+    sl = layer_slices(layers)
+    for li, (woff, boff, ni, no) in enumerate(sl):
         w = theta[..., woff : woff + ni * no].reshape(theta.shape[:-1] + (no, ni))
         b = theta[..., boff : boff + no]
-        h = hostmath.tanh(np.einsum("...oi,...i->...o", w, h) + b)
+        pre = np.einsum("...oi,...i->...o", w, h) + b
+        h = np.clip(pre, -1.0, 1.0) if (output == "clip" and li == len(sl) - 1) else hostmath.tanh(pre)
     return h

@@ -155,6 +155,7 @@ def rollout_numpy(
     collision: str = "swept",
     v_virtual: float = 0.0,
     feature_frame: str = "predicted",
+    output: str = "tanh",
 ) -> RolloutResult:
     """Roll out every row of ``theta`` (n x |theta|); see the module docstring."""
     if collision not in COLLISION_CHECKS:
@@ -193,7 +194,7 @@ def rollout_numpy(
         if not active.any():
             break
         s = np.concatenate([dev * scale, ap[:, None]], axis=1)
-        o = network.forward(s, theta, layers)
+        o = network.forward(s, theta, layers, output)
         a0 = rate_limit_steering(o[:, 0], ap, rate)
         a = np.stack([a0, o[:, 1]], 1)
         znew = step(z, a, vp, ts)

@@ -52,7 +52,7 @@ THETA_INITS = ("zero", "random")
 #: (the check at the samples, and the readings before the fidelity study).
 LEGACY_FIELDS = dict(collision="samples", incumbent="compete", reach_bin=10, v_virtual=0.0,
                      sigma_scale="none", theta_init="zero", theta_init_sigma=1.0,
-                     feature_frame="predicted")
+                     feature_frame="predicted", output="tanh")
 SIGMA_REF_PARAMS = 18  # NN-[5,2,2]: sigma_scale="inv_sqrt_params" leaves its draws unchanged
 
 
@@ -82,6 +82,8 @@ class PlannerConfig:
     # the frame of the goal deviations over the horizon: the predicted vehicle's at each step, or
     # the vehicle's at the start of the rollout ("start"); the paper allows both readings
     feature_frame: str = "predicted"
+    # the output layer: "tanh", or "clip" (linear, clipped to [-1, 1]); hidden layers are tanh
+    output: str = "tanh"
     # does the incumbent compete in each batch?  "compete": it is candidate 0 and wins ties;
     # "ties_to_new": a new candidate that ties it (same status, same ranking value) replaces it
     # (neutral drift on the plateau of a sparse reward); "replace": the best new candidate is taken
@@ -138,7 +140,8 @@ class PlannerConfig:
             raise ValueError(f"PlannerConfig.v_virtual must be a finite number >= 0 (0: off), got "
                              f"{self.v_virtual!r}")
         for name, allowed in (("incumbent", INCUMBENT_MODES), ("sigma_scale", SIGMA_SCALES),
-                              ("theta_init", THETA_INITS), ("feature_frame", FEATURE_FRAMES)):
+                              ("theta_init", THETA_INITS), ("feature_frame", FEATURE_FRAMES),
+                              ("output", network.OUTPUTS)):
             if getattr(self, name) not in allowed:
                 raise ValueError(f"PlannerConfig.{name} must be one of {allowed}, got "
                                  f"{getattr(self, name)!r}")
@@ -173,7 +176,7 @@ class PlannerConfig:
         return dict(layers=self.layers, horizon=self.horizon, ts=self.ts, tol=self.tolerances,
                     norm=self.normalisation, collision=self.collision,
                     reach_quantum=self.reach_quantum, v_virtual=self.v_virtual,
-                    feature_frame=self.feature_frame)
+                    feature_frame=self.feature_frame, output=self.output)
 
     @property
     def reach_quantum(self) -> int:
@@ -340,6 +343,7 @@ class Planner:
         p[K.P_RANK] = cfg.reach_quantum
         p[K.P_VV] = cfg.v_virtual
         p[K.P_FF] = 1.0 if cfg.feature_frame == "start" else 0.0
+        p[K.P_OUT] = 1.0 if cfg.output == "clip" else 0.0
         p[K.P_RC] = chassis_radius(vp.chassis)
         return p
 

@@ -70,3 +70,20 @@ def test_forward_matches_manual_layout():
 def test_bad_layers_raise(bad):
     with pytest.raises(ValueError, match="layers"):
         network.validate_layers(bad)
+
+
+def test_clipped_output_is_linear_inside_and_saturates_outside():
+    from nnsample import network
+
+    layers = (5, 2, 2)
+    theta = np.random.default_rng(3).normal(0, 2.0, size=(400, network.n_params(layers)))
+    s = np.random.default_rng(4).normal(0, 1.0, size=(400, 5))
+    a_tanh = network.forward(s, theta, layers)
+    a_clip = network.forward(s, theta, layers, "clip")
+    pre = np.arctanh(np.clip(a_tanh, -1 + 1e-15, 1 - 1e-15))  # the output layer's pre-activation
+    inside = np.abs(pre) < 0.999
+    assert inside.any() and (~inside).any()
+    assert np.allclose(a_clip[inside], pre[inside], atol=1e-9)
+    assert np.all(np.abs(a_clip[~inside & (np.abs(pre) > 1.001)]) == 1.0)
+    with pytest.raises(ValueError, match="output"):
+        network.forward(s, theta, layers, "relu")

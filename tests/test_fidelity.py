@@ -99,7 +99,7 @@ def test_reach_quantum_ranks():
                                 dict(reach_rank="any", incumbent="ties_to_new"),
                                 dict(reach_rank="binned", reach_bin=7),
                                 dict(reach_rank="binned", reach_bin=5, incumbent="ties_to_new"),
-                                dict(v_virtual=1.0), dict(feature_frame="start"),
+                                dict(v_virtual=1.0), dict(feature_frame="start"), dict(output="clip"),
                                 dict(sigma_scale="inv_sqrt_params",
                                                           sigma_max=10.0)])
 def test_readings_taichi_equals_numpy(ti_cpu, kw):
@@ -145,7 +145,8 @@ def test_theta_init_random_is_keyed_by_the_seed():
 @pytest.mark.parametrize("field,value", [("incumbent", "keep"), ("sigma_scale", "sqrt"),
                                          ("theta_init", "wide"), ("reach_rank", "latest"),
                                          ("reach_bin", 0), ("v_virtual", -1.0),
-                                         ("v_virtual", float("nan")), ("feature_frame", "world")])
+                                         ("v_virtual", float("nan")), ("feature_frame", "world"),
+                                         ("output", "relu")])
 def test_bad_reading_is_a_clear_error(field, value):
     with pytest.raises(ValueError, match=field):
         ns.PlannerConfig(**{field: value})

@@ -108,12 +108,14 @@ def _moving_obstacles(r, m=20):
 
 @pytest.mark.parametrize("with_obstacles", [False, True])
 @pytest.mark.parametrize("bound", [None, 40])
-@pytest.mark.parametrize("kappa,horizon,frame", [(0.0, 200, "predicted"), (1.0, 100, "predicted"),
-                                                 (0.0, 200, "start")])
-def test_rollout_statuses_match_numpy(cfg, with_obstacles, bound, kappa, horizon, frame):
+@pytest.mark.parametrize("kappa,horizon,frame,output", [(0.0, 200, "predicted", "tanh"),
+                                                        (1.0, 100, "predicted", "tanh"),
+                                                        (0.0, 200, "start", "tanh"),
+                                                        (0.0, 120, "predicted", "clip")])
+def test_rollout_statuses_match_numpy(cfg, with_obstacles, bound, kappa, horizon, frame, output):
     # random networks' float32 and float64 rollouts part after ~150 steps; the virtual velocity
     # constraint is a threshold on the state, so it is compared over the steps where they agree
-    cfg = cfg.with_(v_virtual=kappa, horizon=horizon, feature_frame=frame)
+    cfg = cfg.with_(v_virtual=kappa, horizon=horizon, feature_frame=frame, output=output)
     r = np.random.default_rng(1 + with_obstacles)
     theta = r.normal(size=(cfg.n, 18)) * 0.7
     obs = _moving_obstacles(r) if with_obstacles else np.zeros((0, 4))
