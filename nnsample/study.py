@@ -49,8 +49,15 @@ READINGS: dict[str, dict[str, Any]] = {
     "vv1-independent": dict(v_virtual=1.0, restart_init="independent"),
     "vv1-binned20-sigma10": dict(v_virtual=1.0, reach_rank="binned", reach_bin=20,
                                  sigma_max=10.0),
+    # stage 4, after the decision: two further readings of what the paper leaves open, each on
+    # top of the default (run with "+scaled"): the goal deviations in the frame of the rollout's
+    # start, and the output layer linear, clipped to [-1, 1]
+    "vv1-binned20-start-frame": dict(v_virtual=1.0, reach_rank="binned", reach_bin=20,
+                                     feature_frame="start"),
+    "vv1-binned20-clip": dict(v_virtual=1.0, reach_rank="binned", reach_bin=20, output="clip"),
 }
 STAGE_1B = ("vv0.75", "vv1-binned20", "vv1-sigma10", "vv1-independent", "vv1-binned20-sigma10")
+STAGE_4 = ("vv1-binned20-start-frame+scaled", "vv1-binned20-clip+scaled")
 STUDY_COLUMNS = ["stage", "reading", "overrides", "experiment", "seeds", "solved", "collisions",
                  "v_min_kmh", "v_mean_kmh", "v_max_kmh", "P_min_m", "P_mean_m", "P_max_m",
                  "y_abs_max_m", "seed0_time_s", "three_point_turns", "tau_a_mean_s",

@@ -136,7 +136,8 @@ display(totals[["stage", "reading", "overrides", "numbers_agree", "numbers", "cl
 per_exp = fs[fs["experiment"] != "(claims)"]
 display(per_exp.pivot_table(index=["stage", "reading"], columns="experiment",
                             values="numbers_agree", aggfunc="first"))
-final_stage = str(totals["stage"].astype(str).max())
+# the decision was stage 3's; stage 4 came after it (two readings checked against the default)
+final_stage = "3" if not QUICK else str(totals["stage"].astype(str).max())
 fin = totals[totals["stage"].astype(str) == final_stage]
 best = fin.sort_values("score", ascending=False).iloc[0]
 print(f"stage {final_stage}: best reading {best['reading']} ({best['overrides']}), score "
@@ -165,6 +166,21 @@ if not QUICK:  # the default is the winner
 #   every calibration claim held, the larger networks' $|y|_\max$ ordering included.
 # * **Stage 3** (10 seeds): the scaled reading won, 15 of 23 numbers and 8 of 9 claims (the
 #   pre-study reading: 7 and 6). It is the default.
+# * **Stage 4** (after the decision, 5 seeds, each on top of the default): two more readings of
+#   what the paper leaves open, neither in the first plan. (a) The goal deviations in the
+#   vehicle's frame at the start of the rollout, fixed over the horizon
+#   (`feature_frame="start"`): the paper's "EV-aligned coordinate system" allows it. It scored
+#   11 of 19 numbers on four rows, where the default had 14 on the same rows and seeds. Its
+#   experiment 1 loops (paths up to 80 m, up to 6 reversals). It was stopped before
+#   NN-[5,10,10,2]. (b) The output layer linear, clipped to $[-1, 1]$ (`output="clip"`). This
+#   reading comes from the paper's plotted controls, which are experiment 5 data, so from the
+#   test set: there, $a[1]$ sits at exactly $\pm 1$ in 80 of 158 and 85 of 110 steps, with 1 to 3
+#   values between 0.9 and 0.99, and otherwise on a plateau near $a_\text{idle} = 0.32$. A
+#   saturating tanh would leave many values just below 1, so this points to a clipped output.
+#   Under `clip` our controls take that same form: a plateau at 0.3, then $+1$, then $-1$.
+#   Experiment 2 NN-[5,2,2]'s $|y|_\max$ drops to 0.93 m. But it scored 21 (14 of 23 numbers,
+#   7 of 9 claims) against the default's 25 on the same seeds: fewer 3-point turns (2 of 5),
+#   and NN-[5,10,2] swerves 3.45 m, which breaks the network-size ordering. The default stays.
 #
 # **What no reading reproduced.** Experiment 2's $|y|_\max$ stays at 1.3–2.1 m (the paper:
 #   0.26–0.51 m) and its lowest speed at 44–48 km/h (the paper: 28–38): ours never slows down as
