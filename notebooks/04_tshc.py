@@ -178,9 +178,12 @@ if not QUICK:  # the default is the winner
 #   values between 0.9 and 0.99, and otherwise on a plateau near $a_\text{idle} = 0.32$. A
 #   saturating tanh would leave many values just below 1, so this points to a clipped output.
 #   Under `clip` our controls take that same form: a plateau at 0.3, then $+1$, then $-1$.
-#   Experiment 2 NN-[5,2,2]'s $|y|_\max$ drops to 0.93 m. But it scored 21 (14 of 23 numbers,
-#   7 of 9 claims) against the default's 25 on the same seeds: fewer 3-point turns (2 of 5),
-#   and NN-[5,10,2] swerves 3.45 m, which breaks the network-size ordering. The default stays.
+#   Over seeds 0 to 4, experiment 2 NN-[5,2,2]'s $|y|_\max$ drops to 0.93 m. But it scored 21
+#   (14 of 23 numbers, 7 of 9 claims) against the default's 25 on the same seeds: fewer 3-point
+#   turns (2 of 5), and NN-[5,10,2] swerves 3.45 m, which breaks the network-size ordering. At
+#   10 seeds, as in stage 3, it scored 18 (11 of 23, 7 of 9) against the default's 23. The
+#   3-point turns came in 2 of 10 seeds, and NN-[5,2,2]'s $|y|_\max$ rose to 2.34 m. The default
+#   stays.
 #
 # **What no reading reproduced.** Experiment 2's $|y|_\max$ stays at 1.3–2.1 m (the paper:
 #   0.26–0.51 m) and its lowest speed at 44–48 km/h (the paper: 28–38): ours never slows down as
