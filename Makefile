@@ -6,6 +6,7 @@ PY ?= python3
 VENV := .venv
 BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed
+LAB_SETTINGS := $(VENV)/share/jupyter/lab/settings/overrides.json
 export TI_SKIP_VERSION_CHECK := ON
 export MPLBACKEND := Agg
 
@@ -20,7 +21,7 @@ $(STAMP): pyproject.toml
 	$(BIN)/python -m ipykernel install --sys-prefix --name python3 >/dev/null
 	touch $(STAMP)
 
-test: $(STAMP)
+test: $(STAMP) $(LAB_SETTINGS) browser
 	$(BIN)/ruff check nnsample tests notebooks
 	$(BIN)/python -m pytest -q tests
 	$(BIN)/python scripts/run_notebooks.py
@@ -37,8 +38,27 @@ figures: $(STAMP)
 bench: $(STAMP)
 	$(BIN)/python -m nnsample bench all --out data/bench
 
-lab: $(STAMP)
-	$(BIN)/jupyter lab notebooks/
+# JupyterLab reads <venv>/share/jupyter/lab/settings/overrides.json; jupyter/overrides.json makes
+# jupytext's notebook view the default viewer of .py files, so notebooks/NN_name.py open as notebooks
+$(LAB_SETTINGS): jupyter/overrides.json $(STAMP)
+	install -D -m 644 jupyter/overrides.json $@
+
+# figures inline: the kernel must not inherit MPLBACKEND=Agg; --allow-root where run as root
+lab: $(STAMP) $(LAB_SETTINGS)
+	env -u MPLBACKEND $(BIN)/jupyter lab $(if $(filter 0,$(shell id -u)),--allow-root) notebooks/
+
+# Chromium and its driver for tests/test_browser.py: installed through apt when missing and run as
+# root; otherwise, or when apt fails, that test skips and names what is missing
+.PHONY: browser
+browser:
+	@if command -v chromium >/dev/null && command -v chromedriver >/dev/null; then :; \
+	elif [ "$$(id -u)" != 0 ] || ! command -v apt-get >/dev/null; then \
+	  echo "browser: chromium or chromedriver missing (not root or no apt-get): tests/test_browser.py skips"; \
+	else echo "browser: installing chromium chromium-driver through apt-get"; \
+	  export DEBIAN_FRONTEND=noninteractive; \
+	  { apt-get install -y -qq chromium chromium-driver || \
+	    { apt-get update -qq && apt-get install -y -qq chromium chromium-driver; }; } >/dev/null 2>&1 || \
+	  echo "browser: apt-get could not install chromium chromium-driver: tests/test_browser.py skips"; fi
 
 lint: $(STAMP)
 	$(BIN)/ruff check nnsample tests notebooks
