@@ -125,11 +125,24 @@ class Context:
         return f"QUICK={self.quick}  repo={self.repo}  outputs under {self.base}  backend={backend}"
 
 
+def _inline_figures() -> None:
+    """In a Jupyter kernel, show figures as images: they are built without pyplot, so nothing
+    else registers matplotlib's inline display (``display(fig)`` would print ``<Figure ...>``)."""
+    try:
+        from IPython import get_ipython
+    except ImportError:  # pragma: no cover - notebooks always have IPython
+        return
+    ip = get_ipython()
+    if ip is not None and getattr(ip, "kernel", None) is not None:
+        ip.run_line_magic("matplotlib", "inline")
+
+
 def setup(notebook: str, quick: bool, out: str | None) -> Context:
     """The :class:`Context` of notebook ``notebook`` (e.g. ``"05_experiment1"``) in quick or full
     mode, ``out`` the quick-mode output root (``$NNSAMPLE_OUT``; a temporary folder if empty).
 
     Initialises Taichi on the CPU (``nnsample.init(arch="cpu")``) unless it already runs there."""
+    _inline_figures()
     repo = find_repo()
     base = output_base(quick, out, repo)
     info = current()

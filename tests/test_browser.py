@@ -155,7 +155,8 @@ def _state(driver) -> dict:
         return {prompts: prompts, kernel: ind ? ind.getAttribute('data-status') : null,
                 statusbar: document.querySelector('#jp-main-statusbar')?.textContent || '',
                 stderr: stderr,
-                outputs: [...panel.querySelectorAll('.jp-OutputArea-output')].map(e => e.textContent)};
+                outputs: [...panel.querySelectorAll('.jp-OutputArea-output')].map(e => e.textContent),
+                images: panel.querySelectorAll('.jp-OutputArea-output img').length};
     """)
 
 
@@ -228,5 +229,8 @@ def test_overview_opens_as_notebook_and_runs(lab_server, browser, tmp_path: Path
     # the kernel saw quick mode and wrote under NNSAMPLE_OUT, not into the tracked figures/
     assert any("QUICK=True" in t and f"outputs under {out}" in t for t in state["outputs"]), state["outputs"]
     assert (out / "figures").is_dir() and any((out / "figures").iterdir())
+    # figures are shown as images, not as their text form
+    assert not [t for t in state["outputs"] if t.strip().startswith("<Figure size")], state["outputs"]
+    assert state["images"] > 0
     assert hashlib.sha256(source.read_bytes()).hexdigest() == digest, f"{source} was rewritten"
     assert paired.exists() == paired_existed, f"{paired} was written"
