@@ -177,6 +177,9 @@ def _ring_points(ring: np.ndarray, spacing: float) -> tuple[np.ndarray, np.ndarr
 
 
 def _circle_points(center: np.ndarray, radius: float, spacing: float) -> np.ndarray:
+    """Points on a circle, chords at most ``spacing`` (at least 4; its centre for radius 0)."""
+    if radius <= 0.0:
+        return np.asarray(center, float).reshape(1, 2)
     n = max(4, math.ceil(math.pi / math.asin(min(1.0, spacing / (2.0 * radius)))))
     ang = [2.0 * math.pi * j / n for j in range(n)]
     return np.array([[center[0] + radius * math.cos(a), center[1] + radius * math.sin(a)]
@@ -465,6 +468,23 @@ class CommonRoadWorld:
     def goal_reached(self, z: np.ndarray, t: float) -> bool:
         """CommonRoad's own test, ``GoalRegion.is_reached`` (time interval included)."""
         return bool(self.problem.goal.is_reached(self.cr_state(z, t)))
+
+    def goal_misses(self, z: np.ndarray, t: float) -> list[str]:
+        """What of the first goal state the state at ``t`` misses: some of ``time_step``,
+        ``position``, ``orientation``, ``velocity`` (empty where it is reached) -- to say why a
+        run failed."""
+        st, goal = self.cr_state(z, t), self.problem.goal.state_list[0]
+        miss = []
+        if not goal.time_step.contains(st.time_step):
+            miss.append("time_step")
+        if getattr(goal, "position", None) is not None and not goal.position.contains_point(
+                st.position):
+            miss.append("position")
+        for name in ("orientation", "velocity"):
+            iv = getattr(goal, name, None)
+            if iv is not None and not iv.contains(float(getattr(st, name))):
+                miss.append(name)
+        return miss
 
     # -- real shapes
     def shapes_at(self, t: float) -> list[tuple[int, Any]]:

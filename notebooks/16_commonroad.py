@@ -53,7 +53,8 @@ OUT = os.environ.get("NNSAMPLE_OUT")
 # **Data flow.** Full mode reads the committed runs `data/commonroad-<scene>/` (NN sampler, paper
 # hyperparameters) and `data/mppi/equal-steps/commonroad-<scene>/` (MPPI, K = 4096; the
 # equal-time budget is calibrated for the paper's experiments only), and writes figures to
-# `figures/commonroad_*` and `data/commonroad_results.csv`. Quick mode (`NNSAMPLE_QUICK=1`, CI)
+# `figures/commonroad_*`, `data/commonroad_results.csv` and `data/commonroad_verification.csv`.
+# Quick mode (`NNSAMPLE_QUICK=1`, CI)
 # runs one scene, two NN seeds at n = 512 and one MPPI seed at its quick K, under
 # `NNSAMPLE_OUT`, never into tracked files.
 
@@ -129,6 +130,7 @@ for (f, label), d in RUNS.items():
         rows.append(dict(scene=f, planner=label, seed=v.seed, verified_ok=v.ok, success=v.success,
                          min_clearance_m=round(v.min_clearance_m, 3), problems=" | ".join(v.problems)))
 verdicts = pd.DataFrame(rows)
+ctx.save_table(verdicts, "commonroad_verification.csv")
 display(verdicts)
 for (f, label), (summary, _traj, _meta) in LOADED.items():  # the verifier agrees with the loop
     mine = verdicts[(verdicts.scene == f) & (verdicts.planner == label)].set_index("seed")
@@ -183,7 +185,16 @@ def why(f, label, seed):
     last = df.iloc[-1]
     v = verdicts[(verdicts.scene == f) & (verdicts.planner == label) & (verdicts.seed == seed)].iloc[0]
     dist = float(np.hypot(last.x - wp[0], last.y - wp[1]))
-    parts = [f"{row['reason']}", f"ended {dist:.1f} m from the waypoint at {last.v * 3.6:.0f} km/h "
+    w = SCENES[f].world
+    inside = [r for r in df.itertuples() if "time_step" not in w.goal_misses([r.x, r.y, r.phi, r.v], r.t)]
+    missed = pd.Series([m for r in inside for m in w.goal_misses([r.x, r.y, r.phi, r.v], r.t)],
+                       dtype=object).value_counts()
+    parts = [f"{row['reason']}", "during the goal's time interval ("
+             + (f"t = {inside[0].t:.1f}-{inside[-1].t:.1f} s, y = {min(r.y for r in inside):.1f} to "
+                f"{max(r.y for r in inside):.1f} m) it missed the goal's "
+                + ", ".join(f"{k} at {n} of {len(inside)} steps" for k, n in missed.items())
+                if inside else "never reached: the run ended before it)"),
+             f"ended {dist:.1f} m from the waypoint at {last.v * 3.6:.0f} km/h "
              f"(waypoint {wp[3] * 3.6:.0f} km/h)", f"{int(row['fallbacks'])} fallback steps"]
     if v.problems:
         parts.append("verifier: " + v.problems)

@@ -271,3 +271,12 @@ def test_quick_closed_loop_ends_by_the_goal_test(scenes, ti_cpu):
         assert t[-1] == pytest.approx(sc.time_limit_s)
     success, _clear, problems = verify.verify_steps(sc, r.steps, claimed_success=r.success)
     assert success == r.success and not any("claimed" in p for p in problems)
+
+
+def test_goal_misses_name_what_fails(scenes):
+    sc = scenes["ZAM_Tutorial-1_1_T-1.xml"]
+    wp = sc.mission.waypoints[0]
+    assert sc.world.goal_misses(wp, 3.6) == []
+    assert sc.world.goal_misses(wp, 3.0) == ["time_step"]
+    assert sc.world.goal_misses([wp[0], 5.0, wp[2], wp[3]], 3.6) == ["position"]  # lane 2
+    assert sc.world.goal_misses([wp[0], wp[1], 1.5, wp[3]], 3.6) == ["orientation"]
