@@ -174,10 +174,18 @@ for name in runs:
     print(f"{name} ({n} seeds): the paper's value lies outside the 95 % interval of its "
           f"10-seed statistic for {len(out)} of {len(sel)} numbers")
     for r in out.itertuples():
-        ours = f"{int(r.ours)} of {n}" if pd.notna(r.rate) else f"{fmt(r.ours)} over {n} seeds"
+        one = int(r.paper_seeds) == 1
+        if pd.notna(r.rate):
+            ours = f"{int(r.ours)} of {n}"
+        elif one:
+            ours = f"{fmt(r.ours)} ({'seed 0' if r.quantity.startswith('seed0') else f'pooled over {n} seeds'})"
+        else:
+            ours = f"{fmt(r.ours)} over {n} seeds"
+        what, total = ("seeds", n) if one else ("draws", int(r.n_boot))
+        share = f"{r.tail:.4f}" if r.tail > 0 else f"0 (none of {total})"
         print(f"    {r.quantity}: paper {fmt(r.paper)}, {int(r.paper_seeds)}-seed interval "
-              f"[{fmt(r.boot_lo)}, {fmt(r.boot_hi)}], share of draws at or beyond it {r.tail:.4f};"
-              f" ours {ours}")
+              f"[{fmt(r.boot_lo)}, {fmt(r.boot_hi)}], share of {what} at or beyond it {share}; "
+              f"ours {ours}")
     inside = sel[sel["inside"] == "yes"]["quantity"].tolist()
     print(f"    inside: {', '.join(inside) or 'none'}")
     for r in sel[sel["rate"].notna()].itertuples():
