@@ -47,6 +47,28 @@ def _nonneg(s: str) -> int:
     return _int_arg(s, 0)
 
 
+def _spacings(s: str) -> list[float]:
+    try:
+        out = [float(v) for v in s.split(",")]
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"must be numbers in (0, 2) separated by commas, got {s!r}") \
+            from None
+    if not out or not all(0.0 < v < 2.0 for v in out):
+        raise argparse.ArgumentTypeError(f"must be numbers in (0, 2) separated by commas, got {s!r}")
+    return out
+
+
+def _counts(s: str) -> list[int]:
+    try:
+        out = [int(v) for v in s.split(",")]
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"must be integers >= 4 separated by commas, got {s!r}") \
+            from None
+    if not out or min(out) < 4:
+        raise argparse.ArgumentTypeError(f"must be integers >= 4 separated by commas, got {s!r}")
+    return out
+
+
 def add_parser(sub) -> None:
     b = sub.add_parser("bench", help="benchmarks (speed only)")
     bs = b.add_subparsers(dest="bench_cmd", required=True, parser_class=type(b))
@@ -81,6 +103,19 @@ def add_parser(sub) -> None:
     s = bs.add_parser("scaling", help="tau_a against n, H, obstacle points and network size")
     common(s)
     s.add_argument("--steps", type=_pos, default=15, help="closed-loop steps per point")
+    s.add_argument("--obstacles", type=_counts, default=None, metavar="M1,M2,...",
+                   help="only the obstacle curve: experiment 5 with M points of its lot "
+                        "(bench.lot_outline), whole missions, ratios to the first M")
+    s.add_argument("--experiment", default="exp5-3wp",
+                   help="exp5-3wp or exp5-2wp with --obstacles; commonroad:FILE with --spacing")
+    s.add_argument("--spacing", type=_spacings, default=None, metavar="S1,S2,...",
+                   help="only the CommonRoad curve: the scene's points every S m (S < 2)")
+    s.add_argument("--seeds", type=_pos, default=1)
+    s.add_argument("--rounds", type=_pos, default=1,
+                   help="repeat the curve, interleaved, in this process (tau_a: the mean)")
+    s.add_argument("--max-steps", type=_pos, help="stop each closed loop after this many steps")
+    s.add_argument("--no-prefilter", action="store_true",
+                   help="one grid cell: every point scanned at every step")
     a = bs.add_parser("all", help="every benchmark with its defaults, CSVs into --out (a folder)")
     a.add_argument("--arch", choices=["cpu", "cuda"])
     a.add_argument("--threads", type=_pos)
@@ -152,6 +187,60 @@ def reference_c(n: int, horizon: int, obstacles: bool, reps: int = 3) -> float |
         return None
 
 
+# experiment 5's lot: the kerb with the parking bay, and the wall opposite (the polylines through
+# the paper's 20 points); neighbouring lots repeat it every 13 m along x and 15 m along y
+LOT_KERB = ((-6.5, -2.0), (-2.5, -2.0), (-2.5, -7.0), (2.5, -7.0), (2.5, -2.0), (6.5, -2.0))
+LOT_WALL = ((-4.0, 6.0), (4.0, 6.0))
+LOT_PERIOD = (13.0, 15.0)
+
+
+def _along(poly, k: int) -> np.ndarray:
+    """``k >= 2`` points evenly spaced by arc length along a polyline, both ends included."""
+    p = np.asarray(poly, dtype=float)
+    seg = np.hypot(*np.diff(p, axis=0).T)
+    cum = np.concatenate([[0.0], np.cumsum(seg)])
+    s = np.linspace(0.0, cum[-1], k)
+    return np.column_stack([np.interp(s, cum, p[:, 0]), np.interp(s, cum, p[:, 1])])
+
+
+def _poly_len(poly) -> float:
+    return float(np.hypot(*np.diff(np.asarray(poly, dtype=float), axis=0).T).sum())
+
+
+def lot_outline(m: int, spacing: float = 0.1) -> np.ndarray:
+    """``m`` static obstacle points (4-D) of experiment 5's parking lot: 20 is the paper's points;
+    up to the outline at ``spacing`` (312 points at 0.1 m) the outline (kerb with the bay, and
+    the opposite wall) sampled evenly with ``m`` points; beyond, the outline every ``spacing`` m
+    and then the neighbouring lots' outlines (the same lot repeated every 13 m along x and 15 m
+    along y), nearest first, until there are ``m``."""
+    from .scenarios import exp5_points
+
+    if isinstance(m, bool) or not isinstance(m, (int, np.integer)) or m < 4:
+        raise ValueError(f"lot_outline: m must be an integer >= 4, got {m!r}")
+    if m == 20:
+        return exp5_points()
+    lk, lw = _poly_len(LOT_KERB), _poly_len(LOT_WALL)
+    nk, nw = int(round(lk / spacing)) + 1, int(round(lw / spacing)) + 1
+    if m <= nk + nw:
+        kk = max(int(round(m * lk / (lk + lw))), 2)
+        xy = np.vstack([_along(LOT_KERB, kk), _along(LOT_WALL, m - kk)])
+    else:
+        own = np.vstack([_along(LOT_KERB, nk), _along(LOT_WALL, nw)])
+        tiles = sorted(((i, j) for i in range(-40, 41) for j in range(-40, 41) if (i, j) != (0, 0)),
+                       key=lambda t: (math.hypot(t[0] * LOT_PERIOD[0], t[1] * LOT_PERIOD[1]), t))
+        blocks, seen, n = [own], {tuple(np.round(q, 6)) for q in own}, len(own)
+        for i, j in tiles:
+            b = own + [i * LOT_PERIOD[0], j * LOT_PERIOD[1]]
+            keep = [tuple(np.round(q, 6)) not in seen for q in b]
+            seen.update(tuple(np.round(q, 6)) for q in b)
+            blocks.append(b[keep])
+            n += int(np.sum(keep))
+            if n >= m:
+                break
+        xy = np.vstack(blocks)[:m]
+    return np.column_stack([xy, np.zeros((len(xy), 2))])
+
+
 def _far_points(m: int) -> np.ndarray:
     ang = np.linspace(0, 2 * math.pi, max(m, 0), endpoint=False)
     return np.column_stack([1e4 * np.cos(ang), 1e4 * np.sin(ang), np.zeros(m), np.zeros(m)])
@@ -170,12 +259,9 @@ def kernel(args, info) -> list[dict]:
     theta = (np.random.default_rng(0).normal(size=p.cand.shape) * 0.5).astype(np.float32)
     p.cand.from_numpy(theta)
     prm = p.prm(np.zeros(4), 0.0, np.array([1e3, 0.0, 0.0, 0.0]))
-    m = args.obstacles
-    p._set_obstacle_capacity(max(m, 1))
-    if m:
-        p.k["setup_obstacles"](_far_points(m).astype(np.float32), p.obsv, m)
-    run = lambda: p.k["rollout"](p.cand, p.theta_inc, prm, p.obsv, m, 0, cfg.n, cfg.horizon,
-                                 cfg.horizon, p.status, p.value, p.steps, p.acc, 1,
+    m = p.upload_points(_far_points(args.obstacles), prm)
+    run = lambda: p.k["rollout"](p.cand, p.theta_inc, prm, p.obsv, m, p.cells, p.aux, 0, cfg.n,
+                                 cfg.horizon, cfg.horizon, p.status, p.value, p.steps, p.acc, 1,
                                  p.k["key_max"], 0, 0, -1, p.dummy3, p.dummy2)
     run()
     ti.sync()
@@ -269,12 +355,75 @@ def closed_loop(args, info, experiment=None, seeds=None, early_exit=None) -> lis
     return rows
 
 
+def obstacle_curve(args, info) -> list[dict]:
+    """tau_a over whole closed loops of experiment 5 with ``m`` points of its lot
+    (:func:`lot_outline`) for each ``m`` of ``--obstacles``, or of a CommonRoad scene with its
+    shapes and road sampled every ``s`` m for each ``s`` of ``--spacing`` (``obstacle_points``:
+    the points perceived at the start), interleaved over ``--rounds`` in this process so that
+    the ratios to the first share the machine's state; tau_a is the mean over every control step
+    of every seed and round."""
+    import pandas as pd
+
+    from . import scenarios
+    from .closed_loop import simulate
+    from .collision import GRID_CELL
+    from .sampler import Planner, PlannerConfig
+
+    cr = args.experiment.startswith(scenarios.COMMONROAD)
+    if cr != (args.spacing is not None) or (not cr and args.experiment not in ("exp5-3wp",
+                                                                               "exp5-2wp")):
+        raise ValueError("bench scaling: --obstacles with --experiment exp5-3wp or exp5-2wp, or "
+                         f"--spacing with --experiment commonroad:FILE; got {args.experiment!r}")
+    if cr:
+        from .commonroad_scene import CommonRoadPerception
+
+        path, pid = scenarios.commonroad_spec(args.experiment)
+        knob, values = "spacing", args.spacing
+        scenes = {s: scenarios.from_commonroad(path, pid, perception=CommonRoadPerception(spacing=s))
+                  for s in values}
+    else:
+        base = scenarios.get(args.experiment)
+        knob, values = "obstacles", args.obstacles
+        scenes = {m: base.with_(obstacle_points=lot_outline(m)) for m in values}
+    if args.max_steps:
+        scenes = {k: v.with_(time_limit_s=args.max_steps * 0.1) for k, v in scenes.items()}
+    cfg = PlannerConfig(n=args.n, horizon=args.horizon, lanes=args.lanes, layers=NETS[args.nn],
+                        collision=getattr(args, "collision", "swept"))
+    cell = None if args.no_prefilter else GRID_CELL
+    runs: dict = {k: [] for k in values}
+    planner = Planner(cfg, scenes[values[0]].vehicle, point_cell=cell)
+    for _ in range(args.rounds):
+        for k in values:
+            for seed in range(args.seeds):
+                r = simulate(scenes[k], cfg, seed=seed, planner=planner)
+                runs[k].append((r.success, r.steps.iloc[:-1]))
+    rows, ref = [], None
+    for k in values:
+        df = pd.concat([d for _, d in runs[k]])
+        tau = float(df.tau_a_s.mean())
+        ref = tau if ref is None else ref
+        sc = scenes[k]
+        m = sc.n_obstacle_points
+        rows.append(_meta(info, bench="scaling", knob=knob, value=k,
+                          experiment=args.experiment, n=cfg.n, horizon=cfg.horizon,
+                          obstacle_points=m, prefilter=cell is not None, collision=cfg.collision,
+                          nn=args.nn, lanes=cfg.lane_count, seeds=args.seeds, rounds=args.rounds,
+                          steps=len(df), solved=sum(ok for ok, _ in runs[k]),
+                          tau_a_mean_s=tau, tau_a_median_s=float(df.tau_a_s.median()),
+                          tau_a_ratio=tau / ref, work_mean=float(df.work.mean())))
+    return rows
+
+
 def scaling(args, info) -> list[dict]:
     """tau_a over the first ``--steps`` closed-loop steps of experiment 2 (NN-[5,2,2]) while one
-    knob varies: n, H, extra static obstacle points (beside the road, never hit) and network."""
+    knob varies: n, H, extra static obstacle points (beside the road, never hit) and network;
+    with ``--obstacles``, the obstacle curve of experiment 5 instead (:func:`obstacle_curve`)."""
     from . import scenarios
     from .closed_loop import simulate
     from .sampler import PlannerConfig
+
+    if getattr(args, "obstacles", None) or getattr(args, "spacing", None):
+        return obstacle_curve(args, info)
 
     base = scenarios.get("exp2-nn522")
     rows = []

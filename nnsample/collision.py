@@ -34,6 +34,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Sequence
+from dataclasses import dataclass
 
 import numpy as np
 
@@ -175,3 +176,172 @@ def clearance(pose: np.ndarray, points_xy: np.ndarray, polygon: Sequence[Sequenc
         d = np.hypot(*(q - (a + t[:, None] * e)).T)
         best = min(best, float(np.min(np.where(inside, 0.0, d))))
     return best
+
+
+#: Cell size (m) of :func:`point_grid` used by the planner, the most cells a grid may have, and
+#: the fewest static points worth one (fewer are all checked: a lane's box costs about as much)
+GRID_CELL = 0.5
+GRID_MAX_CELLS = 1 << 16
+GRID_MIN = 64
+
+
+@dataclass(frozen=True)
+class PointGrid:
+    """Obstacle points in kernel order: ``order`` lists the moving points first, then the static
+    ones sorted by cell (row-major); the static points of cell ``c`` are ``cells[c] ..
+    cells[c + 1] - 1`` (indices into the reordered points).  Cell ``(ix, iy)`` holds the static
+    points with ``floor((x - x0) inv) = ix`` and ``floor((y - y0) inv) = iy`` (float32 values)."""
+
+    order: np.ndarray
+    cells: np.ndarray  # int32, nx * ny + 1
+    x0: float
+    y0: float
+    inv: float
+    nx: int
+    ny: int
+    n_moving: int
+
+
+def point_grid(points: np.ndarray, cell: float | None = GRID_CELL,
+               max_cells: int = GRID_MAX_CELLS, min_static: int = GRID_MIN) -> PointGrid:
+    """Bucket the static points (speed 0) of ``points`` (4-D) into square cells of ``cell`` m
+    (doubled until at most ``max_cells`` cells): the rollout kernel's exact prefilter.
+    ``cell=None``, or fewer than ``min_static`` static points: no grid (``inv = 0``), every
+    static point is checked at every step.
+
+    **What the kernel does with it.**  At each step, each active lane of a group takes the box of
+    its positions at ``h`` and ``h + 1`` grown by its reach ``E`` (below) and visits the cells
+    that meet it (grown by a further margin).  A static point is checked -- by the group filter
+    and the sample and chord checks, unchanged -- by the first active lane whose grown box holds
+    it, and by none when no box holds it.  Moving points go the same way with the box of their
+    positions at ``h`` and ``h + 1`` against the lanes' boxes grown by the reach for moving
+    points (``W`` below plus ``T vob1``, the step of the fastest point), found through the cells
+    of their window of steps (:func:`moving_grid`; with fewer than ``MOVING_MIN`` moving points,
+    all of them are checked, by the first active lane).  The checks of one point cover every lane
+    of the group at once and *or* into the lanes' collision flags.
+
+    **Why it is exact.**  At step ``h`` a lane's chassis goes from ``(c_h, phi_h)`` to
+    ``(c_{h+1}, phi_h + dphi)`` and a point from ``p_h`` to ``p_{h+1}``.  Its checks can only
+    report a contact at a point of the chord from ``Q_0 = R(phi_h)^T (p_h - c_h)`` to
+    ``Q_1 = R(phi_{h+1})^T (p_{h+1} - c_{h+1})`` that lies in the chassis inflated by the lane's
+    swept margin ``m`` (``s = 1`` is the sample check), hence within ``r_c + INFL m`` of the
+    origin (``r_c`` the circumradius, :func:`chassis_radius`; ``INFL`` how far inflating moves a
+    vertex per unit of ``m``, sqrt 2 for a rectangle).  A chord point is
+    ``R(phi_h)^T ((1 - s) W_0 + s R(dphi)^T W_1)`` with ``W_i = p_{h+i} - c_{h+i}``: within
+    ``|dphi| |W_1|`` of ``R(phi_h)^T ((1 - s) W_0 + s W_1)``, whose length is at least the
+    L-infinity distance ``d`` between the box of the lane's two positions and the box of the
+    point's two positions.  A contact therefore needs ``d <= R + |dphi| D``, with
+    ``R = r_c + INFL m + 5 cm`` (``kernels.FILTER_SLACK``: the float32 rounding of the checks)
+    and ``D >= |W_1|`` the L1 distance from ``p_{h+1}`` to the lane box's farthest corner.  For a
+    static point at ``d >= 0``, ``D <= 2 d + W`` (``W`` the box's width plus height), so no
+    contact is possible once ``d (1 - 2 |dphi|) > R + |dphi| W``, that is for every ``d >= E =
+    (R + |dphi| W) / (1 - 2 |dphi|)``; a moving point's own box adds its step to ``D``, at most
+    ``T vob1``, so ``W + T vob1`` replaces ``W`` for it.  The kernel grows ``E`` by 1e-4 (relative) and
+    ``1 mm + 1e-5 |coordinates|`` (the float32 rounding of ``E``, of the box and of the cell
+    indices, against cells assigned here from the points' float32 values); a lane that turns by
+    ``|dphi| >= 0.45`` rad in the step, or whose ``E`` is not finite, takes every point.  So a
+    point in no grown box touches no active lane, and a point in several is checked once: every
+    lane's collision flag at every step -- hence every status, value, key and collision step
+    (the fallback's latest-colliding candidate uses it) -- is what checking every point gives.
+    The swept margin's largest point speed and the start pose's collision are taken over all
+    points, once per plan (``setup_obstacles``: a max and an or, independent of the order).
+    The filter is per step and per lane, so it holds whatever the horizon, the speeds, the
+    early-termination bound, the virtual constraint or the speed bounds.  (A bound on how far a
+    candidate can travel within the horizon would prune nothing here: at the paper's u_v limits
+    a candidate may cover 1.6 km in 200 steps, and a chassis that turns by more than pi in a
+    step can, by the chord test, touch any point.)
+    """
+    pts = np.asarray(points, dtype=float).reshape(-1, 4)
+    moving = np.nonzero(pts[:, 3] != 0.0)[0]
+    static = np.nonzero(pts[:, 3] == 0.0)[0]
+    nm = len(moving)
+    if cell is not None and not (isinstance(cell, (int, float)) and math.isfinite(cell) and cell > 0):
+        raise ValueError(f"point grid cell must be a positive number (m) or None, got {cell!r}")
+    if len(static) < max(min_static, 1) or cell is None:
+        return PointGrid(np.concatenate([moving, static]), np.array([nm, len(pts)], np.int32),
+                         0.0, 0.0, 0.0, 1, 1, nm)
+    xy = pts[static, :2].astype(np.float32).astype(np.float64)
+    x0, y0 = np.float32(xy[:, 0].min()), np.float32(xy[:, 1].min())
+    c = float(cell)
+    while True:
+        inv = np.float32(1.0 / c)
+        ix = np.floor((xy[:, 0] - float(x0)) * float(inv)).astype(np.int64)
+        iy = np.floor((xy[:, 1] - float(y0)) * float(inv)).astype(np.int64)
+        nx, ny = int(ix.max()) + 1, int(iy.max()) + 1
+        if nx * ny <= max_cells:
+            break
+        c *= 2.0
+    cid = iy * nx + ix
+    srt = np.argsort(cid, kind="stable")
+    counts = np.bincount(cid, minlength=nx * ny)
+    cells = (nm + np.concatenate([[0], np.cumsum(counts)])).astype(np.int32)
+    return PointGrid(np.concatenate([moving, static[srt]]), cells, float(x0), float(y0),
+                     float(inv), nx, ny, nm)
+
+
+#: Windows of the moving points (:func:`moving_grid`): steps per window, cell (m), the fewest
+#: moving points worth them, and the most cells (over all windows)
+MOVING_WINDOW = 4
+MOVING_CELL = 1.0
+MOVING_MIN = 16
+MOVING_MAX_CELLS = 1 << 18
+
+
+@dataclass(frozen=True)
+class MovingGrid:
+    """The moving points by window of ``window`` steps and cell: window ``w``'s points of cell
+    ``c`` are ``idx[cells[w nx ny + c] .. cells[w nx ny + c + 1] - 1]`` (indices into the points
+    in kernel order), each point in the cell of its position at the window's middle; every
+    position of a window's steps is within ``ext`` (L-infinity, plus one step) of it."""
+
+    cells: np.ndarray  # int32, nwin * nx * ny + 1
+    idx: np.ndarray  # int32, nwin * n_moving
+    x0: float
+    y0: float
+    inv: float
+    nx: int
+    ny: int
+    window: int
+    ext: float
+
+
+def _f32_floor(v: float) -> np.float32:
+    """The largest float32 <= ``v``."""
+    f = np.float32(v)
+    return np.nextafter(f, np.float32(-np.inf)) if float(f) > v else f
+
+
+def moving_grid(moving: np.ndarray, ts: float, horizon: int, window: int = MOVING_WINDOW,
+                cell: float = MOVING_CELL, max_cells: int = MOVING_MAX_CELLS) -> MovingGrid:
+    """Bucket the moving points (4-D, constant velocity) per window of steps, for the kernel's
+    prefilter (:func:`point_grid` gives the proof; this is its moving part).  In window ``w``
+    (steps ``h = w K .. w K + K - 1``) a point moves from ``p(h)`` to ``p(h + 1)``; its position
+    at the window's middle, ``t = (w K + K / 2) T``, is within ``(K / 2 + 1) T |speed|`` of every
+    point of the box of ``p(h), p(h + 1)`` (``ext`` adds 1e-4 and 2 cm for the float32 positions
+    of the kernel).  A lane whose grown box meets that box therefore finds the point in the
+    cells of its box grown by ``ext``; the lane checks it when the box meets its own, as for
+    static points."""
+    pts = np.asarray(moving, dtype=float).reshape(-1, 4)
+    nm = len(pts)
+    nwin = -(-int(horizon) // int(window))
+    t = (np.arange(nwin) * window + window / 2.0) * ts
+    vx, vy = pts[:, 3] * np.cos(pts[:, 2]), pts[:, 3] * np.sin(pts[:, 2])
+    X = pts[None, :, 0] + t[:, None] * vx[None]
+    Y = pts[None, :, 1] + t[:, None] * vy[None]
+    x0, y0 = (_f32_floor(float(A.min())) for A in (X, Y))
+    c = float(cell)
+    while True:
+        inv = np.float32(1.0 / c)
+        ix = np.floor((X - float(x0)) * float(inv)).astype(np.int64)
+        iy = np.floor((Y - float(y0)) * float(inv)).astype(np.int64)
+        nx, ny = int(ix.max()) + 1, int(iy.max()) + 1
+        if nwin * nx * ny <= max_cells:
+            break
+        c *= 2.0
+    key = (np.arange(nwin)[:, None] * (nx * ny) + iy * nx + ix).ravel()
+    order = np.argsort(key, kind="stable")
+    counts = np.bincount(key, minlength=nwin * nx * ny)
+    cells = np.concatenate([[0], np.cumsum(counts)]).astype(np.int32)
+    ext = (window / 2.0 + 1.0) * ts * float(np.abs(pts[:, 3]).max(initial=0.0)) * (1 + 1e-4) + 0.02
+    return MovingGrid(cells, (order % max(nm, 1)).astype(np.int32), float(x0), float(y0),
+                      float(inv), nx, ny, int(window), ext)

@@ -8,7 +8,16 @@ model, the features and the collision check, and nothing is written to global me
 time loop (except in the ``record`` variant that the tests use to compare whole trajectories).
 
 Layouts: candidates ``cand[p, i]`` (parameter-major, so the lanes of a group are contiguous),
-obstacles ``obsv[j] = (x, y, vx, vy)`` computed on the device from ``(x, y, heading, speed)``.
+obstacles ``obsv[j] = (x, y, vx, vy)`` computed on the device from ``(x, y, heading, speed)``,
+the moving points first, then the static ones by the cells of a uniform grid
+(:func:`nnsample.collision.point_grid`; the moving points by windows of steps,
+:func:`nnsample.collision.moving_grid`, in the same ``cells`` array): per step each lane visits
+only the cells near its own positions and a point is checked once, by the first lane near it --
+the exact prefilter whose proof ``point_grid``'s docstring gives.  The number of points is not a compile-time constant: it is
+the runtime length of ``obsv`` (the planner grows it as needed, no cap); the grid has at most
+``collision.GRID_MAX_CELLS`` cells (coarser cells for larger scenes).  Speed bounds
+(``P_VBON``) discard a candidate like the virtual velocity constraint, at its last step within
+them (:mod:`nnsample.rollout`).
 The winner is found with an atomic min over packed int64 keys (:func:`nnsample.rollout.pack_key`),
 which is exact and independent of scheduling.
 
@@ -31,8 +40,17 @@ from .rng import C1, C2, C3, C4, C5, sigma_word
 
 # prm layout (float32)
 P_Z0, P_AP, P_GOAL, P_TS, P_L, P_KR, P_DMAX, P_RATE, P_UVMIN, P_UVMAX = 0, 4, 5, 9, 10, 11, 12, 13, 14, 15
-P_TOL, P_INORM, P_SMIN, P_SMAX, P_SECB, P_TDMAX, P_RANK, P_RC, P_VV, P_FF, P_OUT, N_PRM = 16, 20, 24, 25, 26, 27, 28, 29, 30, 31, 32, 33
+P_TOL, P_INORM, P_SMIN, P_SMAX, P_SECB, P_TDMAX, P_RANK, P_RC, P_VV, P_FF, P_OUT = 16, 20, 24, 25, 26, 27, 28, 29, 30, 31, 32
+# speed bounds (P_VBON > 0: on), the point grid (nnsample.collision.point_grid)
+P_VLO, P_VHI, P_VBON, P_GX0, P_GY0, P_GIC, P_GNX, P_GNY, P_GNM = 33, 34, 35, 36, 37, 38, 39, 40, 41
+# the moving points' windows (nnsample.collision.moving_grid; P_MIC = 0: none), and the offsets
+# of their cells and indices in the ``cells`` array
+P_MX0, P_MY0, P_MIC, P_MNX, P_MNY, P_MWIN, P_MEXT, P_MOFF, P_IOFF, N_PRM = 42, 43, 44, 45, 46, 47, 48, 49, 50, 51
 FILTER_SLACK = 0.05  # m, covers float32 rounding in the group filter of the collision check
+GRID_DPMAX = 0.45  # rad per step: a lane that turns more takes every point
+GRID_REL = 1e-4  # relative margin of the grid query (float32 evaluation of the group filter)
+GRID_ABS = 1e-3  # m, and its absolute margin, plus GRID_POS_REL times the coordinates' size
+GRID_POS_REL = 1e-5
 
 
 @ti.func
@@ -64,6 +82,13 @@ def _fmix(h):
 def _body(c, s, dx, dy):
     """World offset (dx, dy) in the vehicle frame of heading (cos, sin) = (c, s)."""
     return c * dx + s * dy, -s * dx + c * dy
+
+
+@ti.func
+def _cell(c, c0, inv, n):
+    """The grid cell ``floor((c - c0) inv)`` of coordinate ``c``, clamped to ``0 .. n - 1``."""
+    f = ti.min(ti.max(ti.floor((c - c0) * inv), 0.0), ti.cast(n - 1, ti.f32))
+    return ti.cast(f, ti.i32)
 
 
 @ti.func
@@ -115,12 +140,30 @@ def build(layers: tuple[int, ...], lanes: int, hp: tuple[tuple[float, float, flo
 
     @ti.kernel
     def setup_obstacles(obs: ti.types.ndarray(dtype=ti.f32, ndim=2),
-                        obsv: ti.types.ndarray(dtype=ti.f32, ndim=2), m: ti.i32):
+                        obsv: ti.types.ndarray(dtype=ti.f32, ndim=2), m: ti.i32,
+                        prm: ti.types.ndarray(dtype=ti.f32, ndim=1),
+                        aux: ti.types.ndarray(dtype=ti.f32, ndim=1)):
+        """The points' velocities, then what is common to every candidate of the plan from
+        ``prm``'s start pose: the largest point speed (L1, for the swept margin) in ``aux[0]``
+        and the collision of the start pose in ``aux[1]`` (order-independent: a max and an or)."""
         for j in range(m):
             obsv[j, 0] = obs[j, 0]
             obsv[j, 1] = obs[j, 1]
             obsv[j, 2] = obs[j, 3] * ti.cos(obs[j, 2])
             obsv[j, 3] = obs[j, 3] * ti.sin(obs[j, 2])
+        for _ in range(1):  # one task; its inner loop runs serially
+            s0, c0 = sincos_fast(prm[P_Z0 + 2])
+            vob1 = 0.0
+            hit0 = 0
+            for j in range(m):
+                vob1 = ti.max(vob1, ti.abs(obsv[j, 2]) + ti.abs(obsv[j, 3]))
+                lx, ly = _body(c0, s0, obsv[j, 0] - prm[P_Z0 + 0], obsv[j, 1] - prm[P_Z0 + 1])
+                inside = 1
+                for k in ti.static(range(len(HP))):
+                    inside &= ti.select(HP[k][0] * lx + HP[k][1] * ly < HP[k][2], 1, 0)
+                hit0 |= inside
+            aux[0] = vob1
+            aux[1] = ti.cast(hit0, ti.f32)
 
     NPAIR = (P + 1) // 2
     SIGW = sigma_word(P)
@@ -198,7 +241,8 @@ def build(layers: tuple[int, ...], lanes: int, hp: tuple[tuple[float, float, flo
                 theta_inc: ti.types.ndarray(dtype=ti.f32, ndim=1),
                 prm: ti.types.ndarray(dtype=ti.f32, ndim=1),
                 obsv: ti.types.ndarray(dtype=ti.f32, ndim=2), n_obs: ti.i32,
-                first: ti.i32, count: ti.i32, horizon: ti.i32, bound: ti.i32,
+                cells: ti.types.ndarray(dtype=ti.i32, ndim=1),
+                aux: ti.types.ndarray(dtype=ti.f32, ndim=1), first: ti.i32, count: ti.i32, horizon: ti.i32, bound: ti.i32,
                 status: ti.types.ndarray(dtype=ti.i32, ndim=1),
                 value: ti.types.ndarray(dtype=ti.f32, ndim=1),
                 steps: ti.types.ndarray(dtype=ti.i32, ndim=1),
@@ -209,7 +253,12 @@ def build(layers: tuple[int, ...], lanes: int, hp: tuple[tuple[float, float, flo
         """Roll out candidates ``first .. first + count - 1``.  With ``gen_n > 0`` it first does
         what ``generate`` does (commit ``commit_idx``, draw ``gen_n`` candidates with ``gen_key``), so
         that one launch serves a whole batch; ``reset`` starts the accumulators from
-        ``init_key`` (the incumbent's known key, or KEY_MAX)."""
+        ``init_key`` (the incumbent's known key, or KEY_MAX).
+
+        Obstacle points: ``obsv`` holds the moving points first (``prm[P_GNM]`` of them), then
+        the static ones sorted by the cell of the grid ``cells`` (:func:`nnsample.collision.
+        point_grid`); ``aux`` holds the largest point speed and the start pose's collision
+        (``setup_obstacles``)."""
         if gen_n > 0 and commit_idx >= 0:
             for p in range(P):
                 theta_inc[p] = cand[p, commit_idx]
@@ -254,23 +303,27 @@ def build(layers: tuple[int, ...], lanes: int, hp: tuple[tuple[float, float, flo
             kvv = prm[P_VV]
             ffr = prm[P_FF] > 0.5  # deviations in the start frame (feature_frame="start")
             clipo = prm[P_OUT] > 0.5  # output layer linear, clipped to [-1, 1] (output="clip")
-            vob1 = 0.0  # largest point speed (L1), for the swept margin
-            for j in range(n_obs):
-                vob1 = ti.max(vob1, ti.abs(obsv[j, 2]) + ti.abs(obsv[j, 3]))
+            vob1 = aux[0]  # largest point speed (L1), for the swept margin
             dmv = ts * vob1
-            # collision of the start pose (common to every candidate)
-            x0 = prm[P_Z0 + 0]
-            y0 = prm[P_Z0 + 1]
-            s0, c0 = sincos_fast(prm[P_Z0 + 2])
-            hit0 = 0
-            for j in range(n_obs):
-                dx = obsv[j, 0] - x0
-                dy = obsv[j, 1] - y0
-                lx, ly = _body(c0, s0, dx, dy)
-                inside = 1
-                for k in ti.static(range(len(HP))):
-                    inside &= ti.select(HP[k][0] * lx + HP[k][1] * ly < HP[k][2], 1, 0)
-                hit0 |= inside
+            hit0 = (n_obs > 0) & (aux[1] > 0.0)  # the start pose collides (every candidate does)
+            vbon = prm[P_VBON] > 0.0
+            vlo = prm[P_VLO]
+            vhi = prm[P_VHI]
+            nmov = ti.cast(prm[P_GNM], ti.i32)
+            gx0 = prm[P_GX0]
+            gy0 = prm[P_GY0]
+            gic = prm[P_GIC]
+            gnx = ti.cast(prm[P_GNX], ti.i32)
+            gny = ti.cast(prm[P_GNY], ti.i32)
+            mx0 = prm[P_MX0]
+            my0 = prm[P_MY0]
+            mic = prm[P_MIC]
+            mnx = ti.cast(prm[P_MNX], ti.i32)
+            mny = ti.cast(prm[P_MNY], ti.i32)
+            mwin = ti.max(ti.cast(prm[P_MWIN], ti.i32), 1)
+            mext = prm[P_MEXT]
+            moff = ti.cast(prm[P_MOFF], ti.i32)
+            ioff = ti.cast(prm[P_IOFF], ti.i32)
             base = first + g * L
             end = first + count
             idx = ti.Vector([ti.min(base + l, end - 1) for l in ti.static(range(L))])
@@ -390,58 +443,168 @@ def build(layers: tuple[int, ...], lanes: int, hp: tuple[tuple[float, float, flo
                             mgmax = ti.max(mgmax, mg[l])
                             dpmax = ti.max(dpmax, ti.abs(dps[l]))
                     reach_r = rc + INFL * mgmax + FILTER_SLACK
-                    for j in range(n_obs):
-                        ox = obsv[j, 0] + tt * obsv[j, 2]
-                        oy = obsv[j, 1] + tt * obsv[j, 3]
-                        oxa = obsv[j, 0] + tt0 * obsv[j, 2]
-                        oya = obsv[j, 1] + tt0 * obsv[j, 3]
-                        dinf = ti.max(ti.max(bx0 - ti.max(ox, oxa), ti.min(ox, oxa) - bx1),
-                                      ti.max(by0 - ti.max(oy, oya), ti.min(oy, oya) - by1))
-                        dfar = ti.max(ti.abs(ox - bx0), ti.abs(ox - bx1)) + ti.max(ti.abs(oy - by0),
-                                                                                 ti.abs(oy - by1))
-                        if dinf > reach_r + dpmax * dfar:
-                            continue
-                        dx = ox - x
-                        dy = oy - y
-                        lx, ly = _body(c, s, dx, dy)
-                        inside = ti.Vector([1 for _ in ti.static(range(L))])
-                        for k in ti.static(range(len(HP))):
+                    # the point grid (nnsample.collision.point_grid): each active lane's box at h and
+                    # h + 1 grown by its reach E (fb*) and the grid cells that hold it (c*: static
+                    # points, mc*: this step's window of moving points); a point outside every box
+                    # cannot touch an active lane, one inside is checked once, by the first lane
+                    # whose box holds it.  Without a grid (gic = 0: few static points) the first
+                    # active lane checks every static point; without windows (mic = 0), every
+                    # moving point
+                    lact = active
+                    lfirst = L
+                    for l in ti.static(range(L)):
+                        if active[l]:
+                            lfirst = ti.min(lfirst, l)
+                    fbx0 = ti.Vector([0.0 for _ in ti.static(range(L))])
+                    fbx1 = ti.Vector([0.0 for _ in ti.static(range(L))])
+                    fby0 = ti.Vector([0.0 for _ in ti.static(range(L))])
+                    fby1 = ti.Vector([0.0 for _ in ti.static(range(L))])
+                    cx0 = ti.Vector([0 for _ in ti.static(range(L))])
+                    cx1 = ti.Vector([gnx - 1 for _ in ti.static(range(L))])
+                    cy0 = ti.Vector([0 for _ in ti.static(range(L))])
+                    cy1 = ti.Vector([gny - 1 for _ in ti.static(range(L))])
+                    mcx0 = ti.Vector([0 for _ in ti.static(range(L))])
+                    mcx1 = ti.Vector([0 for _ in ti.static(range(L))])
+                    mcy0 = ti.Vector([0 for _ in ti.static(range(L))])
+                    mcy1 = ti.Vector([0 for _ in ti.static(range(L))])
+                    if (gic > 0.0) | (mic > 0.0):  # the lanes' boxes
+                        lx0 = ti.min(x, xp)
+                        lx1 = ti.max(x, xp)
+                        ly0 = ti.min(y, yp)
+                        ly1 = ti.max(y, yp)
+                        dpl = ti.abs(dps)
+                        # 1 / (1 - 2 d) <= these chords of the convex function on [0, 1/4], [1/4, 0.45]
+                        fdp = ti.select(dpl <= 0.25, 1.0 + 4.0 * dpl, 2.0 + 40.0 * (dpl - 0.25))
+                        bigg = (ti.abs(bx0) + ti.abs(bx1) + ti.abs(by0) + ti.abs(by1) + ti.abs(gx0)
+                                + ti.abs(gy0) + ti.abs(mx0) + ti.abs(my0))
+                        slg = GRID_ABS + 2.0 * GRID_POS_REL * bigg
+                        ee = ((rc + INFL * mg + FILTER_SLACK + dpl * ((lx1 - lx0) + (ly1 - ly0) + dmv))
+                              * fdp * (1.0 + GRID_REL) + slg)
+                        full = ti.Vector([0 for _ in ti.static(range(L))])
+                        for l in ti.static(range(L)):
+                            full[l] = ti.select((dpl[l] < GRID_DPMAX) & (ee[l] < 1e20), 0, 1)
+                        # a lane that turns fast takes every point
+                        fbx0 = ti.select(full == 1, -3e38, lx0 - ee)
+                        fbx1 = ti.select(full == 1, 3e38, lx1 + ee)
+                        fby0 = ti.select(full == 1, -3e38, ly0 - ee)
+                        fby1 = ti.select(full == 1, 3e38, ly1 + ee)
+                        if gic > 0.0:
                             for l in ti.static(range(L)):
-                                inside[l] &= ti.select(HP[k][0] * lx[l] + HP[k][1] * ly[l] < HP[k][2], 1, 0)
-                        hit |= inside
-                        if ti.static(SWEPT):
-                            # the chord from the pose (and point) at h to those at h + 1, against the
-                            # chassis inflated by mg; first the cheap rejection: both ends outside the
-                            # same inflated half-plane
-                            dx0 = oxa - xp
-                            dy0 = oya - yp
-                            lx0, ly0 = _body(cp, sp, dx0, dy0)
-                            rej = ti.Vector([0 for _ in ti.static(range(L))])
-                            for k in ti.static(range(len(HP))):
-                                for l in ti.static(range(L)):
-                                    e0 = HP[k][0] * lx0[l] + HP[k][1] * ly0[l] - HP[k][2]
-                                    e1 = HP[k][0] * lx[l] + HP[k][1] * ly[l] - HP[k][2]
-                                    rej[l] |= ti.select((e0 >= mg[l]) & (e1 >= mg[l]), 1, 0)
-                            need = (1 - rej) & (1 - hit) & active
-                            if need.sum() > 0:
-                                lo = ti.Vector([0.0 for _ in ti.static(range(L))])
-                                hi = ti.Vector([1.0 for _ in ti.static(range(L))])
+                                cx0[l] = _cell(fbx0[l] - slg, gx0, gic, gnx)
+                                cx1[l] = _cell(fbx1[l] + slg, gx0, gic, gnx)
+                                cy0[l] = _cell(fby0[l] - slg, gy0, gic, gny)
+                                cy1[l] = _cell(fby1[l] + slg, gy0, gic, gny)
+                        if mic > 0.0:
+                            for l in ti.static(range(L)):
+                                mcx0[l] = _cell(fbx0[l] - mext - slg, mx0, mic, mnx)
+                                mcx1[l] = _cell(fbx1[l] + mext + slg, mx0, mic, mnx)
+                                mcy0[l] = _cell(fby0[l] - mext - slg, my0, mic, mny)
+                                mcy1[l] = _cell(fby1[l] + mext + slg, my0, mic, mny)
+                    usegrid = gic > 0.0
+                    wcell = moff + (h // mwin) * mnx * mny  # this step's window of moving points
+                    for lq in range(L):
+                        # the rows of moving points (their window's cells; without windows, all of
+                        # them for the first active lane), then the rows of static points (without a
+                        # grid, all of them for the first active lane)
+                        nrm = ti.select(mic > 0.0, mcy1[lq] - mcy0[lq] + 1, ti.select(lq == lfirst, 1, 0))
+                        nrs = ti.select(usegrid | (lq == lfirst), cy1[lq] - cy0[lq] + 1, 0)
+                        for rr in range(ti.select(lact[lq] == 1, nrm + nrs, 0)):
+                            jlo = 0
+                            jhi = nmov
+                            viaidx = 0
+                            if rr < nrm:
+                                if mic > 0.0:
+                                    rowc = wcell + (mcy0[lq] + rr) * mnx
+                                    jlo = cells[rowc + mcx0[lq]]
+                                    jhi = cells[rowc + mcx1[lq] + 1]
+                                    viaidx = 1
+                            else:
+                                rowc = (cy0[lq] + rr - nrm) * gnx
+                                jlo = cells[rowc + cx0[lq]]
+                                jhi = cells[rowc + cx1[lq] + 1]
+                            for jj in range(jlo, jhi):
+                                j = jj
+                                if viaidx:
+                                    j = cells[ioff + jj]
+                                ox = obsv[j, 0] + tt * obsv[j, 2]
+                                oy = obsv[j, 1] + tt * obsv[j, 3]
+                                oxa = obsv[j, 0] + tt0 * obsv[j, 2]
+                                oya = obsv[j, 1] + tt0 * obsv[j, 3]
+                                if (j >= nmov) & usegrid:  # static: in this lane's box, in no earlier lane's
+                                    if ((ox < fbx0[lq]) | (ox > fbx1[lq]) | (oy < fby0[lq])
+                                            | (oy > fby1[lq])):
+                                        continue
+                                    dup = 0
+                                    for l2 in ti.static(range(L)):
+                                        dup |= ti.select((l2 < lq) & (lact[l2] == 1) & (ox >= fbx0[l2])
+                                                         & (ox <= fbx1[l2]) & (oy >= fby0[l2])
+                                                         & (oy <= fby1[l2]), 1, 0)
+                                    if dup:
+                                        continue
+                                elif (j < nmov) & (mic > 0.0):  # moving: its step's box meets this lane's, no earlier lane's
+                                    if ((ti.max(ox, oxa) < fbx0[lq]) | (ti.min(ox, oxa) > fbx1[lq])
+                                            | (ti.max(oy, oya) < fby0[lq]) | (ti.min(oy, oya) > fby1[lq])):
+                                        continue
+                                    dup = 0
+                                    for l2 in ti.static(range(L)):
+                                        dup |= ti.select((l2 < lq) & (lact[l2] == 1) & (ti.max(ox, oxa) >= fbx0[l2])
+                                                         & (ti.min(ox, oxa) <= fbx1[l2])
+                                                         & (ti.max(oy, oya) >= fby0[l2])
+                                                         & (ti.min(oy, oya) <= fby1[l2]), 1, 0)
+                                    if dup:
+                                        continue
+                                dinf = ti.max(ti.max(bx0 - ti.max(ox, oxa), ti.min(ox, oxa) - bx1),
+                                              ti.max(by0 - ti.max(oy, oya), ti.min(oy, oya) - by1))
+                                dfar = ti.max(ti.abs(ox - bx0), ti.abs(ox - bx1)) + ti.max(ti.abs(oy - by0),
+                                                                                         ti.abs(oy - by1))
+                                if dinf > reach_r + dpmax * dfar:
+                                    continue
+                                dx = ox - x
+                                dy = oy - y
+                                lx, ly = _body(c, s, dx, dy)
+                                inside = ti.Vector([1 for _ in ti.static(range(L))])
                                 for k in ti.static(range(len(HP))):
                                     for l in ti.static(range(L)):
-                                        e0 = HP[k][0] * lx0[l] + HP[k][1] * ly0[l] - HP[k][2]
-                                        e1 = HP[k][0] * lx[l] + HP[k][1] * ly[l] - HP[k][2]
-                                        num = mg[l] - e0
-                                        den = e1 - e0
-                                        r = num / ti.select(den == 0.0, 1.0, den)
-                                        hi[l] = ti.select(den > 0.0, ti.min(hi[l], r), hi[l])
-                                        lo[l] = ti.select(den < 0.0, ti.max(lo[l], r), lo[l])
-                                        lo[l] = ti.select((den == 0.0) & (num <= 0.0), 2.0, lo[l])
-                                for l in ti.static(range(L)):
-                                    hit[l] |= ti.select((need[l] == 1) & (lo[l] < hi[l]), 1, 0)
+                                        inside[l] &= ti.select(HP[k][0] * lx[l] + HP[k][1] * ly[l] < HP[k][2], 1, 0)
+                                hit |= inside
+                                if ti.static(SWEPT):
+                                    # the chord from the pose (and point) at h to those at h + 1, against the
+                                    # chassis inflated by mg; first the cheap rejection: both ends outside the
+                                    # same inflated half-plane
+                                    dx0 = oxa - xp
+                                    dy0 = oya - yp
+                                    lx0, ly0 = _body(cp, sp, dx0, dy0)
+                                    rej = ti.Vector([0 for _ in ti.static(range(L))])
+                                    for k in ti.static(range(len(HP))):
+                                        for l in ti.static(range(L)):
+                                            e0 = HP[k][0] * lx0[l] + HP[k][1] * ly0[l] - HP[k][2]
+                                            e1 = HP[k][0] * lx[l] + HP[k][1] * ly[l] - HP[k][2]
+                                            rej[l] |= ti.select((e0 >= mg[l]) & (e1 >= mg[l]), 1, 0)
+                                    need = (1 - rej) & (1 - hit) & active
+                                    if need.sum() > 0:
+                                        lo = ti.Vector([0.0 for _ in ti.static(range(L))])
+                                        hi = ti.Vector([1.0 for _ in ti.static(range(L))])
+                                        for k in ti.static(range(len(HP))):
+                                            for l in ti.static(range(L)):
+                                                e0 = HP[k][0] * lx0[l] + HP[k][1] * ly0[l] - HP[k][2]
+                                                e1 = HP[k][0] * lx[l] + HP[k][1] * ly[l] - HP[k][2]
+                                                num = mg[l] - e0
+                                                den = e1 - e0
+                                                r = num / ti.select(den == 0.0, 1.0, den)
+                                                hi[l] = ti.select(den > 0.0, ti.min(hi[l], r), hi[l])
+                                                lo[l] = ti.select(den < 0.0, ti.max(lo[l], r), lo[l])
+                                                lo[l] = ti.select((den == 0.0) & (num <= 0.0), 2.0, lo[l])
+                                        for l in ti.static(range(L)):
+                                            hit[l] |= ti.select((need[l] == 1) & (lo[l] < hi[l]), 1, 0)
                 if kvv > 0.0:  # the virtual velocity constraint (nnsample.rollout), as a collision
                     for l in ti.static(range(L)):
                         dgl = ti.sqrt(dxg[l] * dxg[l] + dyg[l] * dyg[l])
                         hit[l] |= ti.select(ti.abs(dv[l]) > ev + kvv * dgl, 1, 0)
+                # the speed bounds (nnsample.rollout): discarded at the last step within them
+                vbh = ti.Vector([0 for _ in ti.static(range(L))])
+                if vbon:
+                    for l in ti.static(range(L)):
+                        vbh[l] = ti.select((v[l] < vlo) | (v[l] > vhi), 1, 0)
                 for l in ti.static(range(L)):
                     if ti.static(record):
                         if active[l]:
@@ -453,11 +616,12 @@ def build(layers: tuple[int, ...], lanes: int, hp: tuple[tuple[float, float, flo
                             ctrl[idx[l], h, 1] = a1[l]
                     act_l = active[l]
                     nstep[l] += act_l
-                    new_hit = act_l & hit[l]
-                    new_reach = act_l & (1 - hit[l]) & reach[l]
-                    cont = act_l & (1 - hit[l]) & (1 - reach[l])
+                    out_l = hit[l] | vbh[l]
+                    new_hit = act_l & out_l
+                    new_reach = act_l & (1 - out_l) & reach[l]
+                    cont = act_l & (1 - out_l) & (1 - reach[l])
                     st[l] = ti.select(new_hit == 1, COLLIDED, ti.select(new_reach == 1, REACHED, st[l]))
-                    val[l] = ti.select(new_hit | new_reach == 1, ti.cast(h + 1, ti.f32),
+                    val[l] = ti.select(new_hit | new_reach == 1, ti.cast(h + 1 - vbh[l], ti.f32),
                                        ti.select(cont == 1, ti.min(val[l], dist[l]), val[l]))
                     active[l] = cont
                 if bounded:

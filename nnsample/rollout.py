@@ -12,6 +12,7 @@ For every candidate theta, starting from the measured state ``z_t`` and the last
                    (collision="swept", the default: also between z_h and z_{h+1},
                    :func:`nnsample.collision.collides_swept`; "samples": eq. (3) at h+1 only)
                    (v_virtual > 0: the virtual velocity constraint, as a collision)
+                   (v_bounds: speed outside them -> COLLIDED at h, see below)
                    goal within all four tolerances               -> stop, REACHED at h+1
                    keep min_h sum_k (dev_k / D_k)^2              (the distance of FREE rollouts)
 
@@ -35,6 +36,13 @@ allows both readings.
 The virtual velocity constraint (``v_virtual = kappa > 0``, off by default) discards a
 candidate, like a collision at that step, once ``|v_goal - v| > eps_v + kappa d`` with ``d`` its
 planar distance to the goal: near the setpoint the speed must approach the goal speed.
+
+Speed bounds (``v_bounds = (v_lo, v_hi)``, off by default) discard a candidate once its speed
+``v_{h+1}`` leaves ``[v_lo + VB_MARGIN, v_hi - VB_MARGIN]``; it ranks as COLLIDED at step
+``h``, its last step within the bounds, so the fallback's latest-colliding candidate never has a
+first control that leaves them (when every candidate leaves them at once, the plan's collision
+step is 0 and the closed loop holds the steering and brakes).  ``VB_MARGIN`` (1 mm/s) keeps the
+float64 plant, which applies a control the float32 rollout planned, within the bounds too.
 
 Exact early termination (``bound``): when the incumbent reached at step k*, no candidate can beat
 it unless it reaches at a step < k*, so candidates run at most ``bound = k* - 1`` steps and stop
@@ -65,6 +73,7 @@ PRUNE_MARGIN_ABS = 1e-3
 COLLISION_CHECKS = ("swept", "samples")
 FEATURE_FRAMES = ("predicted", "start")
 ANY_QUANTUM = 1 << 20  # a reach-step quantum beyond any horizon: every arrival ties
+VB_MARGIN = 1e-3  # m/s: the speed bounds are checked this much inside (module docstring)
 
 
 def pack_key(status: np.ndarray, value: np.ndarray, index: np.ndarray,
@@ -156,6 +165,7 @@ def rollout_numpy(
     v_virtual: float = 0.0,
     feature_frame: str = "predicted",
     output: str = "tanh",
+    v_bounds: tuple[float, float] | None = None,
 ) -> RolloutResult:
     """Roll out every row of ``theta`` (n x |theta|); see the module docstring."""
     if collision not in COLLISION_CHECKS:
@@ -219,11 +229,15 @@ def rollout_numpy(
         if v_virtual > 0.0:  # the virtual velocity constraint: discarded like a collision
             dgoal = np.hypot(goal[0] - z[:, 0], goal[1] - z[:, 1])
             hit = hit | (np.abs(dev[:, 3]) > tol.v + v_virtual * dgoal)
+        out = np.zeros(n, dtype=bool)
+        if v_bounds is not None:  # the speed bounds: discarded at the last step within them
+            out = (z[:, 3] < v_bounds[0] + VB_MARGIN) | (z[:, 3] > v_bounds[1] - VB_MARGIN)
+            hit = hit | out
         reach = within_tolerance(dev, tol)
         d = goal_distance(dev, norm)
         new_hit = active & hit
         status[new_hit] = COLLIDED
-        value[new_hit] = h + 1
+        value[new_hit] = h + 1 - out[new_hit]
         new_reach = active & ~hit & reach
         status[new_reach] = REACHED
         value[new_reach] = h + 1

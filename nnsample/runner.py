@@ -124,6 +124,11 @@ def parse_overrides(items: list[str]) -> dict[str, Any]:
             raise ValueError(f"--set: unknown PlannerConfig field {k!r}; known: {sorted(known)}")
         if k == "layers":
             out[k] = tuple(int(x) for x in v.split(","))
+        elif k == "v_bounds":  # LO,HI in m/s
+            try:
+                out[k] = tuple(float(x) for x in v.split(","))
+            except ValueError:
+                raise ValueError(f"--set v_bounds expects LO,HI (m/s), got {v!r}") from None
         elif v in ("True", "False", "true", "false"):
             out[k] = v.lower() == "true"
         else:

@@ -29,7 +29,7 @@ from dataclasses import dataclass, field, replace
 import numpy as np
 
 from . import network, rng
-from .collision import chassis_radius, halfplanes
+from .collision import GRID_CELL, MOVING_MIN, chassis_radius, halfplanes, moving_grid, point_grid
 from .features import Normalisation, Tolerances
 from .model import VehicleParams
 from .rollout import (
@@ -39,6 +39,7 @@ from .rollout import (
     FEATURE_FRAMES,
     INDEX_BITS,
     REACHED,
+    VB_MARGIN,
     rollout_numpy,
 )
 from .validation import check_array, check_positive, check_positive_int
@@ -52,7 +53,7 @@ THETA_INITS = ("zero", "random")
 #: (the check at the samples, and the readings before the fidelity study).
 LEGACY_FIELDS = dict(collision="samples", incumbent="compete", reach_bin=10, v_virtual=0.0,
                      sigma_scale="none", theta_init="zero", theta_init_sigma=1.0,
-                     feature_frame="predicted", output="tanh")
+                     feature_frame="predicted", output="tanh", v_bounds=None)
 SIGMA_REF_PARAMS = 18  # NN-[5,2,2]: sigma_scale="inv_sqrt_params" leaves its draws unchanged
 
 
@@ -79,6 +80,9 @@ class PlannerConfig:
     reach_bin: int = 20
     # the virtual velocity constraint kappa (1/s; 0: off): |v_goal - v| <= eps_v + kappa d
     v_virtual: float = 1.0
+    # speed bounds (v_lo, v_hi) in m/s, None: off; a candidate whose speed leaves them is
+    # discarded like a collision, at its last step within them (nnsample.rollout)
+    v_bounds: tuple[float, float] | None = None
     # the frame of the goal deviations over the horizon: the predicted vehicle's at each step, or
     # the vehicle's at the start of the rollout ("start"); the paper allows both readings
     feature_frame: str = "predicted"
@@ -139,6 +143,15 @@ class PlannerConfig:
                 and self.v_virtual >= 0):
             raise ValueError(f"PlannerConfig.v_virtual must be a finite number >= 0 (0: off), got "
                              f"{self.v_virtual!r}")
+        if self.v_bounds is not None:
+            vb = self.v_bounds
+            ok = (isinstance(vb, (tuple, list)) and len(vb) == 2
+                  and all(isinstance(v, (int, float)) and not isinstance(v, bool)
+                          and math.isfinite(v) for v in vb))
+            if not ok or not vb[1] - vb[0] > 2 * VB_MARGIN:
+                raise ValueError(f"PlannerConfig.v_bounds must be None or (v_lo, v_hi) in m/s, finite, "
+                                 f"v_hi - v_lo > {2 * VB_MARGIN:g}, got {vb!r}")
+            object.__setattr__(self, "v_bounds", (float(vb[0]), float(vb[1])))
         for name, allowed in (("incumbent", INCUMBENT_MODES), ("sigma_scale", SIGMA_SCALES),
                               ("theta_init", THETA_INITS), ("feature_frame", FEATURE_FRAMES),
                               ("output", network.OUTPUTS)):
@@ -176,7 +189,8 @@ class PlannerConfig:
         return dict(layers=self.layers, horizon=self.horizon, ts=self.ts, tol=self.tolerances,
                     norm=self.normalisation, collision=self.collision,
                     reach_quantum=self.reach_quantum, v_virtual=self.v_virtual,
-                    feature_frame=self.feature_frame, output=self.output)
+                    feature_frame=self.feature_frame, output=self.output,
+                    v_bounds=self.v_bounds)
 
     @property
     def reach_quantum(self) -> int:
@@ -263,14 +277,21 @@ def _value_of(status: int, vcode: int) -> float:
 class Planner:
     """TSHC for one vehicle and config; ``plan`` is step 5 of Algorithm 1."""
 
-    def __init__(self, config: PlannerConfig, vehicle: VehicleParams | None = None) -> None:
+    def __init__(self, config: PlannerConfig, vehicle: VehicleParams | None = None,
+                 point_cell: float | None = GRID_CELL) -> None:
+        """``point_cell``: the cell (m) of the kernel's point grid (:func:`nnsample.collision.
+        point_grid`), None for one cell (every point scanned); exact either way."""
         if not isinstance(config, PlannerConfig):
             raise ValueError(f"config must be a PlannerConfig, got {config!r}")
         self.config = config
         self.vehicle = vehicle or VehicleParams()
         self.hp = halfplanes(self.vehicle.chassis)
         self.P = config.n_params
+        self.point_cell = point_cell
         self._obs_cap = 0
+        self._cell_cap = 0
+        self._cells = None
+        self._grid = None  # the last plan's points and their grid
         if config.backend == "taichi":
             self._setup_taichi()
 
@@ -298,19 +319,21 @@ class Planner:
         self.acc = np.zeros(2, dtype=np.int64)  # [best key, rollout-steps]; numpy: zero-copy on CPU
         self.dummy3 = ti.ndarray(ti.f32, shape=(1, 1, 4))
         self.dummy2 = ti.ndarray(ti.f32, shape=(1, 1, 2))
+        self.aux = ti.ndarray(ti.f32, shape=(2,))
         self._gen = self.runtime.generation
         self._set_obstacle_capacity(1)
+        self._set_cell_capacity(2)
         self._warmup()
 
     def _warmup(self) -> None:
         """Compile (or load from Taichi's offline cache) every kernel ``plan`` launches now, so
         that no tau_a includes compilation (``generate`` is for tests and tools only)."""
         prm = self.prm(np.zeros(4), 0.0, np.array([1.0, 0.0, 0.0, 0.0]))
-        self.k["rollout"](self.cand, self.theta_inc, prm, self.obsv, 0, 0, 1, 1, 1, self.status,
-                          self.value, self.steps, self.acc, 1, self.k["key_max"], 1, 0, -1,
-                          self.dummy3, self.dummy2)
+        self.k["rollout"](self.cand, self.theta_inc, prm, self.obsv, 0, self.cells, self.aux, 0,
+                          1, 1, 1, self.status, self.value, self.steps, self.acc, 1,
+                          self.k["key_max"], 1, 0, -1, self.dummy3, self.dummy2)
         self.k["commit"](self.cand, self.theta_inc, 0)
-        self.k["setup_obstacles"](np.zeros((1, 4), np.float32), self.obsv, 0)
+        self.k["setup_obstacles"](np.zeros((1, 4), np.float32), self.obsv, 0, prm, self.aux)
 
     def _set_obstacle_capacity(self, m: int) -> None:
         import taichi as ti
@@ -318,6 +341,43 @@ class Planner:
         if m > self._obs_cap:
             self.obsv = ti.ndarray(ti.f32, shape=(m, 4))
             self._obs_cap = m
+
+    def _set_cell_capacity(self, c: int) -> None:
+        import taichi as ti
+
+        if c > self._cell_cap:
+            self._cell_cap = 1 << max(int(c - 1).bit_length(), 1)
+            self.cells = ti.ndarray(ti.i32, shape=(self._cell_cap,))
+            self._cells = None  # what the device array holds
+
+    def upload_points(self, obstacles: np.ndarray, prm: np.ndarray) -> int:
+        """Copy the obstacle points to the device in the kernel's order, with their grid
+        (:func:`nnsample.collision.point_grid`) in ``prm``; returns their number."""
+        m = len(obstacles)
+        self._set_obstacle_capacity(max(m, 1))
+        if m == 0:
+            return 0
+        last = self._grid
+        if last is not None and last[0].shape == obstacles.shape and np.array_equal(last[0], obstacles):
+            grid = last[1]  # the same points as the last plan's (a static scene)
+        else:
+            grid = point_grid(obstacles, self.point_cell)
+            self._grid = (obstacles.copy(), grid)
+        set_grid_prm(prm, grid)
+        ordered = np.ascontiguousarray(obstacles[grid.order])
+        self.k["setup_obstacles"](ordered.astype(np.float32), self.obsv, m, prm, self.aux)
+        cells = grid.cells
+        if self.point_cell is not None and grid.n_moving >= MOVING_MIN:
+            mg = moving_grid(ordered[: grid.n_moving], self.config.ts, self.config.horizon)
+            set_moving_prm(prm, mg, len(cells), len(cells) + len(mg.cells))
+            cells = np.concatenate([cells, mg.cells, mg.idx])
+        if self._cells is None or not np.array_equal(self._cells, cells):
+            self._set_cell_capacity(len(cells))
+            buf = np.zeros(self._cell_cap, dtype=np.int32)
+            buf[: len(cells)] = cells
+            self.cells.from_numpy(buf)
+            self._cells = cells
+        return m
 
     def prm(self, z: np.ndarray, a0_prev: float, goal: np.ndarray) -> np.ndarray:
         from . import kernels as K
@@ -345,6 +405,10 @@ class Planner:
         p[K.P_FF] = 1.0 if cfg.feature_frame == "start" else 0.0
         p[K.P_OUT] = 1.0 if cfg.output == "clip" else 0.0
         p[K.P_RC] = chassis_radius(vp.chassis)
+        if cfg.v_bounds is not None:
+            p[K.P_VBON] = 1.0
+            p[K.P_VLO], p[K.P_VHI] = cfg.v_bounds[0] + VB_MARGIN, cfg.v_bounds[1] - VB_MARGIN
+        p[K.P_GIC] = p[K.P_GNX] = p[K.P_GNY] = 1.0  # one empty cell until upload_points
         return p
 
     # ----------------------------------------------------------------- planning
@@ -375,10 +439,7 @@ class Planner:
         cfg, k = self.config, self.k
         n, H = cfg.n, cfg.horizon
         prm = self.prm(z, a0_prev, goal)
-        m = len(obstacles)
-        self._set_obstacle_capacity(max(m, 1))
-        if m:
-            k["setup_obstacles"](obstacles.astype(np.float32), self.obsv, m)
+        m = self.upload_points(obstacles, prm)
         theta_ws32 = theta_ws.astype(np.float32)
         self.theta_inc.from_numpy(theta_ws32)
         acc = self.acc
@@ -387,7 +448,7 @@ class Planner:
         overall = None  # best (status, vcode, restart) and its theta, for independent restarts
         commit_idx = -1
         roll = k["rollout"]
-        ctx = (self.obsv, m)
+        ctx = (self.obsv, m, self.cells, self.aux)
         tail = (self.status, self.value, self.steps, acc)
         dummies = (self.dummy3, self.dummy2)
         # One launch per batch: it commits the last winner, draws the candidates and rolls them
@@ -483,11 +544,34 @@ class Planner:
         return PlanResult(theta_inc, sb, _value_of(sb, vb), work, keys)
 
 
+def set_grid_prm(prm: np.ndarray, grid) -> None:
+    """The point grid's fields of the kernel parameters (:func:`nnsample.collision.point_grid`)."""
+    from . import kernels as K
+
+    prm[K.P_GX0], prm[K.P_GY0], prm[K.P_GIC] = grid.x0, grid.y0, grid.inv
+    prm[K.P_GNX], prm[K.P_GNY], prm[K.P_GNM] = grid.nx, grid.ny, grid.n_moving
+
+
+def set_moving_prm(prm: np.ndarray, mg, moff: int, ioff: int) -> None:
+    """The moving points' windows in the kernel parameters (:func:`nnsample.collision.
+    moving_grid`), their cells at ``moff`` and indices at ``ioff`` of the ``cells`` array."""
+    from . import kernels as K
+
+    if ioff + len(mg.idx) >= 1 << 24:
+        raise ValueError(f"too many obstacle points for the kernel's grid: {ioff + len(mg.idx)} "
+                         f"cell entries (at most {1 << 24})")
+    prm[K.P_MX0], prm[K.P_MY0], prm[K.P_MIC] = mg.x0, mg.y0, mg.inv
+    prm[K.P_MNX], prm[K.P_MNY], prm[K.P_MWIN], prm[K.P_MEXT] = mg.nx, mg.ny, mg.window, mg.ext
+    prm[K.P_MOFF], prm[K.P_IOFF] = moff, ioff
+
+
 def rollout_taichi(theta: np.ndarray, z0: np.ndarray, a0_prev: float, goal: np.ndarray,
                    obstacles: np.ndarray, config: PlannerConfig, vehicle: VehicleParams | None = None,
-                   bound: int | None = None, first_index: int = 0, record: bool = False):
+                   bound: int | None = None, first_index: int = 0, record: bool = False,
+                   point_cell: float | None = GRID_CELL):
     """The Taichi rollout of given candidates ``theta`` (n x |theta|, indices ``first_index`` on):
-    the twin of :func:`nnsample.rollout.rollout_numpy`, for tests and benchmarks."""
+    the twin of :func:`nnsample.rollout.rollout_numpy`, for tests and benchmarks (``point_cell``:
+    the point grid's cell, None for one cell, see :class:`Planner`)."""
     import taichi as ti
 
     from . import kernels
@@ -511,11 +595,6 @@ def rollout_taichi(theta: np.ndarray, z0: np.ndarray, a0_prev: float, goal: np.n
     full = np.zeros((P, total), dtype=np.float32)
     full[:, first_index:] = theta.T
     cand.from_numpy(full)
-    obstacles = np.asarray(obstacles, dtype=np.float32).reshape(-1, 4)
-    m = len(obstacles)
-    obsv = ti.ndarray(ti.f32, shape=(max(m, 1), 4))
-    if m:
-        k["setup_obstacles"](obstacles, obsv, m)
     status = ti.ndarray(ti.i32, shape=(total,))
     value = ti.ndarray(ti.f32, shape=(total,))
     steps = ti.ndarray(ti.i32, shape=(total,))
@@ -525,12 +604,18 @@ def rollout_taichi(theta: np.ndarray, z0: np.ndarray, a0_prev: float, goal: np.n
     if record:
         traj.from_numpy(np.full((total, H + 1, 4), np.nan, dtype=np.float32))
         ctrl.from_numpy(np.full((total, H, 2), np.nan, dtype=np.float32))
-    planner = Planner.__new__(Planner)
-    planner.config, planner.vehicle = config, vp
+    planner = Planner.__new__(Planner)  # its buffers for the points only
+    planner.config, planner.vehicle, planner.k = config, vp, k
+    planner.point_cell, planner._obs_cap, planner._cell_cap, planner._grid = point_cell, 0, 0, None
+    planner.aux = aux = ti.ndarray(ti.f32, shape=(2,))
     prm = Planner.prm(planner, np.asarray(z0, float), float(a0_prev), np.asarray(goal, float))
+    obstacles = np.asarray(obstacles, dtype=float).reshape(-1, 4)
+    planner._set_cell_capacity(2)
+    m = planner.upload_points(obstacles, prm)
     b = H if bound is None else int(bound)
-    k["rollout"](cand, ti.ndarray(ti.f32, shape=(P,)), prm, obsv, m, first_index, n, H, b, status,
-                 value, steps, acc, 1, k["key_max"], 0, 0, -1, traj, ctrl)
+    k["rollout"](cand, ti.ndarray(ti.f32, shape=(P,)), prm, planner.obsv, m, planner.cells, aux,
+                 first_index, n, H, b, status, value, steps, acc, 1, k["key_max"], 0, 0, -1, traj,
+                 ctrl)
     sl = slice(first_index, total)
     st, va = status.to_numpy()[sl], value.to_numpy()[sl]
     res = RolloutResult(st, va, steps.to_numpy()[sl],

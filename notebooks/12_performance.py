@@ -188,6 +188,63 @@ if scaling is not None and len(scaling):
         print(knob, "tau_a grows:", bool(s["tau_a_mean_s"].iloc[-1] > s["tau_a_mean_s"].iloc[0]))
 
 # %% [markdown]
+# ## Thousands of obstacle points at the cost of twenty
+#
+# Experiment 5 with $M$ points of its parking lot (`bench.lot_outline`): 20 are the paper's
+# points; 100 sample the lot's outline (the kerb with the bay, and the wall opposite) evenly;
+# from 312 on, the outline is sampled every 0.1 m and the neighbouring lots (the same lot
+# repeated every 13 m along $x$ and 15 m along $y$) add the rest. The kernel's point grid
+# (`nnsample.collision.point_grid`, whose docstring proves it exact) lets each lane check, per
+# step, only the static points near its own positions, each point once per lane group; the
+# result is bit-identical to checking every point (`tests/test_prefilter.py`, and below in quick
+# mode). `python -m nnsample bench scaling --obstacles 20,100,1000,5000 --rounds 3` measures the
+# curve: whole missions at the paper's hyperparameters, the counts interleaved in one process so
+# that the ratios to 20 points share the machine's state. The missions differ a little: from
+# 100 points on the bay has walls on its sides (the paper's 20 points leave them open).
+
+# %%
+if QUICK:
+    a = argparse.Namespace(n=512, horizon=200, lanes=None, nn="522", experiment="exp5-3wp",
+                           seeds=1, rounds=1, max_steps=10, no_prefilter=False,
+                           obstacles=[20, 1000])
+    obst = pd.DataFrame(bench.obstacle_curve(a, info))
+    # the grid is exact: the same closed loop as checking every point at every step
+    sc5 = ns.scenarios.get("exp5-3wp").with_(obstacle_points=bench.lot_outline(1000),
+                                             time_limit_s=1.0)
+    cfg5 = ns.PlannerConfig(n=512, n_restarts=3)
+    runs = [ns.simulate(sc5, cfg5, seed=0, planner=ns.Planner(cfg5, sc5.vehicle, point_cell=c))
+            for c in (0.5, None)]
+    cols5 = ["x", "y", "phi", "v", "a0", "a1", "plan_status", "plan_value", "work"]
+    assert runs[0].steps[cols5].equals(runs[1].steps[cols5])
+else:
+    obst = _read("obstacle_scaling.csv")
+if obst is not None and len(obst):
+    show = [c for c in ["commit", "device", "prefilter", "value", "rounds", "steps", "solved",
+                        "tau_a_mean_s", "tau_a_median_s", "tau_a_ratio", "work_mean"] if c in obst]
+    display(obst[show])
+    if not QUICK:  # whole missions: every one solved
+        assert (obst["solved"] == obst["seeds"] * obst["rounds"]).all()
+    fig = plotting.scaling_figure(obst)
+    plotting.savefig(fig, "performance_obstacles", FIG_DIR)
+    for m, target in ((1000, 2.0), (5000, 4.0)):
+        r = obst[obst["value"] == m]["tau_a_ratio"]
+        if len(r):
+            print(f"{m} points: tau_a {float(r.iloc[0]):.2f}x that with 20 (target <= {target}x)")
+
+# %% [markdown]
+# The CommonRoad scenes (notebook 16) with their obstacles' shapes and the road sampled every
+# 1.9 m (the loader's default), 0.5 m and 0.1 m: `bench scaling --experiment
+# commonroad:data/commonroad/NAME.xml --spacing 1.9,0.5,0.1 --rounds 2` (`obstacle_points`: the
+# points perceived at the start; the obstacles move, so most of their points go through the
+# windows of `collision.moving_grid`).
+
+# %%
+crs = None if QUICK else _read("commonroad_scaling.csv")
+if crs is not None and len(crs):
+    display(crs[[c for c in ["commit", "experiment", "value", "obstacle_points", "rounds", "steps",
+                             "solved", "tau_a_mean_s", "tau_a_ratio"] if c in crs]])
+
+# %% [markdown]
 # ## The NumPy twin against the Taichi planner (same inputs, same run)
 
 # %%
