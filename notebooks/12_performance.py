@@ -206,7 +206,7 @@ if scaling is not None and len(scaling):
 if QUICK:
     a = argparse.Namespace(n=512, horizon=200, lanes=None, nn="522", experiment="exp5-3wp",
                            seeds=1, rounds=1, max_steps=10, no_prefilter=False,
-                           obstacles=[20, 1000])
+                           obstacles=[20, 1000], spacing=None)
     obst = pd.DataFrame(bench.obstacle_curve(a, info))
     # the grid is exact: the same closed loop as checking every point at every step
     sc5 = ns.scenarios.get("exp5-3wp").with_(obstacle_points=bench.lot_outline(1000),
