@@ -369,8 +369,9 @@ def obstacle_curve(args, info) -> list[dict]:
     from .collision import GRID_CELL
     from .sampler import Planner, PlannerConfig
 
+    spacing = getattr(args, "spacing", None)
     cr = args.experiment.startswith(scenarios.COMMONROAD)
-    if cr != (args.spacing is not None) or (not cr and args.experiment not in ("exp5-3wp",
+    if cr != (spacing is not None) or (not cr and args.experiment not in ("exp5-3wp",
                                                                                "exp5-2wp")):
         raise ValueError("bench scaling: --obstacles with --experiment exp5-3wp or exp5-2wp, or "
                          f"--spacing with --experiment commonroad:FILE; got {args.experiment!r}")
@@ -378,7 +379,7 @@ def obstacle_curve(args, info) -> list[dict]:
         from .commonroad_scene import CommonRoadPerception
 
         path, pid = scenarios.commonroad_spec(args.experiment)
-        knob, values = "spacing", args.spacing
+        knob, values = "spacing", spacing
         scenes = {s: scenarios.from_commonroad(path, pid, perception=CommonRoadPerception(spacing=s))
                   for s in values}
     else:

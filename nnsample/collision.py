@@ -214,11 +214,13 @@ def point_grid(points: np.ndarray, cell: float | None = GRID_CELL,
     that meet it (grown by a further margin).  A static point is checked -- by the group filter
     and the sample and chord checks, unchanged -- by the first active lane whose grown box holds
     it, and by none when no box holds it.  Moving points go the same way with the box of their
-    positions at ``h`` and ``h + 1`` against the lanes' boxes grown by the reach for moving
-    points (``W`` below plus ``T vob1``, the step of the fastest point), found through the cells
-    of their window of steps (:func:`moving_grid`; with fewer than ``MOVING_MIN`` moving points,
-    all of them are checked, by the first active lane).  The checks of one point cover every lane
-    of the group at once and *or* into the lanes' collision flags.
+    positions at ``h`` and ``h + 1``, found through the cells of their window of steps
+    (:func:`moving_grid`; with fewer than ``MOVING_MIN`` moving points, all of them are checked,
+    by the first active lane).  Where the lanes' boxes overlap so much that their cells add up to
+    more than the cells of the box around them all, the first active lane scans that box instead
+    and checks each point that any lane's grown box holds: the same points, each once.  The
+    checks of one point cover every lane of the group at once and *or* into the lanes' collision
+    flags.
 
     **Why it is exact.**  At step ``h`` a lane's chassis goes from ``(c_h, phi_h)`` to
     ``(c_{h+1}, phi_h + dphi)`` and a point from ``p_h`` to ``p_{h+1}``.  Its checks can only
@@ -236,10 +238,12 @@ def point_grid(points: np.ndarray, cell: float | None = GRID_CELL,
     static point at ``d >= 0``, ``D <= 2 d + W`` (``W`` the box's width plus height), so no
     contact is possible once ``d (1 - 2 |dphi|) > R + |dphi| W``, that is for every ``d >= E =
     (R + |dphi| W) / (1 - 2 |dphi|)``; a moving point's own box adds its step to ``D``, at most
-    ``T vob1``, so ``W + T vob1`` replaces ``W`` for it.  The kernel grows ``E`` by 1e-4 (relative) and
-    ``1 mm + 1e-5 |coordinates|`` (the float32 rounding of ``E``, of the box and of the cell
-    indices, against cells assigned here from the points' float32 values); a lane that turns by
-    ``|dphi| >= 0.45`` rad in the step, or whose ``E`` is not finite, takes every point.  So a
+    ``T vob1``, so the kernel puts ``W + T vob1`` in place of ``W`` (for every point), and it
+    bounds ``1 / (1 - 2 |dphi|)`` from above by its chords on ``[0, 1/4]`` and ``[1/4, 0.45]``.
+    It grows ``E`` by 1e-4 (relative) and ``1 mm + 2e-5 |coordinates|`` (the float32 rounding
+    of ``E``, of the box and of the cell indices, against cells assigned here from the points'
+    float32 values); a lane that turns by ``|dphi| >= 0.45`` rad in the step, or whose ``E`` is
+    not finite, takes every point.  So a
     point in no grown box touches no active lane, and a point in several is checked once: every
     lane's collision flag at every step -- hence every status, value, key and collision step
     (the fallback's latest-colliding candidate uses it) -- is what checking every point gives.

@@ -501,13 +501,44 @@ def build(layers: tuple[int, ...], lanes: int, hp: tuple[tuple[float, float, flo
                                 mcy0[l] = _cell(fby0[l] - mext - slg, my0, mic, mny)
                                 mcy1[l] = _cell(fby1[l] + mext + slg, my0, mic, mny)
                     usegrid = gic > 0.0
+                    # where the lanes' boxes overlap (their cells' areas add up to more than the cells of
+                    # the box around them all), the first active lane scans that box once instead,
+                    # checking each point held by any lane's box: the same points, each once
+                    ux0, ux1, uy0, uy1, sa = gnx, -1, gny, -1, 0
+                    mux0, mux1, muy0, muy1, ma = mnx, -1, mny, -1, 0
+                    for l in ti.static(range(L)):
+                        if active[l]:
+                            ux0 = ti.min(ux0, cx0[l])
+                            ux1 = ti.max(ux1, cx1[l])
+                            uy0 = ti.min(uy0, cy0[l])
+                            uy1 = ti.max(uy1, cy1[l])
+                            sa += (cx1[l] - cx0[l] + 1) * (cy1[l] - cy0[l] + 1)
+                            mux0 = ti.min(mux0, mcx0[l])
+                            mux1 = ti.max(mux1, mcx1[l])
+                            muy0 = ti.min(muy0, mcy0[l])
+                            muy1 = ti.max(muy1, mcy1[l])
+                            ma += (mcx1[l] - mcx0[l] + 1) * (mcy1[l] - mcy0[l] + 1)
+                    su = usegrid & ((ux1 - ux0 + 1) * (uy1 - uy0 + 1) <= sa)
+                    mu = (mic > 0.0) & ((mux1 - mux0 + 1) * (muy1 - muy0 + 1) <= ma)
+                    if su | (not usegrid):
+                        cx0[lfirst] = ux0
+                        cx1[lfirst] = ux1
+                        cy0[lfirst] = uy0
+                        cy1[lfirst] = uy1
+                    if mu:
+                        mcx0[lfirst] = mux0
+                        mcx1[lfirst] = mux1
+                        mcy0[lfirst] = muy0
+                        mcy1[lfirst] = muy1
                     wcell = moff + (h // mwin) * mnx * mny  # this step's window of moving points
                     for lq in range(L):
                         # the rows of moving points (their window's cells; without windows, all of
                         # them for the first active lane), then the rows of static points (without a
                         # grid, all of them for the first active lane)
-                        nrm = ti.select(mic > 0.0, mcy1[lq] - mcy0[lq] + 1, ti.select(lq == lfirst, 1, 0))
-                        nrs = ti.select(usegrid | (lq == lfirst), cy1[lq] - cy0[lq] + 1, 0)
+                        isfirst = lq == lfirst
+                        nrm = ti.select(mic > 0.0, ti.select(mu & (not isfirst), 0, mcy1[lq] - mcy0[lq] + 1),
+                                        ti.select(isfirst, 1, 0))
+                        nrs = ti.select((usegrid & (not su)) | isfirst, cy1[lq] - cy0[lq] + 1, 0)
                         for rr in range(ti.select(lact[lq] == 1, nrm + nrs, 0)):
                             jlo = 0
                             jhi = nmov
@@ -530,28 +561,23 @@ def build(layers: tuple[int, ...], lanes: int, hp: tuple[tuple[float, float, flo
                                 oy = obsv[j, 1] + tt * obsv[j, 3]
                                 oxa = obsv[j, 0] + tt0 * obsv[j, 2]
                                 oya = obsv[j, 1] + tt0 * obsv[j, 3]
-                                if (j >= nmov) & usegrid:  # static: in this lane's box, in no earlier lane's
-                                    if ((ox < fbx0[lq]) | (ox > fbx1[lq]) | (oy < fby0[lq])
-                                            | (oy > fby1[lq])):
-                                        continue
+                                # a static point's position, a moving point's box of its two positions
+                                px0 = ti.min(ox, oxa)
+                                px1 = ti.max(ox, oxa)
+                                py0 = ti.min(oy, oya)
+                                py1 = ti.max(oy, oya)
+                                unio = ti.select(j >= nmov, su, mu)
+                                if ((j >= nmov) & usegrid) | ((j < nmov) & (mic > 0.0)):
+                                    # held by this lane's box and no earlier lane's (by any lane's box
+                                    # when scanning the box around them all)
+                                    own = 0
                                     dup = 0
                                     for l2 in ti.static(range(L)):
-                                        dup |= ti.select((l2 < lq) & (lact[l2] == 1) & (ox >= fbx0[l2])
-                                                         & (ox <= fbx1[l2]) & (oy >= fby0[l2])
-                                                         & (oy <= fby1[l2]), 1, 0)
-                                    if dup:
-                                        continue
-                                elif (j < nmov) & (mic > 0.0):  # moving: its step's box meets this lane's, no earlier lane's
-                                    if ((ti.max(ox, oxa) < fbx0[lq]) | (ti.min(ox, oxa) > fbx1[lq])
-                                            | (ti.max(oy, oya) < fby0[lq]) | (ti.min(oy, oya) > fby1[lq])):
-                                        continue
-                                    dup = 0
-                                    for l2 in ti.static(range(L)):
-                                        dup |= ti.select((l2 < lq) & (lact[l2] == 1) & (ti.max(ox, oxa) >= fbx0[l2])
-                                                         & (ti.min(ox, oxa) <= fbx1[l2])
-                                                         & (ti.max(oy, oya) >= fby0[l2])
-                                                         & (ti.min(oy, oya) <= fby1[l2]), 1, 0)
-                                    if dup:
+                                        c2 = ti.select((lact[l2] == 1) & (px1 >= fbx0[l2]) & (px0 <= fbx1[l2])
+                                                       & (py1 >= fby0[l2]) & (py0 <= fby1[l2]), 1, 0)
+                                        own |= ti.select(unio | (l2 == lq), c2, 0)
+                                        dup |= ti.select((not unio) & (l2 < lq), c2, 0)
+                                    if (own == 0) | (dup == 1):
                                         continue
                                 dinf = ti.max(ti.max(bx0 - ti.max(ox, oxa), ti.min(ox, oxa) - bx1),
                                               ti.max(by0 - ti.max(oy, oya), ti.min(oy, oya) - by1))
