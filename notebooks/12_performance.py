@@ -195,7 +195,7 @@ if scaling is not None and len(scaling):
 # from 312 on, the outline is sampled every 0.1 m and the neighbouring lots (the same lot
 # repeated every 13 m along $x$ and 15 m along $y$) add the rest. The kernel's point grid
 # (`nnsample.collision.point_grid`, whose docstring proves it exact) lets each lane check, per
-# step, only the static points near its own positions, each point once per lane group; the
+# step, only the points near its own positions, each point once per lane group; the
 # result is bit-identical to checking every point (`tests/test_prefilter.py`, and below in quick
 # mode). `python -m nnsample bench scaling --obstacles 20,100,1000,5000 --rounds 3` measures the
 # curve: whole missions at the paper's hyperparameters, the counts interleaved in one process so
@@ -218,6 +218,8 @@ if QUICK:
     assert runs[0].steps[cols5].equals(runs[1].steps[cols5])
 else:
     obst = _read("obstacle_scaling.csv")
+    if obst is not None:  # the latest commit's curve
+        obst = obst[obst["commit"] == obst["commit"].iloc[-1]]
 if obst is not None and len(obst):
     show = [c for c in ["commit", "device", "prefilter", "value", "rounds", "steps", "solved",
                         "tau_a_mean_s", "tau_a_median_s", "tau_a_ratio", "work_mean"] if c in obst]
@@ -235,12 +237,13 @@ if obst is not None and len(obst):
 # The CommonRoad scenes (notebook 16) with their obstacles' shapes and the road sampled every
 # 1.9 m (the loader's default), 0.5 m and 0.1 m: `bench scaling --experiment
 # commonroad:data/commonroad/NAME.xml --spacing 1.9,0.5,0.1 --rounds 2` (`obstacle_points`: the
-# points perceived at the start; the obstacles move, so most of their points go through the
-# windows of `collision.moving_grid`).
+# points perceived at the start: the road's points are static and go through the grid, the
+# obstacles' move and go through the windows of `collision.moving_grid`).
 
 # %%
 crs = None if QUICK else _read("commonroad_scaling.csv")
 if crs is not None and len(crs):
+    crs = crs.drop_duplicates(["experiment", "value"], keep="last")  # each scene's latest run
     display(crs[[c for c in ["commit", "experiment", "value", "obstacle_points", "rounds", "steps",
                              "solved", "tau_a_mean_s", "tau_a_ratio"] if c in crs]])
 
