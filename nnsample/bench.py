@@ -47,26 +47,22 @@ def _nonneg(s: str) -> int:
     return _int_arg(s, 0)
 
 
-def _spacings(s: str) -> list[float]:
+def _list_arg(s: str, conv, ok, what: str) -> list:
     try:
-        out = [float(v) for v in s.split(",")]
+        out = [conv(v) for v in s.split(",")]
     except ValueError:
-        raise argparse.ArgumentTypeError(f"must be numbers in (0, 2) separated by commas, got {s!r}") \
-            from None
-    if not out or not all(0.0 < v < 2.0 for v in out):
-        raise argparse.ArgumentTypeError(f"must be numbers in (0, 2) separated by commas, got {s!r}")
+        out = []
+    if not out or not all(ok(v) for v in out):
+        raise argparse.ArgumentTypeError(f"must be {what} separated by commas, got {s!r}")
     return out
+
+
+def _spacings(s: str) -> list[float]:
+    return _list_arg(s, float, lambda v: 0.0 < v < 2.0, "numbers in (0, 2)")
 
 
 def _counts(s: str) -> list[int]:
-    try:
-        out = [int(v) for v in s.split(",")]
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"must be integers >= 4 separated by commas, got {s!r}") \
-            from None
-    if not out or min(out) < 4:
-        raise argparse.ArgumentTypeError(f"must be integers >= 4 separated by commas, got {s!r}")
-    return out
+    return _list_arg(s, int, lambda v: v >= 4, "integers >= 4")
 
 
 def add_parser(sub) -> None:

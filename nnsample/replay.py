@@ -8,6 +8,7 @@ bit-identical; it reports the first differing step otherwise.
 
 from __future__ import annotations
 
+import io
 import json
 from pathlib import Path
 
@@ -48,17 +49,26 @@ def replay(dirpath: Path, seed: int) -> tuple[bool, str]:
     if current() is None:
         init(arch=backend.get("arch", "cpu"), threads=backend.get("threads"))
     res = simulate(scenarios.get(st["scenario"]), config_from_dict(st["config"]), seed=seed)
-    # pandas' default float parser is not exact (it can be 1 ulp off); "round_trip" is
-    old = pd.read_csv(stored, float_precision="round_trip")
-    new = pd.read_csv(__import__("io").StringIO(res.steps.to_csv(index=False)),
-                      float_precision="round_trip")
+    old = read_records(stored.read_text())
+    same, first, diff = compare_records(old, read_records(res.steps.to_csv(index=False)))
+    if same:
+        return True, f"seed {seed}: identical ({len(old)} records)"
+    return False, (f"seed {seed}: differs from step {first} (t = {first * 0.1:.1f} s), max "
+                   f"|difference| {diff:.3g}; stored {len(old)} records, replay "
+                   f"{len(res.steps)}")
+
+
+def read_records(csv_text: str) -> pd.DataFrame:
+    """Step records from CSV text, exactly: pandas' default float parser can be 1 ulp off."""
+    return pd.read_csv(io.StringIO(csv_text), float_precision="round_trip")
+
+
+def compare_records(old: pd.DataFrame, new: pd.DataFrame) -> tuple[bool, int, float]:
+    """(identical, first differing step, max |difference|) of the states and controls."""
     n = min(len(old), len(new))
     a, b = old[COLS].to_numpy()[:n], new[COLS].to_numpy()[:n]
     same = (a == b) | (np.isnan(a) & np.isnan(b))
     if len(old) == len(new) and same.all():
-        return True, f"seed {seed}: identical ({len(old)} records)"
+        return True, n, 0.0
     bad = np.nonzero(~same.all(axis=1))[0]
-    first = int(bad[0]) if len(bad) else n
-    diff = float(np.nanmax(np.abs(a - b)))
-    return False, (f"seed {seed}: differs from step {first} (t = {first * 0.1:.1f} s), max "
-                   f"|difference| {diff:.3g}; stored {len(old)} records, replay {len(new)}")
+    return False, int(bad[0]) if len(bad) else n, float(np.nanmax(np.abs(a - b)))

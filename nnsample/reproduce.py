@@ -15,7 +15,6 @@
 
 from __future__ import annotations
 
-import io
 import os
 import shutil
 import subprocess
@@ -24,12 +23,11 @@ import tempfile
 import time
 from pathlib import Path
 
-import numpy as np
 import pandas as pd
 
 from . import runner, scenarios
 from .paths import REPO
-from .replay import COLS
+from .replay import compare_records, read_records
 
 SCRATCH = REPO / "tmp" / "reproduce"
 
@@ -38,16 +36,11 @@ def compare_seed(new_csv: Path, old_csv: Path) -> str:
     """'identical', 'differs from step K (max |difference| D)', or 'no committed seed'."""
     if not old_csv.exists():
         return "no committed seed"
-    old = pd.read_csv(old_csv, float_precision="round_trip")
-    new = pd.read_csv(io.StringIO(new_csv.read_text()), float_precision="round_trip")
-    n = min(len(old), len(new))
-    a, b = old[COLS].to_numpy()[:n], new[COLS].to_numpy()[:n]
-    same = (a == b) | (np.isnan(a) & np.isnan(b))
-    if len(old) == len(new) and same.all():
+    old, new = read_records(old_csv.read_text()), read_records(new_csv.read_text())
+    same, first, diff = compare_records(old, new)
+    if same:
         return "identical"
-    bad = np.nonzero(~same.all(axis=1))[0]
-    first = int(bad[0]) if len(bad) else n
-    return (f"differs from step {first} (max |difference| {float(np.nanmax(np.abs(a - b))):.3g}; "
+    return (f"differs from step {first} (max |difference| {diff:.3g}; "
             f"{len(old)} committed records, {len(new)} rerun)")
 
 
