@@ -8,6 +8,11 @@
 import os as _os
 
 _os.environ.setdefault("ENABLE_TAICHI_HEADER_PRINT", "False")  # no banner on stdout
+# The MPPI peer (torch) gives the same bits on every x86-64 CPU with AVX2 when ATen runs its AVX2
+# kernels and MKL its CPU-independent code path: a run recorded on an AMD EPYC then replays on an
+# AVX-512 Xeon.  Read by torch when it loads, so they must be set before torch is imported.
+_os.environ.setdefault("ATEN_CPU_CAPABILITY", "avx2")
+_os.environ.setdefault("MKL_CBWR", "COMPATIBLE")
 
 from . import scenarios  # noqa: E402
 from .closed_loop import SimResult, simulate  # noqa: E402

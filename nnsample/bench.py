@@ -24,101 +24,8 @@ import numpy as np
 
 from .paths import REPO
 
-C_REF = REPO.parent / "shared" / "reference" / "roll_bench.c"
+C_REF = REPO / "scripts" / "reference" / "roll_bench.c"  # the hardware ceiling (its README)
 NETS = {"522": (5, 2, 2), "5102": (5, 10, 2), "510102": (5, 10, 10, 2)}
-
-
-def _int_arg(s: str, minimum: int) -> int:
-    what = "a positive" if minimum > 0 else "a non-negative"
-    try:
-        v = int(s)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"must be {what} integer, got {s!r}") from None
-    if v < minimum:
-        raise argparse.ArgumentTypeError(f"must be {what} integer, got {s!r}")
-    return v
-
-
-def _pos(s: str) -> int:
-    return _int_arg(s, 1)
-
-
-def _nonneg(s: str) -> int:
-    return _int_arg(s, 0)
-
-
-def _list_arg(s: str, conv, ok, what: str) -> list:
-    try:
-        out = [conv(v) for v in s.split(",")]
-    except ValueError:
-        out = []
-    if not out or not all(ok(v) for v in out):
-        raise argparse.ArgumentTypeError(f"must be {what} separated by commas, got {s!r}")
-    return out
-
-
-def _spacings(s: str) -> list[float]:
-    return _list_arg(s, float, lambda v: 0.0 < v < 2.0, "numbers in (0, 2)")
-
-
-def _counts(s: str) -> list[int]:
-    return _list_arg(s, int, lambda v: v >= 4, "integers >= 4")
-
-
-def add_parser(sub) -> None:
-    b = sub.add_parser("bench", help="benchmarks (speed only)")
-    bs = b.add_subparsers(dest="bench_cmd", required=True, parser_class=type(b))
-
-    def common(p, n=20480, horizon=200):
-        p.add_argument("--n", type=_pos, default=n)
-        p.add_argument("--horizon", type=_pos, default=horizon)
-        p.add_argument("--arch", choices=["cpu", "cuda"])
-        p.add_argument("--threads", type=_pos)
-        p.add_argument("--lanes", type=_pos, default=None)
-        p.add_argument("--nn", choices=list(NETS), default="522")
-        p.add_argument("--out", type=Path)
-        p.add_argument("--collision", choices=["swept", "samples"], default="swept",
-                       help="collision check: also between the samples (default) or at them only")
-
-    k = bs.add_parser("kernel", help="one batch of rollouts over fixed random theta")
-    common(k)
-    k.add_argument("--obstacles", type=_nonneg, default=0)
-    k.add_argument("--reps", type=_pos, default=5)
-    k.add_argument("--no-reference", action="store_true")
-    nmp = bs.add_parser("numpy", help="the same rollouts through the NumPy twin, and one plan()")
-    common(nmp)
-    nmp.add_argument("--obstacles", type=_nonneg, default=20)
-    nmp.add_argument("--restarts", type=_pos, default=15)
-    c = bs.add_parser("closed-loop", help="tau_a over closed loops at the paper's settings")
-    common(c)
-    c.add_argument("--experiment", default="exp2-nn522")
-    c.add_argument("--seeds", type=_pos, default=1)
-    c.add_argument("--restarts", type=_pos, default=15)
-    c.add_argument("--no-early-exit", action="store_true")
-    c.add_argument("--max-steps", type=_pos)
-    s = bs.add_parser("scaling", help="tau_a against n, H, obstacle points and network size")
-    common(s)
-    s.add_argument("--steps", type=_pos, default=15, help="closed-loop steps per point")
-    s.add_argument("--obstacles", type=_counts, default=None, metavar="M1,M2,...",
-                   help="only the obstacle curve: experiment 5 with M points of its lot "
-                        "(bench.lot_outline), whole missions, ratios to the first M")
-    s.add_argument("--experiment", default="exp5-3wp",
-                   help="exp5-3wp or exp5-2wp with --obstacles; commonroad:FILE with --spacing")
-    s.add_argument("--spacing", type=_spacings, default=None, metavar="S1,S2,...",
-                   help="only the CommonRoad curve: the scene's points every S m (S < 2)")
-    s.add_argument("--seeds", type=_pos, default=1)
-    s.add_argument("--rounds", type=_pos, default=1,
-                   help="repeat the curve, interleaved, in this process (tau_a: the mean)")
-    s.add_argument("--max-steps", type=_pos, help="stop each closed loop after this many steps")
-    s.add_argument("--no-prefilter", action="store_true",
-                   help="one grid cell: every point scanned at every step")
-    a = bs.add_parser("all", help="every benchmark with its defaults, CSVs into --out (a folder)")
-    a.add_argument("--arch", choices=["cpu", "cuda"])
-    a.add_argument("--threads", type=_pos)
-    a.add_argument("--out", type=Path, default=REPO / "data" / "bench")
-    a.add_argument("--quick", action="store_true")
-    a.add_argument("--skip-kernel", action="store_true", help="only closed-loop and scaling")
-    a.add_argument("--only-kernel", action="store_true", help="only kernel and numpy")
 
 
 def _init(args):
@@ -251,14 +158,12 @@ def kernel(args, info) -> list[dict]:
 
     cfg = PlannerConfig(n=args.n, horizon=args.horizon, lanes=args.lanes, layers=NETS[args.nn],
                         early_exit=False, collision=getattr(args, "collision", "swept"))
-    p = Planner(cfg)
-    theta = (np.random.default_rng(0).normal(size=p.cand.shape) * 0.5).astype(np.float32)
-    p.cand.from_numpy(theta)
-    prm = p.prm(np.zeros(4), 0.0, np.array([1e3, 0.0, 0.0, 0.0]))
-    m = p.upload_points(_far_points(args.obstacles), prm)
-    run = lambda: p.k["rollout"](p.cand, p.theta_inc, prm, p.obsv, m, p.cells, p.aux, 0, cfg.n,
-                                 cfg.horizon, cfg.horizon, p.status, p.value, p.steps, p.acc, 1,
-                                 p.k["key_max"], 0, 0, -1, p.dummy3, p.dummy2)
+    e = Planner(cfg).engine
+    theta = (np.random.default_rng(0).normal(size=e.cand.shape) * 0.5).astype(np.float32)
+    e.cand.from_numpy(theta)
+    prm = e.params(np.zeros(4), 0.0, np.array([1e3, 0.0, 0.0, 0.0]))
+    m = e.upload_points(_far_points(args.obstacles), prm)
+    run = lambda: e.roll(prm, m, 0, cfg.n, cfg.horizon, e.key_max)
     run()
     ti.sync()
     times = []
@@ -267,7 +172,7 @@ def kernel(args, info) -> list[dict]:
         run()
         ti.sync()
         times.append(time.perf_counter() - t0)
-    work = int(p.acc[1])
+    work = int(e.acc[1])
     rate = work / min(times)
     ref = None if args.no_reference or info.arch != "cpu" else reference_c(
         cfg.n, cfg.horizon, m > 0)

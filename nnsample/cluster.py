@@ -5,7 +5,7 @@ without it, a :class:`dask.distributed.LocalCluster` on this machine (one single
 process per core).  Workers only compute: each initialises Taichi itself on its first seed (the
 run's arch; the run's ``--threads``, else one thread, since the workers already fill the cores),
 runs the closed loop and sends the step records back.  This process stores them with the code a
-serial run uses (:func:`nnsample.runner.store_seed`: atomic per-seed files, then the run's
+serial run uses (:func:`nnsample.store.store_seed`: atomic per-seed files, then the run's
 tables), as each task completes.  Why the client writes: a store has one writer, workers need no
 file system shared with the client, and a Dask run writes what a serial run writes, by the same
 code.  The results equal a serial run's bit for bit: the randomness is counter-based (seed, step,
@@ -15,18 +15,13 @@ restart, candidate, parameter) and the CPU kernels do not depend on the thread c
 
 from __future__ import annotations
 
-import itertools
 import os
 import signal
-import sys
 import threading
 from dataclasses import replace
-from pathlib import Path
 from typing import Any
 
-import pandas as pd
-
-from . import metrics, runner
+from . import store
 
 #: ``--scheduler`` without an address: a LocalCluster here.
 LOCAL = "local"
@@ -82,7 +77,7 @@ def worker_threads(arch: str | None, threads: int | None) -> int | None:
     return 1 if resolved.strip().lower() in ("cpu", "x64", "arm64") else None
 
 
-def _run_seed(plan: runner.RunPlan, k: int) -> tuple[Any, float, dict[str, Any] | None]:
+def _run_seed(plan: store.RunPlan, k: int) -> tuple[Any, float, dict[str, Any] | None]:
     """The task: seed ``k`` of ``plan`` in a worker.  Returns the result without its scenario
     (the client has it), the wall time, and the worker's Taichi backend."""
     os.environ.setdefault("TI_SKIP_VERSION_CHECK", "ON")
@@ -99,11 +94,11 @@ def _run_seed(plan: runner.RunPlan, k: int) -> tuple[Any, float, dict[str, Any] 
 
         backend = dict(arch=info.arch, threads=info.threads, device=info.device,
                        source=info.source, worker=get_worker().address)
-    res, wall = runner.run_seed(plan, k)
+    res, wall = store.run_seed(plan, k)
     return replace(res, scenario=None), wall, backend
 
 
-def run_plans(plans: list[runner.RunPlan], scheduler: str, progress: bool = True,
+def run_plans(plans: list[store.RunPlan], scheduler: str, progress: bool = True,
               desc: str | None = None, timeout: float = 10.0) -> None:
     """Every seed left in ``plans`` as one task on ``scheduler``; each result is stored as it
     arrives (tqdm here, with the ETA).  Nothing to run: no cluster is contacted."""
@@ -114,7 +109,7 @@ def run_plans(plans: list[runner.RunPlan], scheduler: str, progress: bool = True
 
     client, cluster = connect(scheduler, timeout)
     bar = None
-    futures: dict[Any, tuple[runner.RunPlan, int]] = {}
+    futures: dict[Any, tuple[store.RunPlan, int]] = {}
     try:
         if progress:
             from tqdm.auto import tqdm
@@ -131,9 +126,9 @@ def run_plans(plans: list[runner.RunPlan], scheduler: str, progress: bool = True
             plan, k = futures[fut]
             res, wall, backend = fut.result()
             if id(plan) not in recorded and backend is not None:
-                runner.record_backend(plan, {**backend, "scheduler": scheduler})
+                store.record_backend(plan, {**backend, "scheduler": scheduler})
                 recorded.add(id(plan))
-            runner.store_seed(plan, replace(res, scenario=plan.scenario), wall)
+            store.store_seed(plan, replace(res, scenario=plan.scenario), wall)
             if bar is not None:
                 bar.update(1)
     except BaseException:  # Ctrl-C or a failed seed: what is stored stays
@@ -146,73 +141,3 @@ def run_plans(plans: list[runner.RunPlan], scheduler: str, progress: bool = True
         client.close()
         if cluster is not None:
             cluster.close()
-
-
-# --- sweeps: the cartesian product of config grids, as ``run --set`` stores each ---------------
-def parse_grid(items: list[str]) -> dict[str, list[Any]]:
-    """``["n=256,512", "reach_rank=any,earliest"]`` -> ``{"n": [256, 512], ...}``; values are
-    cast as ``run --set`` casts them; ``layers`` values are separated by ``;``
-    (``layers=5,2,2;5,10,2``)."""
-    grid: dict[str, list[Any]] = {}
-    for item in items:
-        if "=" not in item:
-            raise ValueError(f"--grid expects FIELD=V1,V2,..., got {item!r}")
-        field, values = (s.strip() for s in item.split("=", 1))
-        if field in grid:
-            raise ValueError(f"--grid: field {field!r} given twice")
-        parts = [v.strip() for v in values.split(";" if field == "layers" else ",")]
-        if not field or not values or any(not v for v in parts):
-            raise ValueError(f"--grid {item!r}: a field and non-empty values are needed")
-        try:
-            grid[field] = [runner.parse_overrides([f"{field}={v}"])[field] for v in parts]
-        except ValueError as exc:
-            raise ValueError(f"--grid {item!r}: {exc}".replace("--set: ", "")) from None
-        if len(set(map(str, grid[field]))) != len(grid[field]):
-            raise ValueError(f"--grid {item!r}: a value is given twice")
-    if not grid:
-        raise ValueError("sweep needs at least one --grid FIELD=V1,V2,...")
-    return grid
-
-
-def variants(grid: dict[str, list[Any]]) -> list[dict[str, Any]]:
-    """The cartesian product of ``grid``: one overrides dict per variant."""
-    fields = list(grid)
-    return [dict(zip(fields, vs, strict=True)) for vs in itertools.product(*grid.values())]
-
-
-def sweep(name: str, grid: dict[str, list[Any]], seeds: int, scheduler: str | None = None,
-          quick: bool = False, out: Path | None = None, force: bool = False,
-          arch: str | None = None, threads: int | None = None,
-          progress: bool = True) -> pd.DataFrame:
-    """Every (variant, seed) of ``grid`` on scenario ``name``, each variant stored where
-    ``run NAME --set ...`` stores it; every variant is prepared (checked) before any seed runs.
-    Returns one row per variant: seeds, solved, collisions, mean tau_a, mean path length."""
-    base = runner.quick_config() if quick else runner.paper_config()
-    for ov in variants(grid):  # every value checked before any store is touched
-        base.with_(**ov)
-    plans = [runner.prepare_run(name, seeds=seeds, quick=quick, arch=arch, out=out, force=force,
-                                threads=threads, overrides=ov, here=scheduler is None)
-             for ov in variants(grid)]
-    runner.execute(plans, scheduler=scheduler, progress=progress, desc=f"sweep {name}")
-    rows = []
-    for plan in plans:
-        summary, traj, _ = runner.load(plan.dirpath)
-        agg = metrics.aggregate(summary, traj)
-        rows.append(dict(variant=plan.dirpath.name, seeds=agg["seeds"], solved=agg["solved"],
-                         collisions=agg["collisions"], tau_a_mean_s=agg["tau_a_mean_s"],
-                         P_mean_m=agg["P_mean_m"]))
-    table = pd.DataFrame(rows)
-    table.attrs["out"] = str(plans[0].dirpath.parent)
-    return table
-
-
-def sweep_main(name: str, grid_items: list[str], seeds: int, scheduler: str | None = None,
-               quick: bool = False, out: Path | None = None, force: bool = False,
-               arch: str | None = None, threads: int | None = None) -> int:
-    """``python -m nnsample sweep``: run the sweep, print its table and where it is stored."""
-    table = sweep(name, parse_grid(grid_items), seeds, scheduler=scheduler, quick=quick, out=out,
-                  force=force, arch=arch, threads=threads)
-    print(table.to_string(index=False, float_format=lambda v: f"{v:.4g}"))
-    print(f"stored under {table.attrs['out']}")
-    sys.stdout.flush()
-    return 0

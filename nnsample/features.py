@@ -18,6 +18,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from . import hostmath
+from .units import KMH
 from .validation import check_positive
 
 
@@ -26,7 +27,7 @@ class Tolerances:
     xi: float = 1.0
     eta: float = 0.25
     phi: float = 10.0 * math.pi / 180.0
-    v: float = 5.0 / 3.6
+    v: float = 5.0 * KMH
 
     def __post_init__(self) -> None:
         for k in ("xi", "eta", "phi", "v"):
@@ -38,7 +39,7 @@ class Normalisation:
     xi: float = 30.0
     eta: float = 3.5
     phi: float = 2.0 * math.pi
-    v: float = 120.0 / 3.6
+    v: float = 120.0 * KMH
 
     def __post_init__(self) -> None:
         for k in ("xi", "eta", "phi", "v"):

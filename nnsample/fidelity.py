@@ -29,6 +29,7 @@ import numpy as np
 import pandas as pd
 
 from . import metrics
+from .paper import FIGURE_DATA, PRINTED
 from .paths import REPO
 
 CALIBRATION = ("exp1", "exp2-nn522", "exp2-nn5102", "exp2-nn510102", "exp2-nn522-25m")
@@ -38,41 +39,10 @@ REL_TOL = 0.25
 SAT = 0.99  # |a| at or above this counts as saturated
 RATE_SAT = 0.0499  # |a_t[0] - a_{t-1}[0]| at the steering-rate limit (0.05 per step)
 
-#: The paper's printed numbers per scenario: (quantity, kind, value).  Speeds in km/h.
-PRINTED: dict[str, list[tuple[str, str, float]]] = {
-    "exp1": [("v_min_kmh", "speed", -29.0), ("v_mean_kmh", "speed", -1.1),
-             ("v_max_kmh", "speed", 26.0), ("P_min_m", "length", 21.6),
-             ("P_mean_m", "length", 26.7), ("P_max_m", "length", 33.4),
-             ("seed0_time_s", "time", 11.6)],
-    "exp2-nn522": [("y_abs_max_m", "y", 0.51), ("v_min_kmh", "speed", 33.5),
-                   ("v_mean_kmh", "speed", 50.4), ("v_max_kmh", "speed", 64.9)],
-    "exp2-nn5102": [("y_abs_max_m", "y", 0.29), ("v_min_kmh", "speed", 28.0),
-                    ("v_mean_kmh", "speed", 46.0), ("v_max_kmh", "speed", 65.0)],
-    "exp2-nn510102": [("y_abs_max_m", "y", 0.26), ("v_min_kmh", "speed", 30.2),
-                      ("v_mean_kmh", "speed", 50.1), ("v_max_kmh", "speed", 65.1)],
-    "exp2-nn522-25m": [("y_abs_max_m", "y", 0.32), ("v_min_kmh", "speed", 37.9),
-                       ("v_mean_kmh", "speed", 51.6), ("v_max_kmh", "speed", 63.5)],
-    "exp3-explicit": [("v_min_kmh", "speed", 28.2), ("v_mean_kmh", "speed", 50.6),
-                      ("v_max_kmh", "speed", 67.8)],
-    "exp3-auxiliary": [("v_min_kmh", "speed", 38.0), ("v_mean_kmh", "speed", 49.4),
-                       ("v_max_kmh", "speed", 58.6)],
-    "exp4": [("v_min_kmh", "speed", -37.1), ("v_mean_kmh", "speed", 1.2),
-             ("v_max_kmh", "speed", 35.0), ("P_min_m", "length", 74.0),
-             ("P_mean_m", "length", 90.0), ("P_max_m", "length", 110.0)],
-    "exp5-3wp": [("v_min_kmh", "speed", -17.3), ("v_mean_kmh", "speed", -1.2),
-                 ("v_max_kmh", "speed", 16.2), ("P_min_m", "length", 13.8),
-                 ("P_mean_m", "length", 14.3), ("P_max_m", "length", 15.2),
-                 ("seed0_time_s", "time", 15.8), ("a1_saturated_share", "share", 0.513),
-                 ("a0_saturated_share", "share", 0.373)],
-    "exp5-2wp": [("v_min_kmh", "speed", -16.4), ("v_mean_kmh", "speed", -1.5),
-                 ("v_max_kmh", "speed", 19.1), ("P_min_m", "length", 12.5),
-                 ("P_mean_m", "length", 15.7), ("P_max_m", "length", 17.8),
-                 ("seed0_time_s", "time", 11.0), ("a1_saturated_share", "share", 0.791),
-                 ("a0_saturated_share", "share", 0.336)],
-}
 #: The paper's seed-0 steering shares in Experiment 5 (from its controls figure data): |a[0]|
 #: saturated, and a[0] moving at the rate limit.  The saturation claim asks for half of each.
-PAPER_STEERING = {"exp5-3wp": (0.373, 0.589), "exp5-2wp": (0.336, 0.655)}
+PAPER_STEERING = {n: (FIGURE_DATA[n]["a0_saturated_share"], FIGURE_DATA[n]["a0_rate_share"])
+                  for n in ("exp5-3wp", "exp5-2wp")}
 
 
 def paper_shares(name: str) -> dict[str, float]:

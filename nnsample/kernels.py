@@ -29,6 +29,8 @@ lanes are not refilled.)  Candidates are drawn on the device from the counter-ba
 
 
 import math
+from dataclasses import dataclass
+from typing import Any
 
 import taichi as ti
 
@@ -99,7 +101,7 @@ def _uniform_h(hc, word):
 
 
 def build(layers: tuple[int, ...], lanes: int, hp: tuple[tuple[float, float, float], ...],
-          record: bool = False, swept: bool = True, gen_lanes: int | None = None) -> dict:
+          record: bool = False, swept: bool = True, gen_lanes: int | None = None) -> "Kernels":
     """Compile-time specialised kernels for one network shape, lane count and chassis;
     ``swept`` adds the chord test between samples (:func:`nnsample.collision.collides_swept`)."""
     SWEPT = bool(swept)
@@ -683,8 +685,21 @@ def build(layers: tuple[int, ...], lanes: int, hp: tuple[tuple[float, float, flo
                     ti.atomic_min(acc[0], key)
                     ti.atomic_add(acc[1], ti.cast(nstep[l], ti.i64))
 
-    return {"setup_obstacles": setup_obstacles, "generate": generate, "commit": commit,
-            "rollout": rollout, "n_params": P, "gen_lanes": GL, "key_max": KEY_MAX}
+    return Kernels(setup_obstacles, generate, commit, rollout, P, GL, KEY_MAX)
+
+
+@dataclass(frozen=True)
+class Kernels:
+    """What :func:`build` compiles for one network, lane count, chassis and variant, and the
+    sizes the launches need."""
+
+    setup_obstacles: Any
+    generate: Any
+    commit: Any
+    rollout: Any
+    n_params: int
+    gen_lanes: int
+    key_max: int
 
 
 def padding_for(n: int, gen_lanes: int) -> int:

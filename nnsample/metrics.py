@@ -26,9 +26,9 @@ import numpy as np
 import pandas as pd
 
 from .closed_loop import SimResult
+from .units import to_kmh
 from .verify import chassis_contact, road_lines
 
-KMH = 3.6
 MIN_MOVE_M = 1.0
 
 
@@ -97,7 +97,7 @@ def clearance_profile(result: SimResult) -> tuple[np.ndarray, np.ndarray]:
     it collides (point strictly inside, or a bound crossing the chassis)."""
     sc = result.scenario
     df = result.steps
-    ts = result.config.ts if hasattr(result.config, "ts") else 0.1
+    ts = result.ts
     bounds = road_lines(sc)
     dist = np.full(len(df), np.inf)
     hit = np.zeros(len(df), dtype=bool)
@@ -114,7 +114,7 @@ def summarize(result: SimResult) -> dict[str, Any]:
     plen = path_length(df["x"].to_numpy(), df["y"].to_numpy())
     dist, hit = clearance_profile(result)
     tau = df["tau_a_s"].dropna()
-    mv = moves(v, result.config.ts if hasattr(result.config, "ts") else 0.1)
+    mv = moves(v, result.ts)
     rev = max(len(mv) - 1, 0)
     return dict(
         seed=result.seed,
@@ -124,9 +124,9 @@ def summarize(result: SimResult) -> dict[str, Any]:
         tau_a_mean_s=float(tau.mean()) if len(tau) else math.nan,
         tau_a_median_s=float(tau.median()) if len(tau) else math.nan,
         tau_a_max_s=float(tau.max()) if len(tau) else math.nan,
-        v_min_kmh=float(v.min() * KMH),
-        v_mean_kmh=float(v.mean() * KMH),
-        v_max_kmh=float(v.max() * KMH),
+        v_min_kmh=float(to_kmh(v.min())),
+        v_mean_kmh=float(to_kmh(v.mean())),
+        v_max_kmh=float(to_kmh(v.max())),
         path_len_m=plen,
         y_abs_max_m=float(np.abs(df["y"]).max()),
         min_clearance_m=float(dist.min()) if np.isfinite(dist).any() else math.inf,
@@ -146,7 +146,7 @@ def summarize(result: SimResult) -> dict[str, Any]:
 
 def aggregate(summary: pd.DataFrame, trajectories: pd.DataFrame) -> dict[str, Any]:
     """The paper's aggregates over all seeds."""
-    v = trajectories["v"].to_numpy() * KMH
+    v = to_kmh(trajectories["v"].to_numpy())
     return dict(
         seeds=int(len(summary)),
         solved=int(summary["success"].sum()),

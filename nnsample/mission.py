@@ -9,8 +9,10 @@ vehicle and a time limit after which a run ends with ``success = False``.
 A scenario with a ``world`` (a CommonRoad scene, :mod:`nnsample.commonroad_scene`) takes its
 perception from it instead: ``world.perceive(z, t)`` gives the obstacle points at their recorded
 state at time ``t`` and the road points near ``z``; ``world.goal_reached(z, t)`` is its success
-test (:func:`nnsample.closed_loop.mission_step`); ``tolerances`` (when given) replace the config's
-goal tolerances.  Without a world nothing changes.
+test (:func:`nnsample.closed_loop.mission_step`).  Without a world nothing changes.
+
+``scenario.problem`` is what a planner is asked (:class:`nnsample.planning.Problem`): the mission,
+the tolerances (the scenario's, else the paper's), ``T_s`` and the time limit.
 """
 
 from __future__ import annotations
@@ -25,6 +27,7 @@ from . import hostmath
 from .collision import collides, halfplanes
 from .features import Tolerances
 from .model import VehicleParams
+from .planning import Problem
 from .validation import check_array, check_positive, check_positive_int
 
 
@@ -117,7 +120,8 @@ class Scenario:
     layers: tuple[int, ...] | None = None  # the network this experiment prescribes (None: config's)
     description: str = ""
     world: Any = None  # time-varying obstacles, road and goal test (a CommonRoadWorld), or None
-    tolerances: Tolerances | None = None  # goal tolerances this scenario prescribes (None: config's)
+    tolerances: Tolerances | None = None  # goal tolerances this scenario prescribes (None: paper's)
+    ts: float = 0.1  # the control period T_s (s)
 
     def __post_init__(self) -> None:
         if not isinstance(self.name, str) or not self.name:
@@ -137,6 +141,7 @@ class Scenario:
             rb = _frozen(rb)
         object.__setattr__(self, "road_bounds", rb)
         check_positive("Scenario.time_limit_s", self.time_limit_s)
+        check_positive("Scenario.ts", self.ts)
         if self.tolerances is not None and not isinstance(self.tolerances, Tolerances):
             raise ValueError(f"Scenario.tolerances must be a Tolerances, got {self.tolerances!r}")
         if self.world is not None and not all(callable(getattr(self.world, m, None)) for m in
@@ -156,6 +161,14 @@ class Scenario:
                     f"{where} = {pose.tolist()} puts the chassis on obstacle point "
                     f"{static[j].tolist()}"
                 )
+
+    @property
+    def problem(self) -> Problem:
+        """What is asked of a planner (:class:`nnsample.planning.Problem`); tolerances default to
+        the paper's."""
+        return Problem(self.mission.start, self.mission.waypoints,
+                       self.tolerances if self.tolerances is not None else Tolerances(), self.ts,
+                       self.time_limit_s)
 
     @property
     def n_obstacle_points(self) -> int:

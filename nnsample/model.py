@@ -28,8 +28,6 @@ import numpy as np
 from . import hostmath
 from .validation import check_finite, check_positive
 
-KMH = 1.0 / 3.6  #: one km/h in m/s
-
 
 def _default_chassis() -> tuple[tuple[float, float], ...]:
     # (l_f + 0.7 + l_r + 0.6) x 2 m: front edge 1.8 m ahead of the CoG, rear edge 2.0 m behind.
@@ -48,6 +46,8 @@ class VehicleParams:
     lr: float = 1.4
     delta_max: float = 40.0 * math.pi / 180.0
     delta_rate_max: float = 20.0 * math.pi / 180.0
+    # 100 km/h (100 / 3.6 m/s) braked in 3.8 s, reached in 7.4 s; written as the values were
+    # first computed, bit for bit (the committed runs replay with them)
     uv_min: float = -100.0 / (3.8 * 3.6)
     uv_max: float = 100.0 / (7.4 * 3.6)
     chassis: tuple[tuple[float, float], ...] = field(default_factory=_default_chassis)
@@ -112,6 +112,14 @@ def map_controls(a: np.ndarray, vp: VehicleParams) -> tuple[np.ndarray, np.ndarr
 def rate_limit_steering(a0: np.ndarray, a0_prev: np.ndarray, rate: float) -> np.ndarray:
     """Clip the new a[0] to ``[a0_prev - rate, a0_prev + rate]`` (and to [-1, 1])."""
     return np.clip(np.clip(a0, a0_prev - rate, a0_prev + rate), -1.0, 1.0)
+
+
+def brake_control(z: np.ndarray, a_prev: np.ndarray, vp: VehicleParams, ts: float) -> np.ndarray:
+    """Hold the steering ``a_prev[0]`` and brake towards standstill,
+    ``u_v = clip(-v / T_s, u_min, u_max)``: the last-resort fallback of the online planners."""
+    uv = min(max(-z[3] / ts, vp.uv_min), vp.uv_max)
+    a1 = 2.0 * (uv - vp.uv_min) / (vp.uv_max - vp.uv_min) - 1.0
+    return np.array([a_prev[0], a1])
 
 
 def step(z: np.ndarray, a: np.ndarray, vp: VehicleParams, ts: float) -> np.ndarray:

@@ -15,7 +15,6 @@ each notebook's runs go to ``out/runs/<notebook>`` so that notebooks do not clas
 
 from __future__ import annotations
 
-import os
 import tempfile
 from dataclasses import dataclass
 from pathlib import Path
@@ -23,24 +22,14 @@ from typing import Any
 
 import pandas as pd
 
-from . import metrics, plotting, runner
+from . import metrics, paper, plotting, runner
+from .paths import REPO
 from .runtime import RuntimeInfo, current, init
 from .sampler import PlannerConfig
 
-__all__ = ["Context", "compare_run", "find_repo", "machine", "output_base", "problems", "setup"]
+__all__ = ["Context", "compare_run", "machine", "output_base", "problems", "setup"]
 
 FULL_MODE_SEEDS = 10  # seeds run in full mode when a scenario has no committed results
-
-
-def find_repo() -> Path:
-    """The repository root: ``$NNSAMPLE_REPO`` if set, else the first of the working directory and
-    its parents that holds a ``pyproject.toml``."""
-    if os.environ.get("NNSAMPLE_REPO"):
-        return Path(os.environ["NNSAMPLE_REPO"])
-    for p in [Path.cwd(), *Path.cwd().parents]:
-        if (p / "pyproject.toml").exists():
-            return p
-    raise FileNotFoundError("no pyproject.toml above the working directory: set NNSAMPLE_REPO")
 
 
 def output_base(quick: bool, out: str | None, repo: Path) -> Path:
@@ -66,9 +55,9 @@ def problems(summary: pd.DataFrame) -> str:
 def compare_run(name: str, summary: pd.DataFrame, traj: pd.DataFrame,
                 meta: dict[str, Any]) -> tuple[dict[str, Any], pd.DataFrame]:
     """The aggregate of one scenario's runs and the table of it beside the numbers the paper
-    prints (:data:`nnsample.plotting.PAPER`), our machine named."""
+    prints (:data:`nnsample.paper.PAPER`), our machine named."""
     agg = metrics.aggregate(summary, traj)
-    return agg, plotting.compare(agg, plotting.PAPER[name], machine(meta))
+    return agg, plotting.compare(agg, paper.PAPER[name], machine(meta))
 
 
 @dataclass(frozen=True)
@@ -143,7 +132,7 @@ def setup(notebook: str, quick: bool, out: str | None) -> Context:
 
     Initialises Taichi on the CPU (``nnsample.init(arch="cpu")``) unless it already runs there."""
     _inline_figures()
-    repo = find_repo()
+    repo = REPO
     base = output_base(quick, out, repo)
     info = current()
     if info is None or info.arch != "cpu":

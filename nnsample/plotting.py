@@ -45,8 +45,9 @@ from matplotlib.ticker import MaxNLocator
 
 from .mission import Scenario
 from .model import chassis_world
+from .paper import MACHINE as PAPER_MACHINE
+from .units import to_kmh
 
-KMH = 3.6
 DPI = 150
 EV_CMAP = "Blues"
 OBST_CMAP = "Reds"
@@ -58,28 +59,6 @@ matplotlib.rcParams["svg.hashsalt"] = "nnsample"
 matplotlib.rcParams["pdf.fonttype"] = 42
 matplotlib.rcParams["ps.fonttype"] = 42
 
-#: What the paper prints (FACTS.md, "Experiments"); speeds in km/h, lengths in m, times in s.
-PAPER: dict[str, dict[str, float]] = {
-    "exp1": dict(solved=10, three_point_turns=9, tau_a_mean_s=0.034, v_min_kmh=-29.0,
-                 v_mean_kmh=-1.1, v_max_kmh=26.0, P_min_m=21.6, P_mean_m=26.7, P_max_m=33.4),
-    "exp2-nn522": dict(n_params=18, y_abs_max_m=0.51, v_min_kmh=33.5, v_mean_kmh=50.4,
-                       v_max_kmh=64.9, tau_a_mean_s=0.036),
-    "exp2-nn5102": dict(n_params=82, y_abs_max_m=0.29, v_min_kmh=28.0, v_mean_kmh=46.0,
-                        v_max_kmh=65.0, tau_a_mean_s=0.047),
-    "exp2-nn510102": dict(n_params=192, y_abs_max_m=0.26, v_min_kmh=30.2, v_mean_kmh=50.1,
-                          v_max_kmh=65.1, tau_a_mean_s=0.130),
-    "exp2-nn522-25m": dict(n_params=18, y_abs_max_m=0.32, v_min_kmh=37.9, v_mean_kmh=51.6,
-                           v_max_kmh=63.5, tau_a_mean_s=0.036),
-    "exp3-explicit": dict(tau_a_mean_s=0.090, v_min_kmh=28.2, v_mean_kmh=50.6, v_max_kmh=67.8),
-    "exp3-auxiliary": dict(tau_a_mean_s=0.085, v_min_kmh=38.0, v_mean_kmh=49.4, v_max_kmh=58.6),
-    "exp4": dict(solved=10, tau_a_mean_s=0.035, v_min_kmh=-37.1, v_mean_kmh=1.2, v_max_kmh=35.0,
-                 P_min_m=74.0, P_mean_m=90.0, P_max_m=110.0),
-    "exp5-3wp": dict(solved=10, tau_a_mean_s=0.088, v_min_kmh=-17.3, v_mean_kmh=-1.2,
-                     v_max_kmh=16.2, P_min_m=13.8, P_mean_m=14.3, P_max_m=15.2),
-    "exp5-2wp": dict(solved=10, tau_a_mean_s=0.088, v_min_kmh=-16.4, v_mean_kmh=-1.5,
-                     v_max_kmh=19.1, P_min_m=12.5, P_mean_m=15.7, P_max_m=17.8),
-}
-PAPER_MACHINE = "i7-7700K + Titan V"
 
 
 # ----------------------------------------------------------------------------- saving
@@ -101,6 +80,25 @@ def savefig(fig: Figure, name: str, out_dir: Path | str) -> list[Path]:
         fig.savefig(p, format=ext, dpi=DPI, metadata=meta)
         paths.append(p)
     return paths
+
+
+def trajectories_figure(scenario: Scenario, runs: Sequence[tuple[str, pd.DataFrame, str, str]],
+                        title: str) -> Figure:
+    """Planners' closed-loop paths over the mission: ``runs`` = (label, trajectories with a
+    ``seed`` column, colour, line style), every seed drawn, one legend entry per run."""
+    fig = Figure(figsize=(6.5, 5.0), layout="constrained")
+    ax = fig.subplots()
+    mission_panel(ax, scenario)
+    for label, traj, color, ls in runs:
+        for k, g in traj.groupby("seed"):
+            ax.plot(g["x"], g["y"], color=color, lw=0.9, alpha=0.8, ls=ls,
+                    label=label if k == traj["seed"].min() else None)
+    ax.set_aspect("equal", adjustable="datalim")
+    ax.relim()
+    ax.autoscale()
+    ax.set_title(title, fontsize=9)
+    ax.legend(fontsize=7, loc="best")
+    return fig
 
 
 # ----------------------------------------------------------------------------- comparisons
@@ -441,7 +439,7 @@ def states_panel(steps_df: pd.DataFrame, paper_states_df: pd.DataFrame | None = 
     fig = fig or Figure(figsize=(4.0, 5.0), layout="constrained")
     axes = fig.subplots(4, 1, sharex=True)
     # one convention for the heading: continuous (the paper's CSV wraps it to [0, 360) deg)
-    ours = [df["x"], df["y"], unwrap_deg(np.degrees(df["phi"])), df["v"] * KMH]
+    ours = [df["x"], df["y"], unwrap_deg(np.degrees(df["phi"])), to_kmh(df["v"])]
     cols = ["x_m", "y_m", "phi_deg", "v_kmh"]
     for ax, y, col, lab in zip(axes, ours, cols, ["x [m]", "y [m]", "φ [deg]", "v [km/h]"],
                                strict=True):

@@ -94,7 +94,7 @@ def baselines(seeds: int = 10) -> int:
 def figures(only: list[str] | None = None) -> int:
     """Execute every notebook (or those whose name contains one of ``only``) in full mode."""
     t0 = time.perf_counter()
-    env = dict(os.environ, NNSAMPLE_QUICK="0", NNSAMPLE_REPO=str(REPO),
+    env = dict(os.environ, NNSAMPLE_QUICK="0",
                TI_SKIP_VERSION_CHECK="ON", MPLBACKEND="Agg")
     env.pop("NNSAMPLE_OUT", None)
     work = Path(tempfile.mkdtemp(prefix="nnsample-figures-"))

@@ -47,6 +47,11 @@ def _device_name(arch: str) -> str:
             return name[0] if name else "cuda device"
         except (OSError, subprocess.SubprocessError):
             return "cuda device"
+    return f"{cpu_model()} ({os.cpu_count()} cores)"
+
+
+def cpu_model() -> str:
+    """This machine's CPU model (``/proc/cpuinfo``; the platform's name for it elsewhere)."""
     cpu = platform.processor() or platform.machine()
     with contextlib.suppress(OSError):
         with open("/proc/cpuinfo") as f:
@@ -54,7 +59,7 @@ def _device_name(arch: str) -> str:
                 if line.startswith("model name"):
                     cpu = line.split(":", 1)[1].strip()
                     break
-    return f"{cpu} ({os.cpu_count()} cores)"
+    return cpu
 
 
 def init(arch: str | None = None, threads: int | None = None, debug: bool = False,
@@ -122,9 +127,22 @@ def reset() -> None:
     if _state["info"] is not None:
         ti.reset()
     _state["info"] = None
-    from . import sampler
+    _kernels.clear()
 
-    sampler._KERNELS.clear()
+
+_kernels: dict = {}
+
+
+def kernels(layers: tuple[int, ...], lanes: int, hp, record: bool, swept: bool):
+    """The rollout kernels for a network, lane count, chassis and variant: built (or loaded from
+    Taichi's offline cache) once per runtime, kept until :func:`reset`."""
+    key = (tuple(layers), lanes, tuple(map(tuple, hp)), record, swept)
+    if key not in _kernels:
+        from . import kernels as K
+
+        ensure_init()
+        _kernels[key] = K.build(layers, lanes, hp, record=record, swept=swept)
+    return _kernels[key]
 
 
 def current() -> RuntimeInfo | None:

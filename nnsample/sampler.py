@@ -29,7 +29,7 @@ from dataclasses import dataclass, field, replace
 import numpy as np
 
 from . import network, rng
-from .collision import GRID_CELL, MOVING_MIN, chassis_radius, halfplanes, moving_grid, point_grid
+from .collision import GRID_CELL
 from .features import Normalisation, Tolerances
 from .model import VehicleParams
 from .rollout import (
@@ -44,7 +44,6 @@ from .rollout import (
 )
 from .validation import check_array, check_positive, check_positive_int
 
-_KERNELS: dict = {}
 INCUMBENT_MODES = ("compete", "ties_to_new", "replace")
 REACH_RANKS = ("earliest", "any", "binned")
 SIGMA_SCALES = ("none", "inv_sqrt_params")
@@ -285,131 +284,16 @@ class Planner:
             raise ValueError(f"config must be a PlannerConfig, got {config!r}")
         self.config = config
         self.vehicle = vehicle or VehicleParams()
-        self.hp = halfplanes(self.vehicle.chassis)
         self.P = config.n_params
         self.point_cell = point_cell
-        self._obs_cap = 0
-        self._cell_cap = 0
-        self._cells = None
-        self._grid = None  # the last plan's points and their grid
+        self.engine = None
         if config.backend == "taichi":
-            self._setup_taichi()
+            from .engine import RolloutEngine
 
-    # ----------------------------------------------------------------- taichi buffers
-    def _setup_taichi(self) -> None:
-        import taichi as ti
-
-        from . import kernels
-        from .runtime import ensure_init
-
-        self.runtime = ensure_init()
-        cfg = self.config
-        swept = cfg.collision == "swept"
-        k = (cfg.layers, cfg.lane_count, tuple(map(tuple, self.hp)), False, swept)
-        if k not in _KERNELS:
-            _KERNELS[k] = kernels.build(cfg.layers, cfg.lane_count, self.hp, record=False,
-                                        swept=swept)
-        self.k = _KERNELS[k]
-        n, P = cfg.n, self.P
-        self.cand = ti.ndarray(ti.f32, shape=(P, kernels.padding_for(n, self.k["gen_lanes"])))
-        self.theta_inc = ti.ndarray(ti.f32, shape=(P,))
-        self.status = ti.ndarray(ti.i32, shape=(n,))
-        self.value = ti.ndarray(ti.f32, shape=(n,))
-        self.steps = ti.ndarray(ti.i32, shape=(n,))
-        self.acc = np.zeros(2, dtype=np.int64)  # [best key, rollout-steps]; numpy: zero-copy on CPU
-        self.dummy3 = ti.ndarray(ti.f32, shape=(1, 1, 4))
-        self.dummy2 = ti.ndarray(ti.f32, shape=(1, 1, 2))
-        self.aux = ti.ndarray(ti.f32, shape=(2,))
-        self._gen = self.runtime.generation
-        self._set_obstacle_capacity(1)
-        self._set_cell_capacity(2)
-        self._warmup()
-
-    def _warmup(self) -> None:
-        """Compile (or load from Taichi's offline cache) every kernel ``plan`` launches now, so
-        that no tau_a includes compilation (``generate`` is for tests and tools only)."""
-        prm = self.prm(np.zeros(4), 0.0, np.array([1.0, 0.0, 0.0, 0.0]))
-        self.k["rollout"](self.cand, self.theta_inc, prm, self.obsv, 0, self.cells, self.aux, 0,
-                          1, 1, 1, self.status, self.value, self.steps, self.acc, 1,
-                          self.k["key_max"], 1, 0, -1, self.dummy3, self.dummy2)
-        self.k["commit"](self.cand, self.theta_inc, 0)
-        self.k["setup_obstacles"](np.zeros((1, 4), np.float32), self.obsv, 0, prm, self.aux)
-
-    def _set_obstacle_capacity(self, m: int) -> None:
-        import taichi as ti
-
-        if m > self._obs_cap:
-            self.obsv = ti.ndarray(ti.f32, shape=(m, 4))
-            self._obs_cap = m
-
-    def _set_cell_capacity(self, c: int) -> None:
-        import taichi as ti
-
-        if c > self._cell_cap:
-            self._cell_cap = 1 << max(int(c - 1).bit_length(), 1)
-            self.cells = ti.ndarray(ti.i32, shape=(self._cell_cap,))
-            self._cells = None  # what the device array holds
-
-    def upload_points(self, obstacles: np.ndarray, prm: np.ndarray) -> int:
-        """Copy the obstacle points to the device in the kernel's order, with their grid
-        (:func:`nnsample.collision.point_grid`) in ``prm``; returns their number."""
-        m = len(obstacles)
-        self._set_obstacle_capacity(max(m, 1))
-        if m == 0:
-            return 0
-        last = self._grid
-        if last is not None and last[0].shape == obstacles.shape and np.array_equal(last[0], obstacles):
-            grid = last[1]  # the same points as the last plan's (a static scene)
-        else:
-            grid = point_grid(obstacles, self.point_cell)
-            self._grid = (obstacles.copy(), grid)
-        set_grid_prm(prm, grid)
-        ordered = np.ascontiguousarray(obstacles[grid.order])
-        self.k["setup_obstacles"](ordered.astype(np.float32), self.obsv, m, prm, self.aux)
-        cells = grid.cells
-        if self.point_cell is not None and grid.n_moving >= MOVING_MIN:
-            mg = moving_grid(ordered[: grid.n_moving], self.config.ts, self.config.horizon)
-            set_moving_prm(prm, mg, len(cells), len(cells) + len(mg.cells))
-            cells = np.concatenate([cells, mg.cells, mg.idx])
-        if self._cells is None or not np.array_equal(self._cells, cells):
-            self._set_cell_capacity(len(cells))
-            buf = np.zeros(self._cell_cap, dtype=np.int32)
-            buf[: len(cells)] = cells
-            self.cells.from_numpy(buf)
-            self._cells = cells
-        return m
-
-    def prm(self, z: np.ndarray, a0_prev: float, goal: np.ndarray) -> np.ndarray:
-        from . import kernels as K
-
-        cfg, vp = self.config, self.vehicle
-        tol, nm = cfg.tolerances, cfg.normalisation
-        p = np.zeros(K.N_PRM, dtype=np.float32)
-        p[K.P_Z0 : K.P_Z0 + 4] = z
-        p[K.P_AP] = a0_prev
-        p[K.P_GOAL : K.P_GOAL + 4] = goal
-        p[K.P_TS] = cfg.ts
-        p[K.P_L] = vp.wheelbase
-        p[K.P_KR] = vp.lr / vp.wheelbase
-        p[K.P_DMAX] = vp.delta_max
-        p[K.P_RATE] = vp.rate_limit(cfg.ts)
-        p[K.P_UVMIN] = vp.uv_min
-        p[K.P_UVMAX] = vp.uv_max
-        p[K.P_TOL : K.P_TOL + 4] = (tol.xi, tol.eta, tol.phi, tol.v)
-        p[K.P_INORM : K.P_INORM + 4] = (1 / nm.xi, 1 / nm.eta, 1 / nm.phi, 1 / nm.v)
-        p[K.P_SMIN], p[K.P_SMAX] = cfg.sigma_bounds
-        p[K.P_SECB] = vp.max_sec_beta
-        p[K.P_TDMAX] = math.tan(vp.delta_max)
-        p[K.P_RANK] = cfg.reach_quantum
-        p[K.P_VV] = cfg.v_virtual
-        p[K.P_FF] = 1.0 if cfg.feature_frame == "start" else 0.0
-        p[K.P_OUT] = 1.0 if cfg.output == "clip" else 0.0
-        p[K.P_RC] = chassis_radius(vp.chassis)
-        if cfg.v_bounds is not None:
-            p[K.P_VBON] = 1.0
-            p[K.P_VLO], p[K.P_VHI] = cfg.v_bounds[0] + VB_MARGIN, cfg.v_bounds[1] - VB_MARGIN
-        p[K.P_GIC] = p[K.P_GNX] = p[K.P_GNY] = 1.0  # one empty cell until upload_points
-        return p
+            # every kernel a plan launches is compiled (or loaded from Taichi's offline cache)
+            # here, so that no tau_a includes compilation
+            self.engine = RolloutEngine(config, self.vehicle, config.n, point_cell=point_cell)
+            self.engine.warmup()
 
     # ----------------------------------------------------------------- planning
     def plan(self, z: np.ndarray, a0_prev: float, goal: np.ndarray, obstacles: np.ndarray,
@@ -431,26 +315,22 @@ class Planner:
     def _plan_taichi(self, z, a0_prev, goal, obstacles, theta_ws, seed, step) -> PlanResult:
         from .runtime import current
 
+        eng = self.engine
         info = current()
-        if info is None or info.generation != self._gen:
+        if info is None or info.generation != eng.runtime.generation:
             raise RuntimeError(
                 "the Taichi runtime was reset after this Planner was built; build a new Planner"
             )
-        cfg, k = self.config, self.k
+        cfg = self.config
         n, H = cfg.n, cfg.horizon
-        prm = self.prm(z, a0_prev, goal)
-        m = self.upload_points(obstacles, prm)
+        prm = eng.params(z, a0_prev, goal)
+        m = eng.upload_points(obstacles, prm)
         theta_ws32 = theta_ws.astype(np.float32)
-        self.theta_inc.from_numpy(theta_ws32)
-        acc = self.acc
+        eng.theta_inc.from_numpy(theta_ws32)
         work = 0
         keys: list[int] = []
         overall = None  # best (status, vcode, restart) and its theta, for independent restarts
         commit_idx = -1
-        roll = k["rollout"]
-        ctx = (self.obsv, m, self.cells, self.aux)
-        tail = (self.status, self.value, self.steps, acc)
-        dummies = (self.dummy3, self.dummy2)
         # One launch per batch: it commits the last winner, draws the candidates and rolls them
         # out.  The incumbent's result is known without simulating it again: the incumbent is the
         # last batch's winner, from the same state, so its key is that winner's key at index 0.
@@ -458,29 +338,27 @@ class Planner:
         inc_key = ws_key = None
         for r in range(cfg.n_restarts):
             if cfg.restart_init == "independent" and r > 0:
-                self.theta_inc.from_numpy(theta_ws32)
+                eng.theta_inc.from_numpy(theta_ws32)
                 commit_idx = -1
                 inc_key = ws_key
             for it in range(cfg.n_iter_max):
-                key = np.uint32(rng.step_key(seed, step, r, it))
+                key = rng.step_key(seed, step, r, it)
                 gen_n = n
                 if inc_key is None:  # draw, and roll out the incumbent alone
-                    roll(self.cand, self.theta_inc, prm, *ctx, 0, 1, H, H, *tail, 1, k["key_max"],
-                         n, key, commit_idx, *dummies)
-                    inc_key = ws_key = int(acc[0])
-                    work += int(acc[1])
+                    inc_key, w = eng.roll(prm, m, 0, 1, H, eng.key_max, n, key, commit_idx)
+                    ws_key = inc_key
+                    work += w
                     gen_n, commit_idx = 0, -1
                 s0, v0, _ = _decode(inc_key)
                 bound = cfg.batch_bound(s0, v0)
                 bound = H if bound is None else bound
                 kb = inc_key
                 if n > 1 and bound > 0:
-                    init = inc_key if cfg.incumbent == "compete" else k["key_max"]
-                    roll(self.cand, self.theta_inc, prm, *ctx, 1, n - 1, H, bound, *tail, 1,
-                         init, gen_n, key, commit_idx, *dummies)
-                    if cfg.takes_new(inc_key, int(acc[0])):
-                        kb = int(acc[0])
-                    work += int(acc[1])
+                    init = inc_key if cfg.incumbent == "compete" else eng.key_max
+                    best, w = eng.roll(prm, m, 1, n - 1, bound, init, gen_n, key, commit_idx)
+                    if cfg.takes_new(inc_key, best):
+                        kb = best
+                    work += w
                     commit_idx = -1
                 keys.append(kb)
                 sb, vb, ib = _decode(kb)
@@ -489,17 +367,17 @@ class Planner:
                 inc_key = kb & ~((1 << INDEX_BITS) - 1)  # the winner, as next batch's incumbent
             if cfg.restart_init == "independent":
                 if commit_idx >= 0:
-                    k["commit"](self.cand, self.theta_inc, commit_idx)
+                    eng.commit(commit_idx)
                     commit_idx = -1
                 cand_key = (sb, vb, r)
                 if self._better(cand_key, overall[0] if overall else None):
-                    overall = (cand_key, self.theta_inc.to_numpy().copy())
+                    overall = (cand_key, eng.theta_inc.to_numpy().copy())
         if cfg.restart_init == "independent":
             (sb, vb, _), theta = overall
         else:
             if commit_idx >= 0:
-                k["commit"](self.cand, self.theta_inc, commit_idx)
-            theta = self.theta_inc.to_numpy().copy()
+                eng.commit(commit_idx)
+            theta = eng.theta_inc.to_numpy().copy()
         return PlanResult(theta, sb, _value_of(sb, vb), work, keys)
 
     def _plan_numpy(self, z, a0_prev, goal, obstacles, theta_ws, seed, step) -> PlanResult:
@@ -544,27 +422,6 @@ class Planner:
         return PlanResult(theta_inc, sb, _value_of(sb, vb), work, keys)
 
 
-def set_grid_prm(prm: np.ndarray, grid) -> None:
-    """The point grid's fields of the kernel parameters (:func:`nnsample.collision.point_grid`)."""
-    from . import kernels as K
-
-    prm[K.P_GX0], prm[K.P_GY0], prm[K.P_GIC] = grid.x0, grid.y0, grid.inv
-    prm[K.P_GNX], prm[K.P_GNY], prm[K.P_GNM] = grid.nx, grid.ny, grid.n_moving
-
-
-def set_moving_prm(prm: np.ndarray, mg, moff: int, ioff: int) -> None:
-    """The moving points' windows in the kernel parameters (:func:`nnsample.collision.
-    moving_grid`), their cells at ``moff`` and indices at ``ioff`` of the ``cells`` array."""
-    from . import kernels as K
-
-    if ioff + len(mg.idx) >= 1 << 24:
-        raise ValueError(f"too many obstacle points for the kernel's grid: {ioff + len(mg.idx)} "
-                         f"cell entries (at most {1 << 24})")
-    prm[K.P_MX0], prm[K.P_MY0], prm[K.P_MIC] = mg.x0, mg.y0, mg.inv
-    prm[K.P_MNX], prm[K.P_MNY], prm[K.P_MWIN], prm[K.P_MEXT] = mg.nx, mg.ny, mg.window, mg.ext
-    prm[K.P_MOFF], prm[K.P_IOFF] = moff, ioff
-
-
 def rollout_taichi(theta: np.ndarray, z0: np.ndarray, a0_prev: float, goal: np.ndarray,
                    obstacles: np.ndarray, config: PlannerConfig, vehicle: VehicleParams | None = None,
                    bound: int | None = None, first_index: int = 0, record: bool = False,
@@ -572,57 +429,32 @@ def rollout_taichi(theta: np.ndarray, z0: np.ndarray, a0_prev: float, goal: np.n
     """The Taichi rollout of given candidates ``theta`` (n x |theta|, indices ``first_index`` on):
     the twin of :func:`nnsample.rollout.rollout_numpy`, for tests and benchmarks (``point_cell``:
     the point grid's cell, None for one cell, see :class:`Planner`)."""
-    import taichi as ti
-
-    from . import kernels
+    from .engine import RolloutEngine
     from .rollout import RolloutResult, pack_key
-    from .runtime import ensure_init
 
-    ensure_init()
     vp = vehicle or VehicleParams()
-    hp = halfplanes(vp.chassis)
-    swept = config.collision == "swept"
-    kk = (config.layers, config.lane_count, tuple(map(tuple, hp)), record, swept)
-    if kk not in _KERNELS:
-        _KERNELS[kk] = kernels.build(config.layers, config.lane_count, hp, record=record,
-                                     swept=swept)
-    k = _KERNELS[kk]
     theta = np.asarray(theta, dtype=np.float32)
     n, P = theta.shape
     H = config.horizon
     total = first_index + n
-    cand = ti.ndarray(ti.f32, shape=(P, total))
+    eng = RolloutEngine(config, vp, total, cand_slots=total, record=record, point_cell=point_cell)
     full = np.zeros((P, total), dtype=np.float32)
     full[:, first_index:] = theta.T
-    cand.from_numpy(full)
-    status = ti.ndarray(ti.i32, shape=(total,))
-    value = ti.ndarray(ti.f32, shape=(total,))
-    steps = ti.ndarray(ti.i32, shape=(total,))
-    acc = np.zeros(2, dtype=np.int64)
-    traj = ti.ndarray(ti.f32, shape=(total, H + 1, 4) if record else (1, 1, 4))
-    ctrl = ti.ndarray(ti.f32, shape=(total, H, 2) if record else (1, 1, 2))
+    eng.cand.from_numpy(full)
     if record:
-        traj.from_numpy(np.full((total, H + 1, 4), np.nan, dtype=np.float32))
-        ctrl.from_numpy(np.full((total, H, 2), np.nan, dtype=np.float32))
-    planner = Planner.__new__(Planner)  # its buffers for the points only
-    planner.config, planner.vehicle, planner.k = config, vp, k
-    planner.point_cell, planner._obs_cap, planner._cell_cap, planner._grid = point_cell, 0, 0, None
-    planner.aux = aux = ti.ndarray(ti.f32, shape=(2,))
-    prm = Planner.prm(planner, np.asarray(z0, float), float(a0_prev), np.asarray(goal, float))
-    obstacles = np.asarray(obstacles, dtype=float).reshape(-1, 4)
-    planner._set_cell_capacity(2)
-    m = planner.upload_points(obstacles, prm)
-    b = H if bound is None else int(bound)
-    k["rollout"](cand, ti.ndarray(ti.f32, shape=(P,)), prm, planner.obsv, m, planner.cells, aux,
-                 first_index, n, H, b, status, value, steps, acc, 1, k["key_max"], 0, 0, -1, traj,
-                 ctrl)
+        eng.traj.from_numpy(np.full((total, H + 1, 4), np.nan, dtype=np.float32))
+        eng.ctrl.from_numpy(np.full((total, H, 2), np.nan, dtype=np.float32))
+    prm = eng.params(np.asarray(z0, float), float(a0_prev), np.asarray(goal, float))
+    m = eng.upload_points(np.asarray(obstacles, dtype=float).reshape(-1, 4), prm)
+    best, work = eng.roll(prm, m, first_index, n, H if bound is None else int(bound),
+                          eng.key_max)
     sl = slice(first_index, total)
-    st, va = status.to_numpy()[sl], value.to_numpy()[sl]
-    res = RolloutResult(st, va, steps.to_numpy()[sl],
+    st, va = eng.status.to_numpy()[sl], eng.value.to_numpy()[sl]
+    res = RolloutResult(st, va, eng.steps.to_numpy()[sl],
                         pack_key(st, va, np.arange(first_index, total), config.reach_quantum))
-    res.best = int(acc[0])
-    res.work = int(acc[1])
+    res.best = best
+    res.work = work
     if record:
-        res.traj = traj.to_numpy()[sl].astype(np.float64)
-        res.ctrl = ctrl.to_numpy()[sl].astype(np.float64)
+        res.traj = eng.traj.to_numpy()[sl].astype(np.float64)
+        res.ctrl = eng.ctrl.to_numpy()[sl].astype(np.float64)
     return res

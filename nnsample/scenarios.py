@@ -30,8 +30,8 @@ import numpy as np
 
 from .mission import Mission, RoadPerception, Scenario
 from .paths import REPO
+from .units import KMH
 
-KMH = 1 / 3.6
 _REGISTRY: dict[str, Callable[[], Scenario]] = {}
 DATA_PAPER = REPO / "data" / "paper"  # the paper's plotted data
 

@@ -1,8 +1,8 @@
 """How sure are the paper's 10-seed numbers? Per-seed values of many seeds, and the bootstrap
 distribution of each printed statistic as the paper computes it from 10 seeds.
 
-The paper prints per-run aggregates over its 10 seeds (:data:`nnsample.plotting.PAPER`,
-:data:`nnsample.fidelity.PRINTED`): ``v_min`` is the minimum over all seeds' speeds, ``v_mean``
+The paper prints per-run aggregates over its 10 seeds (:data:`nnsample.paper.PAPER`,
+:data:`nnsample.paper.PRINTED`): ``v_min`` is the minimum over all seeds' speeds, ``v_mean``
 the mean over all their speed records, ``P_mean`` the mean of the seeds' path lengths, and so
 on (:func:`nnsample.metrics.aggregate`, :func:`nnsample.fidelity.stats`).  Here each seed of a
 larger run is one row of :func:`per_seed` (the same :func:`~nnsample.fidelity.stats`, on that seed
@@ -28,7 +28,8 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
-from . import fidelity, metrics, plotting, runner
+from . import fidelity, metrics, runner
+from . import paper as _paper
 
 #: The scenarios of the 100-seed runs, in a fixed order (their index keys the bootstrap draws).
 SCENARIOS = ("exp1", "exp2-nn522", "exp2-nn5102", "exp2-nn510102", "exp2-nn522-25m",
@@ -77,15 +78,11 @@ PER_SEED_COLUMNS = ("seed", "records", "v_min_kmh", "v_mean_kmh", "v_max_kmh", "
 
 def paper_values(name: str) -> dict[str, float]:
     """The numbers the paper prints for scenario ``name`` that :data:`QUANTITIES` covers
-    (:data:`nnsample.plotting.PAPER` and :data:`nnsample.fidelity.PRINTED`), in the order of
+    (:data:`nnsample.paper.PAPER` and :data:`nnsample.paper.FIGURE_DATA`), in the order of
     :data:`QUANTITIES`.  ``solved`` is 10 of 10 for every scenario: printed for experiments 1, 4
     and 5, and the claim :func:`nnsample.fidelity.claims` checks for each of them."""
-    got = {q: float(v) for q, v in plotting.PAPER.get(name, {}).items() if q in QUANTITIES}
-    for q, _kind, v in fidelity.PRINTED.get(name, []):
-        if q in got and got[q] != v:
-            raise ValueError(f"paper value of {name} {q}: {got[q]} in plotting.PAPER, {v} in "
-                             "fidelity.PRINTED")
-        got.setdefault(q, float(v))
+    printed = {**_paper.PAPER.get(name, {}), **_paper.FIGURE_DATA.get(name, {})}
+    got = {q: float(v) for q, v in printed.items() if q in QUANTITIES}
     if name in fidelity.CALIBRATION + fidelity.TEST:  # the claim every scenario is scored on
         got.setdefault("solved", float(PAPER_SEEDS))
     return {q: got[q] for q in QUANTITIES if q in got}

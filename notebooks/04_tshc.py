@@ -102,7 +102,7 @@ print(ctx.banner())
 # %%
 import json
 
-from nnsample import fidelity, study
+from nnsample import fidelity, paper, study
 
 d0 = pd.read_csv(ctx.repo / "data" / "paper" / "exp1_states_seed0.csv")
 moves0 = metrics.moves(d0["v_kmh"].to_numpy() / 3.6)
@@ -110,7 +110,7 @@ print("paper exp1 seed 0, moves [m]:", [round(m, 1) for m in moves0])
 assert [round(m, 1) for m in moves0] == [10.3, -7.9, 3.7]
 printed = pd.DataFrame([dict(experiment=n, quantity=q, kind=k, paper=v,
                              set="calibration" if n in fidelity.CALIBRATION else "test")
-                        for n, items in fidelity.PRINTED.items() for q, k, v in items])
+                        for n, items in paper.PRINTED.items() for q, k, v in items])
 print(printed.groupby("set").size().to_dict(), "numbers")
 print("readings:", {k: study.delta({**study.BEFORE, **v}) for k, v in study.READINGS.items()})
 

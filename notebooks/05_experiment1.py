@@ -38,7 +38,7 @@ import numpy as np
 import pandas as pd
 from IPython.display import display
 
-from nnsample import notebook, plotting, scenarios
+from nnsample import notebook, paper, plotting, scenarios
 
 ctx = notebook.setup("05_experiment1", QUICK, OUT)  # quick-mode runs go to OUT/runs/<notebook>
 FIG_DIR, PAPER_DATA = ctx.fig_dir, scenarios.DATA_PAPER
@@ -97,7 +97,7 @@ print("paper's final deviations xi, eta [m], phi [deg], v [km/h]:",
       np.round([dev[0], dev[1], np.degrees(dev[2]), dev[3] * 3.6], 3), "reached:",
       bool(reached(z_end, goal)))
 assert bool(reached(z_end, goal))
-assert len(table) == len(plotting.PAPER[NAME]) and table["paper"].notna().all()
+assert len(table) == len(paper.PAPER[NAME]) and table["paper"].notna().all()
 if QUICK:  # real properties, even at n = 512
     assert summary["success"].all() and (summary["collisions"] == 0).all(), problems(summary)
     assert (summary["waypoints_reached"] == 1).all()

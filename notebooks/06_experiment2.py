@@ -38,7 +38,7 @@ import pandas as pd
 from IPython.display import display
 
 import nnsample as ns
-from nnsample import metrics, notebook, plotting, scenarios
+from nnsample import metrics, notebook, paper, plotting, scenarios
 
 ctx = notebook.setup("06_experiment2", QUICK, OUT)  # quick-mode runs go to OUT/runs/<notebook>
 FIG_DIR, PAPER_DATA = ctx.fig_dir, scenarios.DATA_PAPER
@@ -67,7 +67,7 @@ rows = []
 for name, (summary, traj, meta) in runs.items():
     agg = metrics.aggregate(summary, traj)
     layers = tuple(meta["settings"]["config"]["layers"])
-    p = plotting.PAPER[name]
+    p = paper.PAPER[name]
     rows.append({"NN": str(list(layers)) + (" †" if name.endswith("25m") else ""),
                  "|θ|": n_params(layers),
                  "|y|max ours": agg["y_abs_max_m"], "|y|max paper": p["y_abs_max_m"],
@@ -79,7 +79,7 @@ for name, (summary, traj, meta) in runs.items():
                  "solved": f"{agg['solved']}/{agg['seeds']}"})
 table2 = pd.DataFrame(rows)
 ctx.save_table(table2, "table2.csv")
-print(f"ours: {machine(runs[NAMES[0]][2])}; paper: {plotting.PAPER_MACHINE}")
+print(f"ours: {machine(runs[NAMES[0]][2])}; paper: {paper.MACHINE}")
 display(table2)
 
 # %% [markdown]
@@ -114,7 +114,7 @@ display(fig)
 
 # %%
 assert set(paper_xy["seed"]) == set(range(10))
-assert abs(paper_xy["y_m"].abs().max() - plotting.PAPER["exp2-nn522"]["y_abs_max_m"]) < 0.01
+assert abs(paper_xy["y_m"].abs().max() - paper.PAPER["exp2-nn522"]["y_abs_max_m"]) < 0.01
 if QUICK:
     for name, (summary, traj, _meta) in runs.items():
         assert summary["success"].all() and (summary["collisions"] == 0).all(), problems(summary)

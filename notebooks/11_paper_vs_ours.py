@@ -11,7 +11,7 @@
 # %% [markdown]
 # # The paper's numbers beside ours
 #
-# Every number the paper prints for its five experiments (FACTS.md; `nnsample.fidelity.PRINTED`),
+# Every number the paper prints for its five experiments (FACTS.md; `nnsample.paper.PRINTED`),
 # ours beside it with a verdict by the rule declared in notebook 04, and each of its claims
 # checked on our runs; the score is printed for the calibration set (experiments 1 and 2) and the
 # test set (experiments 3 to 5) separately. $\tau_a$ is compared as a ratio ours/paper, with
@@ -37,7 +37,7 @@ import pandas as pd
 from IPython.display import display
 
 import nnsample as ns
-from nnsample import fidelity, notebook, plotting
+from nnsample import fidelity, notebook, paper, plotting
 
 ctx = notebook.setup("11_paper_vs_ours", QUICK, OUT)  # quick-mode runs go to OUT/runs/<notebook>
 TAB_DIR = ctx.tab_dir
@@ -48,7 +48,7 @@ print(ctx.banner())
 # %%
 QUICK_SETTINGS = {"exp2-nn5102": (1, ns.PlannerConfig(n=256, backend="numpy")),
                   "exp2-nn510102": (1, ns.PlannerConfig(n=256, backend="numpy"))}
-runs = {name: results(name, *QUICK_SETTINGS.get(name, (1, None))) for name in plotting.PAPER}
+runs = {name: results(name, *QUICK_SETTINGS.get(name, (1, None))) for name in paper.PAPER}
 stats = {name: fidelity.stats(s, t) for name, (s, t, _m) in runs.items()}
 
 # %% [markdown]
@@ -113,7 +113,7 @@ verdict_of = {"solved": fidelity.solved, "three_point_turns": fidelity.three_poi
 for name, (_s, _t, meta) in runs.items():
     st = stats[name]
     st["n_params"] = n_params(meta["settings"]["config"]["layers"])
-    extra = plotting.compare(st, plotting.PAPER[name], machine(meta))
+    extra = plotting.compare(st, paper.PAPER[name], machine(meta))
     for r in extra.itertuples():
         key = r.quantity.split(" ")[0]
         if key in verdict_of:  # the verdict of the matching claim
@@ -137,7 +137,7 @@ for r in cl.itertuples():
 table = pd.DataFrame(rows)
 for name, (_s, _t, meta) in runs.items():
     sel = table["experiment"] == name
-    table.loc[sel, "paper_machine"] = plotting.PAPER_MACHINE
+    table.loc[sel, "paper_machine"] = paper.MACHINE
     table.loc[sel, "our_machine"] = machine(meta)
     table.loc[sel, "our_seeds"] = stats[name]["seeds"]
     table.loc[sel, "our_n"] = meta["settings"]["config"]["n"]

@@ -48,7 +48,7 @@ import pandas as pd
 from IPython.display import display
 
 import nnsample as ns
-from nnsample import bench, notebook, plotting
+from nnsample import bench, notebook, paper, plotting
 
 ctx = notebook.setup("12_performance", QUICK, OUT)
 REPO, BASE, FIG_DIR, TAB_DIR, info = ctx.repo, ctx.base, ctx.fig_dir, ctx.tab_dir, ctx.info
@@ -136,19 +136,17 @@ if closed is not None and len(ee) and len(ne):
 # i7-7700K + Titan V against ours (below).
 
 # %%
-PAPER_TAU = {"exp1": 0.034, "exp2-nn522": 0.036, "exp2-nn5102": 0.047, "exp2-nn510102": 0.130,
-             "exp2-nn522-25m": 0.036, "exp3-explicit": 0.090, "exp3-auxiliary": 0.085,
-             "exp4": 0.035, "exp5-3wp": 0.088, "exp5-2wp": 0.088}
+PAPER_TAU = {name: p["tau_a_mean_s"] for name, p in paper.PAPER.items()}
 rows = []
-for name, paper in PAPER_TAU.items():
+for name, paper_tau in PAPER_TAU.items():
     d = REPO / "data" / name
     if QUICK or not (d / "summary.csv").exists():
         continue
     s = pd.read_csv(d / "summary.csv")
     meta = pd.read_json(d / "run.json", typ="series")
-    rows.append(dict(experiment=name, paper_tau_a_s=paper, ours_tau_a_s=s["tau_a_mean_s"].mean(),
+    rows.append(dict(experiment=name, paper_tau_a_s=paper_tau, ours_tau_a_s=s["tau_a_mean_s"].mean(),
                      ours_tau_a_median_s=s["tau_a_median_s"].mean(),
-                     ratio=s["tau_a_mean_s"].mean() / paper,
+                     ratio=s["tau_a_mean_s"].mean() / paper_tau,
                      ours_machine=(meta.get("backend") or {}).get("device", "?"),
                      paper_machine="i7-7700K + Titan V"))
 tau = pd.DataFrame(rows)

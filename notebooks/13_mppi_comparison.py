@@ -66,38 +66,24 @@ OUT = os.environ.get("NNSAMPLE_OUT")
 import json
 from pathlib import Path
 
-import matplotlib.pyplot as plt
 import numpy as np
 import pandas as pd
 import torch
 from IPython.display import display
 
 import nnsample as ns
-from nnsample import metrics, notebook, scenarios
+from nnsample import metrics, notebook, plotting, runner, scenarios
 from nnsample.baselines import mppi
 
 torch.set_num_threads(1)
 
-REPO = notebook.find_repo()
-BASE = notebook.output_base(QUICK, OUT, REPO)
-FIG_DIR = BASE / "figures"
+ctx = notebook.setup("13_mppi_comparison", QUICK, OUT)
+REPO, BASE, FIG_DIR = ctx.repo, ctx.base, ctx.fig_dir
 MPPI_DIR = (BASE / "data" / "mppi") if QUICK else (REPO / "data" / "mppi")
 EXPERIMENTS = list(mppi.EXPERIMENTS)
 # quick mode: both budgets would be the same tiny K, so only one is run
 BUDGETS = ["equal-time"] if QUICK else ["equal-steps", "equal-time"]
 QUICK_SEEDS, QUICK_LIMIT_S, QUICK_K = 2, 2.0, 64
-
-try:
-    from nnsample.plotting import mission_panel, savefig
-except ImportError:  # a local byte-stable helper
-    mission_panel = None
-
-    def savefig(fig, name, out_dir):
-        out = Path(out_dir)
-        out.mkdir(parents=True, exist_ok=True)
-        fig.savefig(out / f"{name}.pdf", metadata={"CreationDate": None, "ModDate": None,
-                                                   "Producer": None})
-        fig.savefig(out / f"{name}.png", dpi=150, metadata={"Software": None})
 
 print(f"QUICK={QUICK}  repo={REPO}  outputs under {BASE}  torch {torch.__version__}, "
       f"{torch.get_num_threads()} thread(s)")
@@ -243,8 +229,10 @@ def nn_results(name: str, seeds: list[int], cap_s: float) -> tuple[pd.DataFrame,
 
 def mppi_results(name: str, budget: str) -> tuple[pd.DataFrame, pd.DataFrame, dict] | None:
     if QUICK:
-        mppi.run_all(MPPI_DIR, seeds=QUICK_SEEDS, budget=budget, quick=True, experiments=(name,),
-                     time_limit_s=QUICK_LIMIT_S, K=QUICK_K, **picked)
+        cfg = mppi.MPPIConfig(K=QUICK_K, budget=budget, **picked)
+        runner.run_experiment(name, seeds=QUICK_SEEDS, quick=True, planner="mppi", config=cfg,
+                              out=MPPI_DIR / mppi.storage_budget(budget, name, QUICK),
+                              time_limit_s=QUICK_LIMIT_S, progress=False)
     d = MPPI_DIR / mppi.storage_budget(budget, name, QUICK) / name
     if not (d / "summary.csv").exists():
         return None
@@ -296,13 +284,8 @@ for name in EXPERIMENTS:
     cap = min(r[2]["settings"]["time_limit_s"] for r in results.values())
     nn_sum, nn_traj, nn_tag = nn_results(name, seeds, cap)
     table.append(dict(experiment=name, **row(f"{NN_LABEL} ({nn_tag})", nn_sum, nn_traj)))
-    fig, ax = plt.subplots(figsize=(6.5, 5.0))
-    if mission_panel is not None:
-        mission_panel(ax, sc)
     colors = {"equal-steps": "tab:red", "equal-time": "tab:orange"}
-    for k, g in nn_traj.groupby("seed"):
-        ax.plot(g["x"], g["y"], color="tab:blue", lw=0.9, alpha=0.8,
-                label=f"{NN_LABEL} ({nn_tag})" if k == nn_traj["seed"].min() else None)
+    drawn = [(f"{NN_LABEL} ({nn_tag})", nn_traj, "tab:blue", "-")]
     for budget, (s, tr, meta) in results.items():
         K = meta["settings"]["K"]
         settings[(name, budget)] = dict(K=K, seeds=len(s), time_limit_s=meta["settings"]
@@ -312,17 +295,10 @@ for name in EXPERIMENTS:
         table.append(dict(experiment=name, **row(tag, s, tr)))
         if shared:  # the same run: drawn once, as equal-time
             continue
-        for k, g in tr.groupby("seed"):
-            ax.plot(g["x"], g["y"], color=colors[budget], lw=0.9, alpha=0.8, ls="--",
-                    label=f"MPPI {budget} (K={K})" if k == tr["seed"].min() else None)
-    ax.set_aspect("equal", adjustable="datalim")
-    ax.relim()
-    ax.autoscale()
-    ax.set_title(f"{name}: closed-loop trajectories, all seeds", fontsize=9)
-    ax.legend(fontsize=7, loc="best")
-    savefig(fig, f"mppi_{name}", FIG_DIR)
+        drawn.append((f"MPPI {budget} (K={K})", tr, colors[budget], "--"))
+    fig = plotting.trajectories_figure(sc, drawn, f"{name}: closed-loop trajectories, all seeds")
+    plotting.savefig(fig, f"mppi_{name}", FIG_DIR)
     display(fig)
-    plt.close(fig)
 
 table = pd.DataFrame(table)
 pd.set_option("display.width", 160)

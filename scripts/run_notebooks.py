@@ -14,7 +14,7 @@ import sys
 import tempfile
 from pathlib import Path
 
-REPO = Path(__file__).resolve().parent.parent
+from nnsample.paths import REPO
 
 
 def main(argv: list[str]) -> int:
@@ -27,7 +27,7 @@ def main(argv: list[str]) -> int:
     work = Path(tempfile.mkdtemp(prefix="nnsample-nb-"))
     out = work / "out"
     out.mkdir()
-    env = dict(os.environ, NNSAMPLE_QUICK="1", NNSAMPLE_OUT=str(out), NNSAMPLE_REPO=str(REPO),
+    env = dict(os.environ, NNSAMPLE_QUICK="1", NNSAMPLE_OUT=str(out),
                TI_SKIP_VERSION_CHECK="ON", MPLBACKEND="Agg", ENABLE_TAICHI_HEADER_PRINT="False")
     for p in nbs:
         subprocess.run([sys.executable, "-m", "jupytext", "--quiet", "--to", "ipynb", "--output",

@@ -27,7 +27,8 @@ from pathlib import Path
 
 import pytest
 
-REPO = Path(__file__).resolve().parent.parent
+from nnsample.paths import REPO
+
 NOTEBOOKS = REPO / "notebooks"
 NOTEBOOK = "00_overview.py"
 SETTINGS = REPO / "jupyter" / "overrides.json"

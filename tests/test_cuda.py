@@ -32,11 +32,11 @@ _RUN = textwrap.dedent("""
     ns.init(arch=sys.argv[1])
     out = {}
     cfg = ns.PlannerConfig(n=4096, n_restarts=3)
-    p = Planner(cfg)
-    p.theta_inc.from_numpy(np.linspace(-1, 1, 18).astype(np.float32))
-    prm = p.prm(np.zeros(4), 0.0, np.array([0, 0, 3.14159, 0]))
-    p.k["generate"](p.cand, p.theta_inc, prm, np.uint32(rng.step_key(1, 2, 3)), cfg.n, -1)
-    out["cand"] = p.cand.to_numpy()[:, :cfg.n].tolist()
+    e = Planner(cfg).engine
+    e.theta_inc.from_numpy(np.linspace(-1, 1, 18).astype(np.float32))
+    prm = e.params(np.zeros(4), 0.0, np.array([0, 0, 3.14159, 0]))
+    e.generate(prm, rng.step_key(1, 2, 3), cfg.n)
+    out["cand"] = e.cand.to_numpy()[:, :cfg.n].tolist()
     r = np.random.default_rng(0)
     th = r.normal(size=(512, 18)) * 0.5
     sc = ns.scenarios.get("exp5-3wp")

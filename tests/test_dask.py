@@ -12,8 +12,8 @@ import socket
 import pandas as pd
 import pytest
 
-from nnsample import cluster, runner
-from nnsample.__main__ import main
+from nnsample import cluster, runner, store
+from nnsample.cli import main
 
 NAME = "exp2-nn522-25m"  # the cheapest scenario: about 20 steps a seed
 TIMING = {"tau_a_mean_s", "tau_a_median_s", "tau_a_max_s", "wall_s"}  # wall clock, not results
@@ -104,20 +104,20 @@ def test_dask_resume_skips_finished_seeds_and_force_reruns(tmp_path, address):
 
 def test_interrupted_dask_run_keeps_finished_seeds(tmp_path, address, monkeypatch):
     addr = address
-    store = runner.store_seed
+    keep = store.store_seed
 
     def store_then_stop(plan, result, wall_s):
-        store(plan, result, wall_s)
+        keep(plan, result, wall_s)
         raise KeyboardInterrupt
 
-    monkeypatch.setattr(runner, "store_seed", store_then_stop)
+    monkeypatch.setattr(store, "store_seed", store_then_stop)
     with pytest.raises(KeyboardInterrupt):
         runner.run_experiment(NAME, seeds=3, quick=True, out=tmp_path, progress=False,
                               scheduler=addr)
     d = tmp_path / NAME
     kept = sorted((d / "seeds").glob("seed_*.json"))
     assert len(kept) == 1 and (d / "summary.csv").exists()
-    monkeypatch.setattr(runner, "store_seed", store)
+    monkeypatch.setattr(store, "store_seed", keep)
     runner.run_experiment(NAME, seeds=3, quick=True, out=tmp_path, progress=False, scheduler=addr)
     assert len(pd.read_csv(d / "summary.csv")) == 3
 
@@ -142,7 +142,7 @@ def test_bad_scheduler_address_is_a_clear_error(tmp_path, capsys):
 
 
 def test_scheduler_option_without_address_means_a_local_cluster():
-    from nnsample.__main__ import build_parser
+    from nnsample.cli import build_parser
 
     p = build_parser()
     assert p.parse_args(["run", NAME, "--scheduler"]).scheduler == cluster.LOCAL
@@ -175,7 +175,7 @@ def test_sweep_on_the_cluster_stores_as_run_set(tmp_path, address, capsys):
 
 
 def test_serial_sweep_table(tmp_path):
-    table = cluster.sweep(NAME, {"n_restarts": [1, 2]}, seeds=1, quick=True, out=tmp_path,
+    table = runner.sweep(NAME, {"n_restarts": [1, 2]}, seeds=1, quick=True, out=tmp_path,
                           progress=False)
     assert list(table["variant"]) == [f"{NAME}--n_restarts-1", f"{NAME}--n_restarts-2"]
     summary = pd.read_csv(tmp_path / f"{NAME}--n_restarts-2" / "summary.csv")
@@ -185,12 +185,12 @@ def test_serial_sweep_table(tmp_path):
 
 
 def test_grid_parsing():
-    g = cluster.parse_grid(["n=256,512", "layers=5,2,2;5,10,2", "early_exit=true,false",
+    g = runner.parse_grid(["n=256,512", "layers=5,2,2;5,10,2", "early_exit=true,false",
                             "v_virtual=1,1.5"])
     assert g == {"n": [256, 512], "layers": [(5, 2, 2), (5, 10, 2)], "early_exit": [True, False],
                  "v_virtual": [1, 1.5]}
-    assert len(cluster.variants(g)) == 16
-    assert cluster.variants({"n": [1, 2], "ts": [0.1]}) == [{"n": 1, "ts": 0.1}, {"n": 2, "ts": 0.1}]
+    assert len(runner.variants(g)) == 16
+    assert runner.variants({"n": [1, 2], "ts": [0.1]}) == [{"n": 1, "ts": 0.1}, {"n": 2, "ts": 0.1}]
 
 
 @pytest.mark.parametrize("items, match", [
@@ -204,7 +204,7 @@ def test_grid_parsing():
 ])
 def test_bad_grid_is_a_clear_error(items, match):
     with pytest.raises(ValueError, match=match):
-        cluster.parse_grid(items)
+        runner.parse_grid(items)
 
 
 def test_bad_grid_on_the_command_line(tmp_path, capsys):

@@ -8,7 +8,7 @@ import pandas as pd
 import pytest
 
 import nnsample as ns
-from nnsample import fidelity, hostmath, metrics, study
+from nnsample import fidelity, hostmath, metrics, paper, study
 from nnsample.paths import REPO
 from nnsample.rollout import ANY_QUANTUM, REACHED, pack_key
 
@@ -38,7 +38,7 @@ def test_agreement_rule_and_floors():
 def test_paper_shares_match_the_declared_numbers():
     for name in ("exp5-3wp", "exp5-2wp"):
         sh = fidelity.paper_shares(name)
-        printed = {q: v for q, _k, v in fidelity.PRINTED[name]}
+        printed = {q: v for q, _k, v in paper.PRINTED[name]}
         assert sh["a1_saturated_share"] == pytest.approx(printed["a1_saturated_share"], abs=1e-3)
         assert sh["a0_saturated_share"] == pytest.approx(printed["a0_saturated_share"], abs=1e-3)
         assert (sh["a0_saturated_share"], sh["a0_rate_share"]) == pytest.approx(
@@ -77,9 +77,9 @@ def test_score_counts_what_it_says():
 
 
 def test_every_printed_number_is_counted_once():
-    names = [n for n in fidelity.PRINTED]
+    names = [n for n in paper.PRINTED]
     assert set(names) == set(fidelity.CALIBRATION) | set(fidelity.TEST)
-    assert sum(len(v) for v in fidelity.PRINTED.values()) == 53
+    assert sum(len(v) for v in paper.PRINTED.values()) == 53
 
 
 def test_reach_quantum_ranks():

@@ -84,13 +84,13 @@ def test_step_key_scalar_path_equals_the_array_mix(seed, step, restart, iteratio
 
 def test_candidates_same_as_numpy(ti_cpu):
     cfg = ns.PlannerConfig(n=300)
-    p = Planner(cfg)
+    e = Planner(cfg).engine
     theta = np.linspace(-1, 1, cfg.n_params).astype(np.float32)
-    p.theta_inc.from_numpy(theta)
+    e.theta_inc.from_numpy(theta)
     key = rng.step_key(7, 3, 2, 0)
-    prm = p.prm(np.zeros(4), 0.0, np.ones(4))
-    p.k["generate"](p.cand, p.theta_inc, prm, np.uint32(key), cfg.n, -1)
-    got = p.cand.to_numpy()[:, :cfg.n].T
+    prm = e.params(np.zeros(4), 0.0, np.ones(4))
+    e.generate(prm, key, cfg.n)
+    got = e.cand.to_numpy()[:, :cfg.n].T
     ref = rng.candidates(key, theta, cfg.n, cfg.sigma_min, cfg.sigma_max)
     assert np.array_equal(got[0], theta)
     assert np.allclose(got, ref, rtol=1e-5, atol=1e-5)

@@ -31,7 +31,7 @@ def test_torch_dynamics_equal_model_step():
 
 def test_model_dynamics_rate_limit_and_collision_match_reference():
     cfg = mppi.MPPIConfig(K=64, horizon=5, dtype="float64")
-    m = mppi._Model(cfg, VP)
+    m = mppi.RolloutModel(cfg, VP)
     rng = np.random.default_rng(1)
     pts = np.column_stack([rng.uniform(-7, 7, (10, 2)), rng.uniform(-3, 3, 10),
                            rng.uniform(0, 25, 10)])  # up to 2.5 m per step: swept contacts
@@ -84,7 +84,7 @@ def _moving(pts, rng):
 @pytest.mark.parametrize("chassis", ["rectangle", "hexagon"])
 @pytest.mark.parametrize("dtype", ["float64", "float32"])
 def test_batched_collision_filter_never_drops_a_contact(dtype, chassis):
-    """The nearest-point filter of ``_Model.collides`` only skips moves that cannot collide:
+    """The nearest-point filter of ``RolloutModel.collides`` only skips moves that cannot collide:
     over whole horizons among the points of experiment 5, with points moving too, every move
     flagged by the NumPy twin is flagged, and nothing else (the rectangle's fast path and the
     general polygon's)."""
@@ -95,7 +95,7 @@ def test_batched_collision_filter_never_drops_a_contact(dtype, chassis):
     hp, rc = halfplanes(vp.chassis), chassis_radius(vp.chassis)
     for p in (pts, _moving(pts, rng)):
         cfg = mppi.MPPIConfig(K=96, horizon=60, dtype=dtype)
-        m = mppi._Model(cfg, vp)
+        m = mppi.RolloutModel(cfg, vp)
         assert (m.rect is None) == (chassis == "hexagon")
         m.CHUNK = 16  # several chunks
         m.set_step(np.array([0.0, -5.0, math.pi / 2, 0.0]), p)
@@ -122,7 +122,7 @@ def test_filter_bound_and_reach_are_rigorous(chassis):
     vp = VP if chassis == "rectangle" else VehicleParams(chassis=HEXAGON)
     rng = np.random.default_rng(11)
     cfg = mppi.MPPIConfig(K=400, horizon=1, dtype="float64")
-    m = mppi._Model(cfg, vp)
+    m = mppi.RolloutModel(cfg, vp)
     pts = np.column_stack([rng.uniform(-10, 10, (12, 2)), rng.uniform(-3, 3, 12),
                            rng.uniform(0, 5, 12)])
     m.set_step(np.zeros(4), pts)
@@ -160,7 +160,7 @@ def test_filter_bound_and_reach_are_rigorous(chassis):
 
 def test_collinear_chassis_vertex_is_accepted():
     square = ((2.0, -1.0), (2.0, 0.0), (2.0, 1.0), (-2.0, 1.0), (-2.0, -1.0))
-    m = mppi._Model(mppi.MPPIConfig(K=4, horizon=2), VehicleParams(chassis=square))
+    m = mppi.RolloutModel(mppi.MPPIConfig(K=4, horizon=2), VehicleParams(chassis=square))
     assert math.isclose(m.kappa, math.sqrt(2.0))
 
 
@@ -172,7 +172,7 @@ def test_rollout_cost_equals_its_step_by_step_definition():
 
     sc = scenarios.get("exp5-3wp")
     cfg = mppi.MPPIConfig(K=64, horizon=40, dtype="float64")
-    m = mppi._Model(cfg, sc.vehicle)
+    m = mppi.RolloutModel(cfg, sc.vehicle)
     rng = np.random.default_rng(3)
     pts = _moving(sc.perceive(np.asarray(sc.mission.start), 0.0), rng)  # an off-by-one shows
     m.set_step(np.zeros(4), pts)
@@ -209,9 +209,9 @@ def test_rollout_cost_equals_its_step_by_step_definition():
 def test_sampled_controls_respect_bounds_and_rate_limit():
     sc = scenarios.get("exp5-3wp")
     cfg = mppi.MPPIConfig(K=128, horizon=30)
-    m = mppi._Model(cfg, sc.vehicle)
+    m = mppi.RolloutModel(cfg, sc.vehicle)
     m.set_step(sc.mission.waypoints[0], sc.perceive(sc.mission.start, 0.0))
-    ctrl = mppi._make_mppi(m, cfg, sc.vehicle)
+    ctrl = mppi.make_controller(m, cfg, sc.vehicle)
     with torch.no_grad():
         ctrl.command(m.initial_state(np.asarray(sc.mission.start), 0.0))
     u = ctrl.perturbed_action
@@ -250,7 +250,7 @@ def test_plant_rollout_agrees_with_batch_flags():
     sc = Scenario("wall", Mission([0, 2, 0, 0], [[5, 2, 0, 0]]),
                   obstacle_points=[[-6.0, 2.0, 0.0, 0.0], [-6.0, 2.5, 0.0, 0.0]])
     cfg = mppi.MPPIConfig(K=8, horizon=40, dtype="float64")
-    m = mppi._Model(cfg, sc.vehicle)
+    m = mppi.RolloutModel(cfg, sc.vehicle)
     z = np.asarray(sc.mission.start)
     m.set_step(sc.mission.waypoints[0], sc.perceive(z, 0.0))
     U = torch.zeros(40, 2, dtype=torch.float64)

@@ -109,13 +109,13 @@ _THREADS = textwrap.dedent("""
     from nnsample.sampler import Planner
     from nnsample import rng
     cfg = ns.PlannerConfig(n=500, n_restarts=2)
-    p = Planner(cfg)
-    p.theta_inc.from_numpy(np.linspace(-1, 1, 18).astype(np.float32))
-    prm = p.prm(np.zeros(4), 0.0, np.array([0, 0, 3.14159, 0]))
-    p.k["generate"](p.cand, p.theta_inc, prm, np.uint32(rng.step_key(1, 2, 3)), cfg.n, -1)
+    e = Planner(cfg).engine
+    e.theta_inc.from_numpy(np.linspace(-1, 1, 18).astype(np.float32))
+    prm = e.params(np.zeros(4), 0.0, np.array([0, 0, 3.14159, 0]))
+    e.generate(prm, rng.step_key(1, 2, 3), cfg.n)
     sc = ns.scenarios.get("exp1").with_(time_limit_s=1.5)
     r = ns.simulate(sc, cfg, seed=1)
-    np.save(sys.argv[2], p.cand.to_numpy()[:, :cfg.n])
+    np.save(sys.argv[2], e.cand.to_numpy()[:, :cfg.n])
     r.steps[["x", "y", "phi", "v", "a0", "a1"]].to_csv(sys.argv[3], index=False)
 """)
 

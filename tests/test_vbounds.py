@@ -10,11 +10,12 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 import nnsample as ns
-from nnsample.model import KMH, VehicleParams
+from nnsample.model import VehicleParams
 from nnsample.replay import config_from_dict
 from nnsample.rollout import COLLIDED, FREE, REACHED, VB_MARGIN, pack_key, rollout_numpy
 from nnsample.runner import config_dict
 from nnsample.sampler import LEGACY_FIELDS, rollout_taichi
+from nnsample.units import KMH
 
 VP = VehicleParams()
 

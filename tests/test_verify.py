@@ -7,7 +7,6 @@ import signal
 import subprocess
 import sys
 import time
-from pathlib import Path
 
 import numpy as np
 import pandas as pd
@@ -15,8 +14,8 @@ import pytest
 
 import nnsample as ns
 from nnsample import replay, runner, verify
+from nnsample.paths import REPO
 
-REPO = Path(__file__).resolve().parent.parent
 PY = sys.executable
 ENV = dict(os.environ, TI_SKIP_VERSION_CHECK="ON")
 COMMITTED = sorted(p for p in (REPO / "data").glob("exp*") if (p / "run.json").exists())

@@ -1,0 +1,68 @@
+"""The two budgets MPPI is compared at, per experiment.
+
+The NN sampler's nominal work per control step is ``n N_restarts H = 20480 x 15 x 200``
+rollout-steps, i.e. MPPI with ``K = 307200`` samples of ``H = 200``.  ``"equal-time"`` is the
+``K`` whose control step takes the NN sampler's measured ``tau_a`` on the same experiment
+(:data:`EQUAL_TIME_K`), ``"equal-steps"`` the largest ``K`` the CPU could afford for the whole
+protocol (:data:`EQUAL_STEPS_K`); both are stated in ``run.json``.  An ``int`` is used as ``K``
+directly.  :func:`nnsample.baselines.mppi.tuning.calibrate` measures the cost per step; notebook 13
+shows the calibration (``data/mppi/calibration.csv``).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+EXPERIMENTS = ("exp1", "exp2-nn522", "exp4", "exp5-3wp", "exp5-2wp")
+BUDGETS = ("equal-steps", "equal-time")
+#: NN sampler's nominal rollout-steps per control step (paper: n N_restarts H).
+NN_NOMINAL_K = 20480 * 15
+
+#: equal-time K per experiment: the power of two whose MPPI control step costs nearest the NN
+#: sampler's tau_a on the same experiment (data/mppi/calibration.csv, data/bench/closed_loop.csv)
+EQUAL_TIME_K = {"exp1": 4096, "exp2-nn522": 2048, "exp4": 4096, "exp5-3wp": 2048,
+                "exp5-2wp": 2048}
+#: equal-steps K: the NN's nominal 307200 rollouts per step are out of this CPU's reach; the largest
+#: K whose whole protocol fitted.  Where it equals equal-time's K the two cells are one run
+#: (:func:`storage_budget`).
+EQUAL_STEPS_K = 4096
+QUICK_K = 256
+
+
+def resolve_budget(budget: str | int, quick: bool = False,
+                   scenario: str | None = None) -> tuple[str, int]:
+    """``(label, K)`` for a budget name (``"equal-time"`` is per experiment: ``scenario``) or an
+    explicit positive ``K``."""
+    if isinstance(budget, bool):
+        raise ValueError(f"budget must be 'equal-steps', 'equal-time' or a positive int K, got "
+                         f"{budget!r}")
+    if isinstance(budget, int | np.integer):
+        if int(budget) <= 0:
+            raise ValueError(f"budget K must be a positive integer, got K={budget!r}")
+        return f"K{int(budget)}", int(budget)
+    if budget not in BUDGETS:
+        raise ValueError(f"budget must be 'equal-steps', 'equal-time' or a positive int K, got "
+                         f"{budget!r}")
+    if quick:
+        return budget, QUICK_K
+    if budget == "equal-steps":
+        return budget, EQUAL_STEPS_K
+    if scenario not in EQUAL_TIME_K:
+        raise ValueError(f"budget 'equal-time' is calibrated for the scenarios "
+                         f"{sorted(EQUAL_TIME_K)} only, got scenario={scenario!r}; pass an int "
+                         f"K as budget")
+    return budget, EQUAL_TIME_K[scenario]
+
+
+def storage_budget(budget: str, scenario: str, quick: bool = False) -> str:
+    """The budget folder that holds the run of ``budget`` on ``scenario``: ``"equal-time"`` for
+    ``"equal-steps"`` where both budgets give the same K (one run serves both cells)."""
+    if not isinstance(budget, str) or budget not in BUDGETS:
+        raise ValueError(f"budget must be 'equal-steps' or 'equal-time' for a stored run, got "
+                         f"{budget!r}")
+    if budget == "equal-steps" and scenario in EQUAL_TIME_K and \
+            resolve_budget("equal-steps", quick)[1] == resolve_budget("equal-time", quick,
+                                                                      scenario)[1]:
+        return "equal-time"
+    resolve_budget(budget, quick, scenario)  # validates
+    return budget

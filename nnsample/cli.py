@@ -1,0 +1,266 @@
+"""The command line, in one place: ``python -m nnsample {run,sweep,study,reproduce,baselines,figures,
+bench,replay,verify,list,rrt}``.
+
+Errors in the input (unknown scenario, ``--seeds 0``, an unwritable ``--out``, CUDA where there is
+none) end with exit code 2 and one line on stderr.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import sys
+from pathlib import Path
+
+from .paths import REPO
+
+os.environ.setdefault("TI_SKIP_VERSION_CHECK", "ON")
+
+
+def _int_arg(s: str, minimum: int) -> int:
+    what = "a positive" if minimum > 0 else "a non-negative"
+    try:
+        v = int(s)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"must be {what} integer, got {s!r}") from None
+    if v < minimum:
+        raise argparse.ArgumentTypeError(f"must be {what} integer, got {s!r}")
+    return v
+
+
+def _pos(s: str) -> int:
+    return _int_arg(s, 1)
+
+
+def _nonneg(s: str) -> int:
+    return _int_arg(s, 0)
+
+
+def _list_arg(s: str, conv, ok, what: str) -> list:
+    try:
+        out = [conv(v) for v in s.split(",")]
+    except ValueError:
+        out = []
+    if not out or not all(ok(v) for v in out):
+        raise argparse.ArgumentTypeError(f"must be {what} separated by commas, got {s!r}")
+    return out
+
+
+def _spacings(s: str) -> list[float]:
+    return _list_arg(s, float, lambda v: 0.0 < v < 2.0, "numbers in (0, 2)")
+
+
+def _counts(s: str) -> list[int]:
+    return _list_arg(s, int, lambda v: v >= 4, "integers >= 4")
+
+
+def _bench_parser(sub) -> None:
+    from .bench import NETS
+
+    b = sub.add_parser("bench", help="benchmarks (speed only)")
+    bs = b.add_subparsers(dest="bench_cmd", required=True, parser_class=type(b))
+
+    def common(p, n=20480, horizon=200):
+        p.add_argument("--n", type=_pos, default=n)
+        p.add_argument("--horizon", type=_pos, default=horizon)
+        p.add_argument("--arch", choices=["cpu", "cuda"])
+        p.add_argument("--threads", type=_pos)
+        p.add_argument("--lanes", type=_pos, default=None)
+        p.add_argument("--nn", choices=list(NETS), default="522")
+        p.add_argument("--out", type=Path)
+        p.add_argument("--collision", choices=["swept", "samples"], default="swept",
+                       help="collision check: also between the samples (default) or at them only")
+
+    k = bs.add_parser("kernel", help="one batch of rollouts over fixed random theta")
+    common(k)
+    k.add_argument("--obstacles", type=_nonneg, default=0)
+    k.add_argument("--reps", type=_pos, default=5)
+    k.add_argument("--no-reference", action="store_true")
+    nmp = bs.add_parser("numpy", help="the same rollouts through the NumPy twin, and one plan()")
+    common(nmp)
+    nmp.add_argument("--obstacles", type=_nonneg, default=20)
+    nmp.add_argument("--restarts", type=_pos, default=15)
+    c = bs.add_parser("closed-loop", help="tau_a over closed loops at the paper's settings")
+    common(c)
+    c.add_argument("--experiment", default="exp2-nn522")
+    c.add_argument("--seeds", type=_pos, default=1)
+    c.add_argument("--restarts", type=_pos, default=15)
+    c.add_argument("--no-early-exit", action="store_true")
+    c.add_argument("--max-steps", type=_pos)
+    s = bs.add_parser("scaling", help="tau_a against n, H, obstacle points and network size")
+    common(s)
+    s.add_argument("--steps", type=_pos, default=15, help="closed-loop steps per point")
+    s.add_argument("--obstacles", type=_counts, default=None, metavar="M1,M2,...",
+                   help="only the obstacle curve: experiment 5 with M points of its lot "
+                        "(bench.lot_outline), whole missions, ratios to the first M")
+    s.add_argument("--experiment", default="exp5-3wp",
+                   help="exp5-3wp or exp5-2wp with --obstacles; commonroad:FILE with --spacing")
+    s.add_argument("--spacing", type=_spacings, default=None, metavar="S1,S2,...",
+                   help="only the CommonRoad curve: the scene's points every S m (S < 2)")
+    s.add_argument("--seeds", type=_pos, default=1)
+    s.add_argument("--rounds", type=_pos, default=1,
+                   help="repeat the curve, interleaved, in this process (tau_a: the mean)")
+    s.add_argument("--max-steps", type=_pos, help="stop each closed loop after this many steps")
+    s.add_argument("--no-prefilter", action="store_true",
+                   help="one grid cell: every point scanned at every step")
+    a = bs.add_parser("all", help="every benchmark with its defaults, CSVs into --out (a folder)")
+    a.add_argument("--arch", choices=["cpu", "cuda"])
+    a.add_argument("--threads", type=_pos)
+    a.add_argument("--out", type=Path, default=REPO / "data" / "bench")
+    a.add_argument("--quick", action="store_true")
+    a.add_argument("--skip-kernel", action="store_true", help="only closed-loop and scaling")
+    a.add_argument("--only-kernel", action="store_true", help="only kernel and numpy")
+
+
+_positive_int = _pos
+
+
+class _Parser(argparse.ArgumentParser):
+    def error(self, message: str) -> None:  # one line, exit 2
+        sys.stderr.write(f"nnsample: error: {message}\n")
+        sys.exit(2)
+
+
+def build_parser() -> argparse.ArgumentParser:
+    p = _Parser(prog="python -m nnsample", description=__doc__)
+    sub = p.add_subparsers(dest="cmd", required=True, parser_class=_Parser)
+    r = sub.add_parser("run", help="run an experiment (or 'all') over seeds")
+    r.add_argument("name")
+    r.add_argument("--seeds", type=_positive_int, default=10)
+    r.add_argument("--quick", action="store_true")
+    r.add_argument("--arch", choices=["cpu", "cuda"])
+    r.add_argument("--threads", type=_positive_int)
+    r.add_argument("--out", type=Path)
+    r.add_argument("--force", action="store_true")
+    r.add_argument("--planner", choices=["nn", "mppi"], default="nn")
+    r.add_argument("--budget", choices=["equal-time", "equal-steps"], default="equal-time",
+                   help="MPPI's budget (with --planner mppi): data/mppi/<budget>/NAME")
+    r.add_argument("--set", action="append", default=[], metavar="FIELD=VALUE",
+                   help="override a field of the planner's config, e.g. --set reach_rank=any "
+                        "--set n=4096 (PlannerConfig), --set K=1024 (MPPIConfig, with --planner "
+                        "mppi: any scene, no calibrated budget needed); results go to "
+                        "DIR/NAME--FIELD-VALUE")
+    r.add_argument("--scheduler", nargs="?", const="local", default=None, metavar="ADDRESS",
+                   help="one Dask task per seed on the scheduler at ADDRESS (tcp://host:8786); "
+                        "without ADDRESS a LocalCluster here, one worker per core")
+    sw = sub.add_parser("sweep", help="a grid of PlannerConfig values, each variant stored as "
+                        "run --set stores it, all (variant, seed) tasks on one cluster")
+    sw.add_argument("name")
+    sw.add_argument("--grid", action="append", default=[], required=True,
+                    metavar="FIELD=V1,V2", help="values of one field (layers: 5,2,2;5,10,2); "
+                    "several --grid: their cartesian product")
+    sw.add_argument("--seeds", type=_positive_int, default=10)
+    sw.add_argument("--scheduler", nargs="?", const="local", default=None, metavar="ADDRESS",
+                    help="as for run; without --scheduler the seeds run here, one by one")
+    sw.add_argument("--quick", action="store_true")
+    sw.add_argument("--out", type=Path)
+    sw.add_argument("--force", action="store_true")
+    sw.add_argument("--arch", choices=["cpu", "cuda"])
+    sw.add_argument("--threads", type=_positive_int)
+    sy = sub.add_parser("study", help="the fidelity study: readings on experiments 1 and 2, "
+                        "scored by the declared rule (nnsample.fidelity)")
+    sy.add_argument("readings", nargs="*", help="names of nnsample.study.READINGS or "
+                    "FIELD=VALUE,FIELD=VALUE (default: all named readings)")
+    sy.add_argument("--seeds", type=_positive_int, default=5)
+    sy.add_argument("--quick", action="store_true")
+    sy.add_argument("--out", type=Path, help="run store (default tmp/study)")
+    sy.add_argument("--write", type=Path, help="the study table, e.g. data/fidelity_study.csv")
+    sy.add_argument("--scenarios", nargs="*", help="default: the calibration set")
+    sy.add_argument("--stage", default="", help="a label stored in every row (the study's stage)")
+    sub.add_parser("list", help="list the scenarios")
+    rl = sub.add_parser("replay", help="rerun one stored seed and compare with its records")
+    rl.add_argument("dir", type=Path)
+    rl.add_argument("--seed", type=int, required=True)
+    rl.add_argument("--steps", type=_positive_int, help="only the first STEPS control steps")
+    vf = sub.add_parser("verify", help="check stored runs with independent geometry (shapely)")
+    vf.add_argument("dir", type=Path)
+    vf.add_argument("names", nargs="*")
+    vf.add_argument("--write", type=Path, help="store the verdicts as CSV")
+    rp = sub.add_parser("reproduce", help="every experiment at the paper's hyperparameters, then "
+                        "the notebooks")
+    rp.add_argument("--seeds", type=_positive_int, default=10)
+    rp.add_argument("--skip-runs", action="store_true", help="only execute the notebooks")
+    rp.add_argument("--only", nargs="*", default=None, help="notebooks whose name contains one of these")
+    bl = sub.add_parser("baselines", help="the RRT protocol and the MPPI peer into data/ (resumable)")
+    bl.add_argument("--seeds", type=_positive_int, default=10)
+    fg = sub.add_parser("figures", help="execute every notebook in full mode from the committed results")
+    fg.add_argument("--only", nargs="*", default=None, help="notebooks whose name contains one of these")
+    _bench_parser(sub)
+    try:
+        from . import cli_rrt
+
+        cli_rrt.add_parser(sub)
+    except ImportError:
+        pass
+    return p
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = build_parser().parse_args(argv)
+    try:
+        if args.cmd == "list":
+            from . import scenarios
+
+            for name in scenarios.names():
+                print(f"{name:18s} {scenarios.get(name).description}")
+            return 0
+        if args.cmd == "run":
+            from . import runner, scenarios
+
+            names = scenarios.names() if args.name == "all" else [args.name]
+            overrides = runner.parse_overrides(args.set, args.planner)
+            for name in names:
+                d = runner.run_experiment(name, seeds=args.seeds, quick=args.quick, arch=args.arch,
+                                          out=args.out, force=args.force, planner=args.planner,
+                                          threads=args.threads, overrides=overrides,
+                                          budget=args.budget, scheduler=args.scheduler)
+                print(d)
+            return 0
+        if args.cmd == "sweep":
+            from . import runner
+
+            return runner.sweep_main(args.name, args.grid, args.seeds, scheduler=args.scheduler,
+                                      quick=args.quick, out=args.out, force=args.force,
+                                      arch=args.arch, threads=args.threads)
+        if args.cmd == "study":
+            from . import study
+
+            return study.main(args.readings, seeds=args.seeds, out=args.out, write=args.write,
+                              quick=args.quick, scenarios=args.scenarios, stage=args.stage)
+        if args.cmd == "replay":
+            from . import replay
+
+            ok, msg = replay.replay(args.dir, args.seed, args.steps)
+            print(msg)
+            return 0 if ok else 1
+        if args.cmd == "verify":
+            from . import verify
+
+            return verify.main(args.dir, args.names, args.write)
+        if args.cmd == "reproduce":
+            from . import reproduce
+
+            return reproduce.main(seeds=args.seeds, skip_runs=args.skip_runs, only=args.only)
+        if args.cmd == "baselines":
+            from . import reproduce
+
+            return reproduce.baselines(seeds=args.seeds)
+        if args.cmd == "figures":
+            from . import reproduce
+
+            return reproduce.figures(args.only)
+        if args.cmd == "bench":
+            from . import bench
+
+            return bench.main(args)
+        if args.cmd == "rrt":
+            from . import cli_rrt
+
+            return cli_rrt.main(args)
+    except (ValueError, RuntimeError) as exc:
+        sys.stderr.write(f"nnsample: error: {exc}\n")
+        return 2
+    except KeyboardInterrupt:
+        sys.stderr.write("nnsample: interrupted; finished seeds are saved, rerun to resume\n")
+        return 130
+    return 0

@@ -1,0 +1,79 @@
+"""The NN sampler as an online planner (:mod:`nnsample.planning`): step 5 of Algorithm 1.
+
+At each control step TSHC (:class:`nnsample.sampler.Planner`) searches theta from the warm start
+``theta*_ws``; the applied control is the network's output for the current feature vector, with
+the steering-rate limit.  The planner owns what the paper leaves open and the loop need not know:
+
+* theta is 0 at t = 0 (``theta_init``); the warm start is the last theta* that reached the goal
+  in prediction (``warm_start="last_reached"``, the paper's words) or the last collision-free one
+  (``"last_best"``);
+* the fallback, when no candidate is collision-free (the step is flagged): an *evasive* control,
+  the first control of the candidate whose collision comes latest (the ranking's best among
+  colliding candidates), so that the next replanning, with the points then in view, can find a
+  free way; if even that collides at once (the pose is already in collision), hold the steering
+  and brake towards standstill (:func:`nnsample.model.brake_control`).  Hold-and-brake alone was
+  tried first: at 50 km/h in experiment 3 it kept turning into the road bound while braking.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from . import network
+from .features import feature_vector
+from .model import VehicleParams, brake_control, rate_limit_steering
+from .planning import Observation, Problem, Report, adopt
+from .rollout import COLLIDED, STATUS_NAMES
+from .sampler import Planner, PlannerConfig
+
+
+def applied_control(z: np.ndarray, goal: np.ndarray, a_prev: np.ndarray, theta: np.ndarray,
+                    config: PlannerConfig, vp: VehicleParams) -> np.ndarray:
+    """The network's control for state ``z`` and ``goal`` with theta, rate-limited (float64)."""
+    s = feature_vector(np.asarray(z, float), np.asarray(goal, float), a_prev[0],
+                       config.normalisation)
+    o = network.forward(s, np.asarray(theta, dtype=np.float64), config.layers, config.output)
+    a0 = float(rate_limit_steering(o[0], a_prev[0], vp.rate_limit(config.ts)))
+    return np.array([a0, float(o[1])])
+
+
+class NNPlanner:
+    """TSHC in the parameter space of the network, behind the online contract.
+
+    ``tshc``: a :class:`~nnsample.sampler.Planner` to reuse (its compiled kernels and buffers,
+    or a non-default point grid); it is used when its config and vehicle are the ones a reset
+    asks for, and replaced otherwise."""
+
+    name = "nn"
+
+    def __init__(self, config: PlannerConfig | None = None, tshc: Planner | None = None) -> None:
+        if config is not None and not isinstance(config, PlannerConfig):
+            raise ValueError(f"config must be a PlannerConfig, got {config!r}")
+        self.config = config or PlannerConfig()
+        self.tshc = tshc
+        self.theta_ws: np.ndarray | None = None
+        self.seed = 0
+        self.vehicle = VehicleParams()
+
+    def reset(self, problem: Problem, vehicle: VehicleParams, seed: int) -> None:
+        self.config = cfg = adopt(self.config, problem)
+        if self.tshc is None or self.tshc.config != cfg or self.tshc.vehicle != vehicle:
+            self.tshc = Planner(cfg, vehicle)
+        self.vehicle = vehicle
+        self.seed = int(seed)
+        self.theta_ws = cfg.initial_theta(self.seed)
+
+    def act(self, obs: Observation) -> tuple[np.ndarray, Report]:
+        if self.theta_ws is None:
+            raise RuntimeError("NNPlanner.act before reset")
+        cfg, vp = self.config, self.vehicle
+        res = self.tshc.plan(obs.z, obs.a_prev[0], obs.goal, obs.points, self.theta_ws, self.seed,
+                             obs.step)
+        fallback = res.status == COLLIDED
+        if fallback and res.value < 1:
+            a = brake_control(obs.z, obs.a_prev, vp, cfg.ts)
+        else:
+            a = applied_control(obs.z, obs.goal, obs.a_prev, res.theta, cfg, vp)
+            if not fallback and (res.reached or cfg.warm_start == "last_best"):
+                self.theta_ws = res.theta.copy()
+        return a, Report(res.reached, fallback, STATUS_NAMES[res.status], res.value, res.work)

@@ -1,0 +1,102 @@
+"""The planning contract every planner here implements, so that they compare on equal terms.
+
+A :class:`Problem` is what is asked: the start, the waypoints in order, their tolerances, the
+control period ``T_s`` and the time limit.  A :class:`~nnsample.mission.Scenario` is the world
+(obstacle points, road bounds, a CommonRoad scene, the vehicle) plus its problem
+(``scenario.problem``).
+
+* An **online planner** (the NN sampler, MPPI) is driven by the one closed loop,
+  :func:`nnsample.closed_loop.simulate`: ``reset(problem, vehicle, seed)`` once, then
+  ``act(observation) -> (control, report)`` at every control step.  The planner owns whatever it
+  carries between steps (the NN sampler's warm start, MPPI's nominal sequence) and its fallback.
+* An **offline planner** (OMPL's RRT family) plans the whole mission at once:
+  ``plan(scenario, seed) -> SimResult`` with the closed loop's step columns.
+
+Every planner's result is a :class:`~nnsample.closed_loop.SimResult`; the store, the metrics and
+the verifier take it alike.  :func:`nnsample.planners.make` builds a planner by name.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any, Protocol, runtime_checkable
+
+import numpy as np
+
+from .features import Tolerances
+from .model import VehicleParams
+
+
+@dataclass(frozen=True, eq=False)
+class Problem:
+    """Start ``[x, y, phi, v]``, waypoints ``(W, 4)`` tracked in order, their tolerances, the
+    control period ``ts`` (s) and the time limit (s)."""
+
+    start: np.ndarray
+    waypoints: np.ndarray
+    tolerances: Tolerances
+    ts: float
+    time_limit_s: float
+
+    @property
+    def max_steps(self) -> int:
+        """Control steps before the time limit ends a run."""
+        import math
+
+        return int(math.ceil(self.time_limit_s / self.ts - 1e-9))
+
+
+@dataclass(frozen=True, eq=False)
+class Observation:
+    """What an online planner sees at control step ``step`` (time ``step * ts``): the state, the
+    last applied control, the active waypoint and the perceived obstacle points ``(M, 4)``."""
+
+    step: int
+    z: np.ndarray
+    a_prev: np.ndarray
+    waypoint: int
+    goal: np.ndarray
+    points: np.ndarray
+
+
+@dataclass(frozen=True)
+class Report:
+    """What a planner says about one control step, recorded beside the applied control:
+    whether the applied plan reaches the goal in prediction, whether the fallback was applied,
+    the plan's status (``reached`` / ``free`` / ``collided``) and value (reach step, least
+    distance or collision step), and the rollout-steps it simulated."""
+
+    reached_in_prediction: bool
+    fallback: bool
+    status: str
+    value: float
+    work: int
+
+
+@runtime_checkable
+class OnlinePlanner(Protocol):
+    """A planner the closed loop drives; ``config`` is what ``run.json`` records."""
+
+    name: str
+    config: Any
+
+    def reset(self, problem: Problem, vehicle: VehicleParams, seed: int) -> None: ...
+
+    def act(self, obs: Observation) -> tuple[np.ndarray, Report]: ...
+
+
+def adopt(config: Any, problem: Problem) -> Any:
+    """``config`` (a frozen dataclass with ``ts`` and ``tolerances``) predicting with the
+    problem's T_s and tolerances.  A config that sets its own (not its defaults) must agree with
+    the problem: a planner never silently predicts with other tolerances than it is judged by."""
+    from dataclasses import replace
+
+    default = type(config)()
+    for name, want in (("ts", problem.ts), ("tolerances", problem.tolerances)):
+        have = getattr(config, name)
+        if have != want:
+            if have != getattr(default, name):
+                raise ValueError(f"{type(config).__name__}.{name} = {have!r} differs from the "
+                                 f"problem's {want!r}; set it on the scenario (Scenario.{name})")
+            config = replace(config, **{name: want})
+    return config

@@ -1,0 +1,324 @@
+"""The one store every online planner's runs go to, and preparing a run of it.
+
+Layout of ``DIR/NAME/``: ``run.json`` (settings, planner config, commit, machine, backend),
+``seeds/seed_K.csv`` (the step records) and ``seeds/seed_K.json`` (the summary row), each written
+to a temporary name and renamed, so a run stopped at any point leaves only complete seeds;
+``summary.csv`` and ``trajectories.csv`` are rebuilt from them after every seed.  A rerun skips
+finished seeds (same settings) unless ``force``.  The NN sampler's and MPPI's runs share it;
+:func:`prepare_run` checks the settings, :func:`run_seed` runs one seed through the one closed
+loop, :func:`store_seed` stores it.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import platform
+import subprocess
+import sys
+import time
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import pandas as pd
+
+from . import metrics, planners, scenarios
+from .closed_loop import SimResult, simulate
+from .mission import Scenario
+from .paths import REPO
+from .runtime import cpu_model
+from .sampler import LEGACY_FIELDS, PlannerConfig
+from .validation import check_positive
+
+TRAJ_COLUMNS = ["seed", "t", "x", "y", "phi", "v", "a0", "a1", "waypoint"]
+
+
+def paper_config() -> PlannerConfig:
+    """n = 20480, H = 200, N_restarts = 15, N_iter_max = 1 (the paper's Table)."""
+    return PlannerConfig()
+
+
+def quick_config() -> PlannerConfig:
+    """CI / interactive tries: n = 512, everything else as the paper."""
+    return PlannerConfig(n=512)
+
+
+def git_commit() -> str:
+    """The short commit, ``+dirty`` when the code that makes results (the package, the build
+    settings) differs from it; results being written (``data/``, ``figures/``) and the notebooks'
+    text do not count."""
+    try:
+        out = subprocess.run(["git", "rev-parse", "--short", "HEAD"], cwd=REPO,
+                             capture_output=True, text=True, timeout=10, check=False)
+        dirty = subprocess.run(["git", "status", "--porcelain", "--untracked-files=no", "--",
+                                "nnsample", "pyproject.toml"],
+                               cwd=REPO, capture_output=True, text=True, timeout=10, check=False)
+        c = out.stdout.strip() or "unknown"
+        return c + ("+dirty" if dirty.stdout.strip() else "")
+    except OSError:
+        return "unknown"
+
+
+def config_dict(cfg: Any) -> dict[str, Any]:
+    from dataclasses import asdict, is_dataclass
+
+    return asdict(cfg) if is_dataclass(cfg) else dict(cfg)
+
+
+def _atomic_write(path: Path, text: str) -> None:
+    tmp = path.with_name(path.name + f".tmp{os.getpid()}")
+    tmp.write_text(text)
+    os.replace(tmp, path)
+
+
+def check_out_dir(out: Path) -> Path:
+    out = Path(out)
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+        probe = out / f".write-test-{os.getpid()}"
+        probe.write_text("")
+        probe.unlink()
+    except OSError as exc:
+        raise ValueError(f"--out {str(out)!r} is not writable: {exc.strerror or exc}") from None
+    return out
+
+
+def save_seed(dirpath: Path, result: SimResult, extra: dict | None = None) -> dict:
+    seeds = dirpath / "seeds"
+    seeds.mkdir(parents=True, exist_ok=True)
+    row = metrics.summarize(result)
+    if extra:
+        row.update(extra)
+    _atomic_write(seeds / f"seed_{result.seed}.csv", result.steps.to_csv(index=False))
+    _atomic_write(seeds / f"seed_{result.seed}.json", json.dumps(row, default=float) + "\n")
+    return row
+
+
+def rebuild(dirpath: Path) -> pd.DataFrame:
+    rows, trajs = [], []
+    for js in sorted((dirpath / "seeds").glob("seed_*.json"), key=lambda p: int(p.stem[5:])):
+        csv = js.with_suffix(".csv")
+        if not csv.exists():
+            continue
+        rows.append(json.loads(js.read_text()))
+        df = pd.read_csv(csv)
+        df.insert(0, "seed", rows[-1]["seed"])
+        trajs.append(df)
+    summary = pd.DataFrame(rows)
+    if len(rows):
+        _atomic_write(dirpath / "summary.csv", summary.to_csv(index=False))
+        traj = pd.concat(trajs, ignore_index=True)
+        _atomic_write(dirpath / "trajectories.csv", traj[TRAJ_COLUMNS].to_csv(index=False))
+    return summary
+
+
+def parse_overrides(items: list[str], planner: str = "nn") -> dict[str, Any]:
+    """``["reach_rank=any", "n=4096", "layers=5,10,2"]`` -> field overrides of the planner's
+    config (PlannerConfig; MPPIConfig for ``planner="mppi"``, e.g. ``K=1024``)."""
+    from dataclasses import fields
+
+    cls = PlannerConfig
+    if planner == "mppi" and items:  # pragma: no cover - needs the optional torch extra
+        from .baselines.mppi import MPPIConfig
+
+        cls = MPPIConfig
+    known = {f.name for f in fields(cls)} - {"tolerances", "normalisation", "ts", "budget"}
+    out: dict[str, Any] = {}
+    for item in items:
+        if "=" not in item:
+            raise ValueError(f"--set expects FIELD=VALUE, got {item!r}")
+        k, v = (s.strip() for s in item.split("=", 1))
+        if k not in known:
+            raise ValueError(f"--set: unknown {cls.__name__} field {k!r}; known: {sorted(known)}")
+        if k == "layers":
+            out[k] = tuple(int(x) for x in v.split(","))
+        elif k == "v_bounds":  # LO,HI in m/s
+            try:
+                out[k] = tuple(float(x) for x in v.split(","))
+            except ValueError:
+                raise ValueError(f"--set v_bounds expects LO,HI (m/s), got {v!r}") from None
+        elif v in ("True", "False", "true", "false"):
+            out[k] = v.lower() == "true"
+        else:
+            for cast in (int, float):
+                try:
+                    out[k] = cast(v)
+                    break
+                except ValueError:
+                    continue
+            else:
+                out[k] = v
+    return out
+
+
+def variant_name(name: str, overrides: dict[str, Any] | None) -> str:
+    if not overrides:
+        return name
+    parts = [f"{k}-{'-'.join(map(str, v)) if isinstance(v, tuple) else v}"
+             for k, v in sorted(overrides.items())]
+    return name + "--" + "--".join(parts)
+
+
+# --- one run's seeds: prepare, run one, store one; the same for serial and Dask runs ---------
+@dataclass
+class RunPlan:
+    """A prepared run: its store, what one seed runs, and the seeds left to run."""
+
+    name: str
+    dirpath: Path
+    scenario: Scenario
+    cfg: Any  # the planner's config (PlannerConfig, MPPIConfig)
+    planner: str
+    quick: bool
+    budget: str
+    arch: str | None
+    threads: int | None
+    seeds: int
+    todo: list[int]
+
+
+def prepare_run(name: str, seeds: int = 10, quick: bool = False, arch: str | None = None,
+                out: Path | None = None, force: bool = False, planner: str = "nn",
+                threads: int | None = None, config: Any = None,
+                overrides: dict[str, Any] | None = None, budget: str = "equal-time",
+                store_as: str | None = None, here: bool = True,
+                time_limit_s: float | None = None) -> RunPlan:
+    """Check the settings against the store, write ``run.json`` and list the seeds left
+    (all with ``force``).  ``config``: the planner's config (default: the paper's for the NN
+    sampler, the budget's for MPPI); ``overrides``: fields of it; ``time_limit_s`` caps the
+    scenario's time limit.  ``here``: the seeds run in this process, which initialises Taichi;
+    otherwise workers do (the backend in ``run.json`` is then theirs, see :func:`record_backend`)."""
+    if isinstance(seeds, bool) or not isinstance(seeds, int) or seeds <= 0:
+        raise ValueError(f"--seeds must be a positive integer, got {seeds!r}")
+    scenario = scenarios.get(name)
+    if planner not in planners.PLANNERS:
+        raise ValueError(f"--planner must be one of {planners.PLANNERS}, got {planner!r}")
+    if time_limit_s is not None:
+        check_positive("time_limit_s", time_limit_s)
+        scenario = scenario.with_(time_limit_s=min(scenario.time_limit_s, time_limit_s))
+    settings: dict[str, Any] = dict(scenario=name, planner=planner, quick=quick, seeds=seeds,
+                                    budget=None, config=None)
+    extra_meta: dict[str, Any] = {}
+    if planner == "nn":
+        cfg = config or (quick_config() if quick else paper_config())
+        if scenario.layers is not None:
+            cfg = cfg.with_(layers=tuple(scenario.layers))
+        if scenario.tolerances is not None:
+            cfg = cfg.with_(tolerances=scenario.tolerances)
+        if overrides:
+            cfg = cfg.with_(**overrides)
+        settings["config"] = config_dict(cfg)
+        if time_limit_s is not None:
+            settings["time_limit_s"] = scenario.time_limit_s
+    else:  # pragma: no cover - needs the optional torch extra
+        from .baselines import mppi
+
+        explicit = config is not None or "K" in (overrides or {})
+        if explicit:
+            cfg = config or mppi.MPPIConfig()
+        else:
+            label, K = mppi.resolve_budget(budget, quick=quick, scenario=name)
+            cfg = mppi.MPPIConfig(K=K, budget=label)
+        if overrides:
+            cfg = cfg.with_(**overrides)
+            if "K" in overrides:
+                cfg = cfg.with_(budget=f"K{cfg.K}")
+        if out is None:
+            stored = cfg.budget if explicit else mppi.storage_budget(budget, name, quick)
+            if stored != budget and not explicit:  # the same run, made as the other budget
+                print(f"{name}: MPPI {budget} has the same K as {stored}; the one run is "
+                      f"{stored}'s, under mppi/{stored}", file=sys.stderr)
+            budget = stored
+            out = REPO / ("tmp/quick" if quick else "data") / "mppi" / stored
+        settings.update(budget=budget, K=cfg.K, time_limit_s=scenario.time_limit_s,
+                        config=config_dict(cfg), nn_nominal_K=mppi.NN_NOMINAL_K)
+        extra_meta = mppi.versions()
+        extra_meta["threads"] = cfg.threads
+    if out is None:
+        out = REPO / ("tmp/quick" if quick else "data")
+    out = check_out_dir(Path(out))
+    dirpath = out / (store_as or variant_name(scenario.name, overrides))  # a safe folder name
+    dirpath.mkdir(parents=True, exist_ok=True)
+    from .runtime import current, init
+
+    info = current()
+    if here and planner == "nn" and (info is None or (arch is not None and info.arch != arch)
+                                     or (threads is not None and info.threads != threads)):
+        info = init(arch=arch, threads=threads)
+    run_json = dirpath / "run.json"
+    if run_json.exists() and not force:
+        old = json.loads(run_json.read_text())
+        no_points = (len(scenario.obstacle_points) == 0 and len(scenario.hidden_points) == 0
+                     and scenario.road_bounds is None and scenario.world is None)
+
+        def _norm(d):
+            # more (or fewer) seeds extend the same run: the per-seed files are independent
+            d = {k: v for k, v in (d or {}).items() if v is not None and k != "seeds"}
+            if isinstance(d.get("config"), dict) and planner == "nn":
+                # fields a run.json predates had their legacy values (the collision check at
+                # the samples only, the pre-study readings); without obstacle points or road
+                # bounds the collision check makes no difference
+                c = {**LEGACY_FIELDS, **d["config"]}
+                if no_points:
+                    c.pop("collision")
+                d["config"] = c
+            return d
+
+        if _norm(old.get("settings")) != _norm(json.loads(json.dumps(settings, default=str))):
+            if any((dirpath / "seeds").glob("seed_*.json")):
+                raise ValueError(
+                    f"{dirpath} holds results with other settings; pass --force to overwrite "
+                    f"(old: {old.get('settings')})")
+    if force and (dirpath / "seeds").exists():
+        for f in (dirpath / "seeds").iterdir():
+            f.unlink()
+    if here:
+        backend = None if info is None or planner != "nn" else dict(
+            arch=info.arch, threads=info.threads, device=info.device, source=info.source)
+    else:  # until the first seed comes back with its worker's (record_backend)
+        backend = None if planner != "nn" else dict(arch=arch, threads=threads, device=None,
+                                                    source="dask workers")
+    meta = dict(settings=settings, package_version=_version(), git_commit=git_commit(),
+                machine=dict(node=platform.node(), platform=platform.platform(),
+                             python=platform.python_version(), cpu_count=os.cpu_count(),
+                             cpu=cpu_model()),
+                backend=backend, started=None, **extra_meta)
+    _atomic_write(run_json, json.dumps(json.loads(json.dumps(meta, default=str)), indent=1) + "\n")
+    todo = [k for k in range(seeds) if force or not (dirpath / "seeds" / f"seed_{k}.json").exists()]
+    return RunPlan(name=name, dirpath=dirpath, scenario=scenario, cfg=cfg, planner=planner,
+                   quick=quick,
+                   budget=budget, arch=arch, threads=threads, seeds=seeds, todo=todo)
+
+
+def run_seed(plan: RunPlan, k: int) -> tuple[SimResult, float]:
+    """Seed ``k`` of ``plan`` (Taichi already initialised); the result and its wall time."""
+    t0 = time.perf_counter()
+    res = simulate(plan.scenario, planners.make(plan.planner, plan.cfg), seed=k)
+    return res, time.perf_counter() - t0
+
+
+def store_seed(plan: RunPlan, result: SimResult, wall_s: float) -> None:
+    """Seed files (atomic), then the run's tables: after every seed, so a stop loses none."""
+    save_seed(plan.dirpath, result, dict(wall_s=wall_s))
+    rebuild(plan.dirpath)
+
+
+def record_backend(plan: RunPlan, backend: dict[str, Any]) -> None:
+    """``run.json``'s backend: that of the worker which ran a seed of a Dask run."""
+    run_json = plan.dirpath / "run.json"
+    meta = json.loads(run_json.read_text())
+    meta["backend"] = backend
+    _atomic_write(run_json, json.dumps(json.loads(json.dumps(meta, default=str)), indent=1) + "\n")
+
+
+def load(dirpath: Path) -> tuple[pd.DataFrame, pd.DataFrame, dict]:
+    dirpath = Path(dirpath)
+    return (pd.read_csv(dirpath / "summary.csv"), pd.read_csv(dirpath / "trajectories.csv"),
+            json.loads((dirpath / "run.json").read_text()))
+
+
+def _version() -> str:
+    from . import __version__
+
+    return __version__

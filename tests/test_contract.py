@@ -1,0 +1,80 @@
+"""The planning contract: every online planner through the one closed loop, committed runs of
+each planner replayed bit for bit."""
+
+import numpy as np
+import pytest
+
+import nnsample as ns
+from nnsample import planners, planning, replay
+from nnsample.closed_loop import simulate
+from nnsample.model import brake_control
+from nnsample.nn_planner import NNPlanner
+from nnsample.paths import REPO
+from nnsample.planning import Observation, Problem, Report
+
+pytest.importorskip("pytorch_mppi")
+
+from nnsample.baselines.mppi import MPPIConfig, MPPIPlanner  # noqa: E402
+
+
+class Brake:
+    """The smallest online planner: hold the steering, brake to standstill."""
+
+    name = "brake"
+    config = None
+
+    def reset(self, problem: Problem, vehicle, seed: int) -> None:
+        self.problem, self.vehicle = problem, vehicle
+
+    def act(self, obs: Observation):
+        a = brake_control(obs.z, obs.a_prev, self.vehicle, self.problem.ts)
+        return a, Report(False, False, "free", 0.0, 0)
+
+
+def test_planners_implement_the_contract():
+    for p in (NNPlanner(), MPPIPlanner(), Brake()):
+        assert isinstance(p, planning.OnlinePlanner)
+    assert isinstance(planners.make("nn"), NNPlanner)
+    assert isinstance(planners.make("mppi"), MPPIPlanner)
+    with pytest.raises(ValueError, match="planner must be one of"):
+        planners.make("rrt*")
+
+
+def test_any_online_planner_runs_in_the_one_closed_loop():
+    sc = ns.scenarios.get("exp2-nn522").with_(time_limit_s=3.0)
+    r = simulate(sc, Brake(), seed=0)
+    assert r.planner == "brake" and len(r.steps) == 31 and not r.success
+    v = r.steps["v"].to_numpy()
+    assert v[0] > 13 and np.all(np.diff(v) <= 1e-12) and abs(v[-1]) < 1e-9  # 50 km/h to a stop
+    assert np.all(r.steps["a0"].iloc[:-1] == 0.0)  # steering held
+
+
+def test_a_config_means_the_nn_planner(ti_cpu):
+    sc = ns.scenarios.get("exp1").with_(time_limit_s=0.5)
+    cfg = ns.PlannerConfig(n=256, n_restarts=2)
+    a = simulate(sc, cfg, seed=3)
+    b = simulate(sc, NNPlanner(cfg), seed=3)
+    assert a.planner == b.planner == "nn" and a.steps.drop(columns="tau_a_s").equals(
+        b.steps.drop(columns="tau_a_s"))
+
+
+def test_a_planner_predicts_with_the_problems_tolerances():
+    sc = ns.scenarios.get("exp1")
+    tight = ns.Tolerances(xi=0.5)
+    with pytest.raises(ValueError, match=r"PlannerConfig.tolerances .* differs from the problem"):
+        NNPlanner(ns.PlannerConfig(tolerances=tight)).reset(sc.problem, sc.vehicle, 0)
+    p = MPPIPlanner(MPPIConfig(K=8, horizon=5))
+    p.reset(sc.with_(tolerances=tight).problem, sc.vehicle, 0)
+    assert p.config.tolerances == tight
+
+
+@pytest.mark.parametrize("run, steps", [
+    ("exp5-3wp", 12),  # the NN sampler at the paper's hyperparameters, static points
+    ("exp3-explicit", 8),  # moving points and road bounds
+    ("commonroad-ZAM_Tutorial-1_1_T-1", 8),  # a CommonRoad scene
+    ("mppi/equal-time/exp5-3wp", 6),  # MPPI, recorded on an AMD EPYC
+])
+def test_committed_runs_replay_bit_for_bit(ti_cpu, run, steps):
+    ok, msg = replay.replay(REPO / "data" / run, 0, steps=steps)
+    assert ok, msg
+    assert msg == f"seed 0: identical ({steps} records)"
