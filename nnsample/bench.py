@@ -18,9 +18,11 @@ import statistics
 import subprocess
 import tempfile
 import time
+from collections.abc import Sequence
 from pathlib import Path
 
 import numpy as np
+import pandas as pd
 
 from .paths import REPO
 
@@ -254,6 +256,31 @@ def closed_loop(args, info, experiment=None, seeds=None, early_exit=None) -> lis
                           work_mean=df.work.mean(), nominal_work=cfg.nominal_work,
                           work_fraction=df.work.mean() / cfg.nominal_work))
     return rows
+
+
+def near_path_points(scene: str, spacings: Sequence[float], traj: pd.DataFrame,
+                     radius: float = 4.0) -> pd.DataFrame:
+    """Where the CommonRoad scaling's time goes: for each spacing of the scene's shapes and road,
+    the points the planner perceives per step along a recorded path (``traj``: x, y, phi, v, t),
+    and those within ``radius`` m of the vehicle, which no exact prefilter can skip (a lane's
+    chassis reaches them within a step or two).  Mean over the path's steps."""
+    from . import scenarios
+    from .commonroad_scene import CommonRoadPerception
+
+    path, pid = scenarios.commonroad_spec(scene)
+    rows = []
+    for s in spacings:
+        sc = scenarios.from_commonroad(path, pid, perception=CommonRoadPerception(spacing=s))
+        total, near = [], []
+        for r in traj.itertuples():
+            pts = sc.perceive(np.array([r.x, r.y, r.phi, r.v]), r.t)
+            total.append(len(pts))
+            near.append(int((np.hypot(pts[:, 0] - r.x, pts[:, 1] - r.y) <= radius).sum()))
+        rows.append(dict(experiment=scene, spacing=s, points_per_step=float(np.mean(total)),
+                         within_radius_per_step=float(np.mean(near)), radius_m=radius))
+    out = pd.DataFrame(rows)
+    out["within_ratio"] = out["within_radius_per_step"] / out["within_radius_per_step"].iloc[0]
+    return out
 
 
 def obstacle_curve(args, info) -> list[dict]:

@@ -48,7 +48,7 @@ import pandas as pd
 from IPython.display import display
 
 import nnsample as ns
-from nnsample import bench, notebook, paper, plotting
+from nnsample import bench, notebook, paper, plotting, runner
 
 ctx = notebook.setup("12_performance", QUICK, OUT)
 REPO, BASE, FIG_DIR, TAB_DIR, info = ctx.repo, ctx.base, ctx.fig_dir, ctx.tab_dir, ctx.info
@@ -244,6 +244,28 @@ if crs is not None and len(crs):
     crs = crs.drop_duplicates(["experiment", "value"], keep="last")  # each scene's latest run
     display(crs[[c for c in ["commit", "experiment", "value", "obstacle_points", "rounds", "steps",
                              "solved", "tau_a_mean_s", "tau_a_ratio"] if c in crs]])
+
+# %% [markdown]
+# **Where the time goes.** At 0.1 m the scenes' τ̄_a is 3.8–4.2× that at the loader's 1.9 m, above
+# the 2× the target allows near 1000 points. The points the planner perceives are not the issue:
+# the grid skips the far ones. The points that cost are those near the path, which every lane's
+# chassis reaches within a step or two and no exact prefilter may skip. Along each scene's seed-0
+# path (the committed run, re-perceived at each spacing: `bench.near_path_points`), the points
+# within 4 m of the vehicle grow with the sampling density of the road edges and the shapes:
+# the cost grows far less than they do.
+
+# %%
+near = pd.concat([bench.near_path_points(
+    f"commonroad:data/commonroad/{scene}.xml", [1.9, 0.5, 0.1],
+    runner.load(REPO / "data" / f"commonroad-{scene}")[1].query("seed == 0"))
+    for scene in (["ZAM_Tutorial-1_1_T-1"] if QUICK else
+                  ["ZAM_Tutorial-1_1_T-1", "ZAM_Tutorial-1_2_T-1", "FRA_Anglet-1_1_T-1"])],
+    ignore_index=True)
+display(near.round(2))
+(TAB_DIR / "bench").mkdir(parents=True, exist_ok=True)
+ctx.save_table(near.round(4), "bench/commonroad_near_points.csv")
+for _scene, g in near.groupby("experiment"):  # denser edges: more points the chassis can reach
+    assert (g.sort_values("spacing", ascending=False)["within_radius_per_step"].diff().dropna() > 0).all()
 
 # %% [markdown]
 # ## The NumPy twin against the Taichi planner (same inputs, same run)
