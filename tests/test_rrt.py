@@ -12,9 +12,11 @@ pytest.importorskip("ompl")
 from nnsample import scenarios  # noqa: E402
 from nnsample.baselines import rrt  # noqa: E402
 from nnsample.collision import collides, halfplanes  # noqa: E402
+from nnsample.features import Tolerances, reached  # noqa: E402
 from nnsample.model import VehicleParams, step  # noqa: E402
 
-SMALL = rrt.RRTConfig(iterations=2000, rrtstar_iterations=100, control_iterations=1500)
+SMALL = rrt.RRTConfig(iterations=2000, rrtstar_iterations=100, control_iterations=1500,
+                      sst_iterations=600, kpiece_iterations=1500)
 
 
 @pytest.fixture(scope="module")
@@ -172,22 +174,209 @@ def test_cli_bad_input_names_the_field(tmp_path):
         rrt.plan(scenarios.get("exp1"), "RRT", "hyperbolic")
     with pytest.raises(ValueError, match="RRTConfig.iterations"):
         rrt.RRTConfig(iterations=0)
+    with pytest.raises(ValueError, match="planners.*SST/dubins"):
+        cli_rrt.main(_args(experiment="exp1", seeds=1, planners="SST/dubins"))
 
 
 def test_cli_writes_summary_and_paths(tmp_path, capsys):
     from nnsample import cli_rrt
 
     args = _args(experiment="exp5-2wp", seeds=1, out=tmp_path, iterations=1500,
-                 rrtstar_iterations=30, control_iterations=300)
+                 rrtstar_iterations=30, control_iterations=300, sst_iterations=100,
+                 kpiece_iterations=300)
     args.quiet = True
     assert cli_rrt.main(args) == 0
     d = tmp_path / "rrt" / "exp5-2wp"
     summary = pd.read_csv(d / "summary.csv")
     assert list(summary.columns) == rrt.SUMMARY_COLUMNS
     assert len(summary) == len(rrt.COMBINATIONS)
+    assert {("SST", "control"), ("KPIECE1", "control")} <= set(zip(summary.planner,
+                                                                   summary.space, strict=True))
     paths = pd.read_csv(d / "paths.csv")
     assert {"planner", "space", "seed", "t", "x", "y", "phi", "v", "a0", "a1"} <= set(paths)
     rs = summary[(summary.planner == "RRT") & (summary.space == "reedsshepp")].iloc[0]
     assert bool(rs.success)
     dub = summary[summary.space == "dubins"]
     assert (dub.cusps.fillna(0) == 0).all()
+
+
+# ----------------------------------------------------------------------------- kinodynamic
+@pytest.fixture(scope="module")
+def short():
+    """A short free-space mission (3 m ahead, stop there): solvable in a few hundred iterations."""
+    from nnsample.mission import Mission, Scenario
+
+    return Scenario("short", Mission(np.zeros(4), np.array([[3.0, 0.0, 0.0, 0.0]])),
+                    obstacle_points=np.array([[1.5, 6.0, 0.0, 0.0]]))
+
+
+#: looser goal tolerances (eta 0.5 m, phi 20 deg; KPIECE1 rarely meets the paper's combined ones
+#: on this mission in a few thousand iterations)
+EASY = rrt.RRTConfig(control_iterations=4000, sst_iterations=4000, kpiece_iterations=4000,
+                     tolerances=Tolerances(xi=1.0, eta=0.5, phi=math.radians(20), v=1.39))
+
+
+def _check_model_and_rate(res, scenario, cfg):
+    s = res.steps
+    a = s[["a0", "a1"]].to_numpy()[:-1]
+    assert len(a) > 0 and np.all(np.abs(a) <= 1.0 + 1e-12)
+    a0 = np.concatenate([[0.0], a[:, 0]])  # a0 starts at 0 (carried in the state)
+    assert np.max(np.abs(np.diff(a0))) <= scenario.vehicle.rate_limit(cfg.ts) + 1e-12
+    z = np.array(scenario.mission.start, float)
+    for t in range(len(a)):  # the states are the paper's model driven by these controls
+        np.testing.assert_allclose(s[["x", "y", "phi", "v"]].to_numpy()[t], z, atol=1e-9)
+        z = step(z, a[t], scenario.vehicle, cfg.ts)
+    assert res.metrics["max_steer_rate_ratio"] <= 1.0 + 1e-9
+
+
+@pytest.mark.parametrize("planner", ["SST", "KPIECE1"])
+def test_sst_and_kpiece_reproduce_respect_the_rate_limit_and_verify(short, planner):
+    a = rrt.plan(short, planner, "control", EASY, seed=5)
+    assert a.success, a.reason
+    assert a.reason == "all waypoints reached"  # passed _verify_control: every Euler step
+    assert 0 < a.iterations <= EASY.kinodynamic(planner).iterations
+    _check_model_and_rate(a, short, EASY)
+    end = a.steps[["x", "y", "phi", "v"]].to_numpy()[-1]
+    assert bool(reached(end, short.mission.waypoints[0], EASY.tolerances))
+    rrt.plan(short, "RRT", "control", EASY, seed=9)  # something in between
+    b = rrt.plan(short, planner, "control", EASY, seed=5)
+    pd.testing.assert_frame_equal(a.steps, b.steps, check_exact=True)
+    assert a.iterations == b.iterations
+    c = rrt.plan(short, planner, "control", EASY, seed=7)
+    assert not (len(a.steps) == len(c.steps) and np.array_equal(a.steps["x"], c.steps["x"]))
+
+
+@pytest.mark.parametrize("planner", ["SST", "KPIECE1"])
+def test_sst_and_kpiece_paths_on_exp5_respect_the_model(exp5, planner):
+    res = rrt.plan(exp5, planner, "control", SMALL, seed=0)  # solved or not: its path
+    _check_model_and_rate(res, exp5, SMALL)
+    assert res.metrics["max_curvature_ratio"] <= 1.0 + 1e-9
+    if res.success:
+        assert not rrt.ValidityChecker(exp5, 8.0).colliding_poses(
+            res.steps[["x", "y", "phi"]].to_numpy()).any()
+
+
+def test_control_rrt_stops_at_its_first_solution(short):
+    res = rrt.plan(short, "RRT", "control", EASY, seed=5)
+    assert res.success, res.reason
+    assert res.iterations == res.iterations_total < EASY.control_iterations
+
+
+def test_bad_kinodynamic_planner_names_raise(exp1):
+    for bad in ("EST", "RRTstar", "sst"):
+        with pytest.raises(ValueError, match=f"planner on space 'control'.*{bad}"):
+            rrt.plan(exp1, bad, "control", SMALL)
+    with pytest.raises(ValueError, match="planner on space 'control'.*PDST"):
+        SMALL.kinodynamic("PDST")
+    with pytest.raises(ValueError, match="planner must be one of"):
+        rrt.plan(exp1, "SST", "reedsshepp", SMALL)
+    with pytest.raises(ValueError, match="kinodynamic setting.*speed"):
+        SMALL.with_kinodynamic("SST", speed=2)
+    with pytest.raises(ValueError, match="RRTConfig.kpiece_min_steps"):
+        rrt.RRTConfig(kpiece_min_steps=5, kpiece_max_steps=4)
+    from nnsample import cli_rrt
+
+    with pytest.raises(ValueError, match="--planners.*KPIECE"):
+        cli_rrt.parse_planners("KPIECE")
+    assert cli_rrt.parse_planners("control") == [(p, "control")
+                                                 for p in rrt.KINODYNAMIC_PLANNERS]
+
+
+def test_control_distance_is_ompls_metric_and_kpiece_cells(exp5):
+    from ompl import base as ob
+
+    cfg = rrt.RRTConfig(kpiece_cell_m=0.75)
+    pb = rrt._Problem(exp5, cfg, "KPIECE1")
+    space = pb.ompl_space(ob)
+    space.setup()
+    rng = np.random.default_rng(0)
+    a, b = space.allocState(), space.allocState()
+    for _ in range(200):
+        u = rng.uniform([-20, -20, -math.pi, -8, -1], [20, 20, math.pi, 8, 1], (2, 5))
+        for st, z in ((a, u[0]), (b, u[1])):
+            st[0].setX(z[0])
+            st[0].setY(z[1])
+            st[0].setYaw(z[2])
+            st[1][0], st[1][1] = z[3], z[4]
+        assert space.distance(a, b) == pytest.approx(
+            float(rrt.control_distance(u[0], u[1], cfg.control_speed_weight)), abs=1e-12)
+        proj = space.getDefaultProjection()
+        coord = np.zeros(2, dtype=np.int32)
+        proj.computeCoordinates(a, coord)
+        np.testing.assert_array_equal(coord, np.floor(u[0, :2] / 0.75).astype(int))
+
+
+def test_waypoint_goal_is_satisfied_exactly_within_the_tolerances(exp1):
+    from ompl import base as ob
+    from ompl import control as oc
+
+    pb = rrt._Problem(exp1, SMALL, "RRT")
+    space = pb.ompl_space(ob)
+    cs = oc.RealVectorControlSpace(space, 2)
+    si = oc.SimpleSetup(cs).getSpaceInformation()
+    wp = np.array([1.0, 0.0, 0.0, 0.0])
+    goal = rrt._WaypointGoal(si, space, wp, pb.tol)
+    st = space.allocState()
+    for x, y, inside in ((1.0, 0.0, True), (1.99, 0.0, True), (1.0, 0.24, True),
+                         (2.01, 0.0, False), (1.0, 0.26, False)):
+        st[0].setX(x)
+        st[0].setY(y)
+        st[0].setYaw(0.0)
+        st[1][0], st[1][1] = 0.0, 0.0
+        assert goal.isSatisfied(st) == inside == bool(
+            reached(np.array([x, y, 0.0, 0.0]), wp, SMALL.tolerances))
+
+
+def test_merge_keeps_other_planners_rows_and_refuses_mismatched_ones(tmp_path):
+    cfg = rrt.RRTConfig(iterations=1500, control_iterations=200, sst_iterations=50,
+                        kpiece_iterations=200)
+    rrt.run_experiment("exp1", seeds=2, config=cfg, combinations=[("RRT", "reedsshepp")],
+                       out_dir=tmp_path)
+    d = tmp_path / "rrt" / "exp1"
+    before = pd.read_csv(d / "summary.csv")
+    paths_before = pd.read_csv(d / "paths.csv")
+    rrt.run_experiment("exp1", seeds=2, config=cfg, combinations=[("SST", "control")],
+                       out_dir=tmp_path)
+    after = pd.read_csv(d / "summary.csv")
+    assert list(zip(after.planner, after.space, after.seed, strict=True)) == [
+        ("RRT", "reedsshepp", 0), ("RRT", "reedsshepp", 1), ("SST", "control", 0),
+        ("SST", "control", 1)]
+    pd.testing.assert_frame_equal(after.iloc[:2].reset_index(drop=True), before,
+                                  check_dtype=False)
+    paths = pd.read_csv(d / "paths.csv")
+    pd.testing.assert_frame_equal(paths[paths.space == "reedsshepp"].reset_index(drop=True),
+                                  paths_before)
+    assert set(paths.planner) == {"RRT", "SST"}
+    # rerunning SST with another budget replaces its rows and keeps the geometric ones; keeping
+    # SST rows of another budget (seed 1 here) is refused
+    with pytest.raises(ValueError, match="out:.*SST/control.*sst_iterations"):
+        rrt.run_experiment("exp1", seeds=1, config=cfg.with_(sst_iterations=60),
+                           combinations=[("SST", "control")], out_dir=tmp_path)
+    rrt.run_experiment("exp1", seeds=2, config=cfg.with_(sst_iterations=60),
+                       combinations=[("SST", "control")], out_dir=tmp_path)
+    again = pd.read_csv(d / "summary.csv")
+    assert len(again) == 4 and (again.iterations_total.iloc[2:] <= 60).all()
+    pd.testing.assert_frame_equal(again.iloc[:2].reset_index(drop=True), before,
+                                  check_dtype=False)
+    # a geometric budget that differs from the stored rows' is refused
+    with pytest.raises(ValueError, match="out:.*RRT/reedsshepp.*iterations"):
+        rrt.run_experiment("exp1", seeds=1, config=cfg.with_(iterations=1000, sst_iterations=60),
+                           combinations=[("KPIECE1", "control")], out_dir=tmp_path)
+    # resume reuses the stored rows
+    s, _ = rrt.run_experiment("exp1", seeds=2, config=cfg.with_(sst_iterations=60),
+                              combinations=[("RRT", "reedsshepp")], out_dir=tmp_path,
+                              resume=True)
+    pd.testing.assert_frame_equal(s.reset_index(drop=True), before, check_dtype=False)
+
+
+def test_defaults_are_the_committed_kinodynamic_budget():
+    from nnsample.paths import REPO
+
+    f = REPO / "data" / "rrt" / "kinodynamic_budget.csv"
+    if not f.exists():
+        pytest.skip(f"{f} not found")
+    budget = pd.read_csv(f)
+    assert rrt.config_from_budget(budget) == rrt.RRTConfig()
+    ref = budget[budget.planner == "reference"].iloc[0]
+    assert int(ref.iterations) == rrt.REFERENCE["iterations"]
+    assert np.allclose(budget.time_budget_cpu_s, ref.time_budget_cpu_s)

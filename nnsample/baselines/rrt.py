@@ -22,15 +22,26 @@ a seed and returns an :class:`RRTResult` whose ``.steps`` frame has the columns 
   A waypoint is a :class:`ompl.base.GoalState` with threshold ``goal_threshold`` in the space's
   metric (well inside the paper's tolerances, which are checked afterwards).  Waypoints are
   planned in order, each segment from where the previous one ended.
-* ``RRT`` on ``"control"`` (``ompl.control``): the RRT with no model mismatch.  The state is
-  ``(x, y, phi)`` (SE(2), CoG) x ``(v, a0)`` -- the applied steering a[0] is carried in the state
-  so that the rate limit can be enforced -- with ``|v| <= v_max_kmh`` and the compound metric
-  ``|dxy| + 0.5 |dphi| + control_speed_weight |(dv, da0)|``.  Controls ``a in [-1, 1]^2``; the
-  propagator is the paper's model, one forward-Euler step of :func:`nnsample.model.step` per
-  ``T_s`` with ``a0 = clip(a_cmd0, a0_prev - 0.05, a0_prev + 0.05)``; a control is held for
-  ``control_min_steps .. control_max_steps`` steps.  The goal is the paper's: every EV-aligned
-  deviation (xi, eta, phi, v) within its tolerance (``distanceGoal`` is the normalised excess over
-  the tolerances, 0 inside; its goal samples are the waypoint itself).
+* three kinodynamic planners on ``"control"``, with no model mismatch: OMPL's control ``RRT``
+  and ``KPIECE1`` (``ompl.control``) and ``SST`` (OMPL 2.0.1's bindings give
+  ``ompl.control.SST`` no constructor, so :func:`_sst_segment` transcribes OMPL's ``SST.cpp``
+  to Python over the same space, propagator, validity check and goal; its exact
+  nearest-neighbour queries are NumPy brute force, so an SST iteration costs more than a C++
+  one would).  The state is ``(x, y, phi)`` (SE(2), CoG) x ``(v, a0)`` -- the applied steering
+  a[0] is carried in the state so that the rate limit can be enforced -- with
+  ``|v| <= v_max_kmh`` and the compound metric ``|dxy| + 0.5 |dphi| + control_speed_weight
+  |(dv, da0)|`` (:func:`control_distance`).  Controls ``a in [-1, 1]^2``; the propagator is the
+  paper's model, forward-Euler steps of :func:`nnsample.model.step` of ``T_s`` with
+  ``a0 = clip(a_cmd0, a0_prev - 0.05, a0_prev + 0.05)``; one OMPL propagation step is
+  ``<planner>_propagation_steps`` Euler steps (validity is checked after each propagation step,
+  the verification at every Euler step), and a control is held for ``<planner>_min_steps ..
+  <planner>_max_steps`` propagation steps.  KPIECE1's projection is the SE(2) part's (x, y),
+  square cells of ``kpiece_cell_m``.  SST's selection radius is ``sst_selection_radius`` and its
+  pruning radius half of it (OMPL's defaults 0.2 and 0.1 keep that ratio), in the metric above.
+  The goal is the paper's: every EV-aligned deviation (xi, eta, phi, v) within its tolerance
+  (:func:`_goal_excess`, the normalised excess over the tolerances, is OMPL's ``distanceGoal``,
+  0 inside; its goal samples are the waypoint itself).  Each planner stops at its first
+  solution.
 
 **Judged by the same geometry.**  A state is valid when the chassis polygon at the CoG pose
 contains no obstacle point -- the half-planes ``halfplanes(VehicleParams().chassis)`` and the strict
@@ -39,28 +50,36 @@ box (the mission's start, waypoints and obstacle points, ``margin_m`` around).  
 the check is :meth:`ValidityChecker.colliding_cog`, the scalar transcription of ``collides`` (same
 operations, same order: the same answer bit for bit, tested; a NumPy call per state would cost most
 of the planning time).  OMPL checks motions every ``check_resolution_m``; afterwards the whole path
-is re-checked with ``collides`` itself every ``verify_resolution_m`` (the control RRT at every Euler
-step, as the NN sampler checks its rollouts) and a collision found there fails the run.
+is re-checked with ``collides`` itself every ``verify_resolution_m`` (the kinodynamic planners at every
+Euler step, as the NN sampler checks its rollouts) and a collision found there fails the run.
 
 **Reproducible budgets.**  Budgets are iterations of the planner's main loop (OMPL evaluates the
 termination condition once per iteration; we count the evaluations), never seconds, per waypoint
-segment: by default 5000 for RRT and RRTConnect (they stop at the first solution), 500 for RRT*
-(it keeps optimising to its budget; on the Dubins space OMPL warns that RRT* needs a symmetric
-metric, which Dubins is not) and 30000 for the control RRT (:class:`RRTConfig`).  OMPL's RNG is
-seeded per run with ``seed + 1`` (OMPL refuses 0) before any OMPL object
-of that run is built, so every sampler and planner of the run draws from a seeded stream: the same
-seed gives the same path, bit for bit (tested).  OMPL's log is silenced to warnings (it reports an
-error when the RNG is re-seeded after a first run in the same process -- the seeds of the new
-samplers are still taken from the re-seeded generator, which is what the reproducibility test
-checks -- so that one call runs with the log off).
+segment: 5000 for RRT and RRTConnect (they stop at the first solution), 500 for RRT* (it keeps
+optimising to its budget; on the Dubins space OMPL warns that RRT* needs a symmetric metric,
+which Dubins is not).  The kinodynamic planners share one *time* budget expressed as per-planner
+iteration budgets (:func:`tune_kinodynamic`, ``data/rrt/kinodynamic_budget.csv``): ``W``, the
+CPU time per segment of the control RRT's original budget (30000 iterations, propagation step
+T_s, controls held 1-10 steps) measured on this machine, and for each planner the iterations it
+runs in ``W`` CPU seconds at its tuned settings (:class:`RRTConfig`'s defaults).  The runs are
+therefore seeded and reproducible anywhere; the calibration is a measurement of this machine
+(elsewhere the same iterations take another time).  OMPL's RNG is seeded per run with
+``seed + 1`` (OMPL refuses 0) before any OMPL object of that run is built, so every sampler and
+planner of the run draws from a seeded stream, and SST draws from ``numpy.random.default_rng(
+seed)``: the same seed gives the same path, bit for bit (tested).  OMPL's log is silenced to
+warnings (it reports an error when the RNG is re-seeded after a first run in the same process --
+the seeds of the new samplers are still taken from the re-seeded generator, which is what the
+reproducibility test checks -- so that one call runs with the log off).
 
 **Measures** (:func:`geometric_metrics`, :func:`control_metrics`): success (every waypoint reached
 within the paper's tolerances, collision-free, within budget), planning time to the first solution
-(wall clock, summed over the segments; includes the Python callbacks of the validity check),
+(wall clock, summed over the segments; includes the Python callbacks of the validity check and
+the propagator),
 iterations to the first solution, path length (CoG), cusps (direction reversals), the largest
 curvature against ``tan(delta_max) / (l_f + l_r)`` and the steering rate the path implies when it
-is driven at ``speed_kmh`` against ``delta_dot_max``, and for trajectories with controls (control
-RRT, NN sampler) the jaggedness ``sum_t |a_t[0] - a_{t-1}[0]| + |a_t[1] - a_{t-1}[1]|`` per metre.
+is driven at ``speed_kmh`` against ``delta_dot_max``, and for trajectories with controls
+(kinodynamic planners, NN sampler) the jaggedness ``sum_t |a_t[0] - a_{t-1}[0]| +
+|a_t[1] - a_{t-1}[1]|`` per metre.
 """
 
 from __future__ import annotations
@@ -82,51 +101,103 @@ from ..validation import check_positive, check_positive_int
 
 GEOMETRIC_PLANNERS = ("RRT", "RRTstar", "RRTConnect")
 GEOMETRIC_SPACES = ("se2", "dubins", "reedsshepp")
-#: every (planner, space) this module runs; the control RRT is ("RRT", "control")
-COMBINATIONS = tuple((p, s) for p in GEOMETRIC_PLANNERS for s in GEOMETRIC_SPACES) + (
-    ("RRT", "control"),)
+#: the planners on the control space (the paper's model): OMPL's control RRT and KPIECE1, SST
+KINODYNAMIC_PLANNERS = ("RRT", "SST", "KPIECE1")
+#: every (planner, space) this module runs; the kinodynamic ones are (planner, "control")
+COMBINATIONS = tuple((p, s) for p in GEOMETRIC_PLANNERS for s in GEOMETRIC_SPACES) + tuple(
+    (p, "control") for p in KINODYNAMIC_PLANNERS)
 EXPERIMENTS = ("exp1", "exp5-3wp", "exp5-2wp")
 SUMMARY_COLUMNS = ["planner", "space", "seed", "success", "plan_time_s", "iterations",
                    "path_len_m", "cusps", "max_curvature_ratio", "max_steer_rate_ratio",
                    "jaggedness", "iterations_total", "max_slip_deg", "reason"]
+#: RRTConfig field prefix of each kinodynamic planner's settings
+KINO_PREFIX = {"RRT": "control", "SST": "sst", "KPIECE1": "kpiece"}
 KMH = 1.0 / 3.6
 
 
 @dataclass(frozen=True)
+class KinodynamicSettings:
+    """One kinodynamic planner's budget and propagation (see :meth:`RRTConfig.kinodynamic`)."""
+
+    iterations: int  #: iterations per waypoint segment
+    propagation_steps: int  #: Euler steps of T_s per OMPL propagation step (validity after each)
+    min_steps: int  #: a control is held for min_steps .. max_steps propagation steps
+    max_steps: int
+
+
+@dataclass(frozen=True)
 class RRTConfig:
-    """Budgets and settings of the RRT baselines; the defaults are the committed full run."""
+    """Budgets and settings of the RRT baselines; the defaults are the committed full run (the
+    kinodynamic budgets and settings from ``data/rrt/kinodynamic_budget.csv``)."""
 
     iterations: int = 5000  #: RRT and RRTConnect: iterations per waypoint segment
     rrtstar_iterations: int = 500  #: RRT* (it optimises to its budget): per waypoint segment
-    control_iterations: int = 30000  #: control RRT: iterations per waypoint segment
     goal_threshold: float = 0.05  #: geometric goal threshold, in the space's metric
     margin_m: float = 8.0  #: planning box: mission and obstacles, this much around
     check_resolution_m: float = 0.1  #: OMPL's motion-check spacing (geometric planners)
     verify_resolution_m: float = 0.02  #: re-check spacing of the finished path
     speed_kmh: float = 5.0  #: speed at which a geometric path's steering rate is judged
-    ts: float = 0.1  #: T_s of the control RRT's propagator (the paper's)
-    control_min_steps: int = 1
-    control_max_steps: int = 10
-    v_max_kmh: float = 30.0  #: |v| bound of the control RRT's state space
-    control_speed_weight: float = 0.25  #: weight of (v, a0) in the control RRT's metric
+    ts: float = 0.1  #: T_s of the kinodynamic planners' propagator (the paper's)
+    v_max_kmh: float = 30.0  #: |v| bound of the control state space
+    control_speed_weight: float = 0.25  #: weight of (v, a0) in the control space's metric
+    control_iterations: int = 18144  #: control RRT: iterations per waypoint segment
+    control_propagation_steps: int = 1  #: Euler steps per propagation step
+    control_min_steps: int = 5  #: a control is held min..max propagation steps
+    control_max_steps: int = 20
+    sst_iterations: int = 16945  #: SST: iterations per waypoint segment
+    sst_propagation_steps: int = 2
+    sst_min_steps: int = 1
+    sst_max_steps: int = 10
+    sst_selection_radius: float = 0.1  #: SST's selection radius (pruning radius: half of it)
+    sst_prune: bool = True  #: SST deactivates replaced witness representatives (the paper's)
+    kpiece_iterations: int = 57431  #: KPIECE1: iterations per waypoint segment
+    kpiece_propagation_steps: int = 1
+    kpiece_min_steps: int = 1
+    kpiece_max_steps: int = 10
+    kpiece_cell_m: float = 0.5  #: KPIECE1's grid on the (x, y) projection: square cells
     tolerances: Tolerances = field(default_factory=Tolerances)
 
     def __post_init__(self) -> None:
-        for name in ("iterations", "rrtstar_iterations", "control_iterations", "control_min_steps",
-                     "control_max_steps"):
+        ints = ["iterations", "rrtstar_iterations"] + [
+            f"{p}_{f}" for p in KINO_PREFIX.values()
+            for f in ("iterations", "propagation_steps", "min_steps", "max_steps")]
+        for name in ints:
             check_positive_int(f"RRTConfig.{name}", getattr(self, name))
         for name in ("goal_threshold", "margin_m", "check_resolution_m", "verify_resolution_m",
-                     "speed_kmh", "ts", "v_max_kmh", "control_speed_weight"):
+                     "speed_kmh", "ts", "v_max_kmh", "control_speed_weight",
+                     "sst_selection_radius", "kpiece_cell_m"):
             check_positive(f"RRTConfig.{name}", getattr(self, name))
-        if self.control_min_steps > self.control_max_steps:
-            raise ValueError(
-                f"RRTConfig.control_min_steps must be <= control_max_steps, got "
-                f"{self.control_min_steps!r} > {self.control_max_steps!r}")
+        for p in KINO_PREFIX.values():
+            lo, hi = getattr(self, f"{p}_min_steps"), getattr(self, f"{p}_max_steps")
+            if lo > hi:
+                raise ValueError(f"RRTConfig.{p}_min_steps must be <= {p}_max_steps, got "
+                                 f"{lo!r} > {hi!r}")
+        if not isinstance(self.sst_prune, bool):
+            raise ValueError(f"RRTConfig.sst_prune must be a bool, got {self.sst_prune!r}")
         if not isinstance(self.tolerances, Tolerances):
             raise ValueError(f"RRTConfig.tolerances must be a Tolerances, got {self.tolerances!r}")
 
     def with_(self, **kw) -> RRTConfig:
         return replace(self, **kw)
+
+    def kinodynamic(self, planner: str) -> KinodynamicSettings:
+        """The budget and propagation settings of kinodynamic ``planner`` (RRT, SST, KPIECE1)."""
+        if planner not in KINO_PREFIX:
+            raise ValueError(f"planner on space 'control' must be one of "
+                             f"{KINODYNAMIC_PLANNERS}, got {planner!r}")
+        p = KINO_PREFIX[planner]
+        return KinodynamicSettings(*(getattr(self, f"{p}_{f}") for f in (
+            "iterations", "propagation_steps", "min_steps", "max_steps")))
+
+    def with_kinodynamic(self, planner: str, **kw) -> RRTConfig:
+        """A copy with ``planner``'s kinodynamic settings (``iterations``, ``propagation_steps``,
+        ``min_steps``, ``max_steps``) replaced."""
+        self.kinodynamic(planner)
+        bad = set(kw) - set(KinodynamicSettings.__dataclass_fields__)
+        if bad:
+            raise ValueError(f"kinodynamic setting must be one of "
+                             f"{tuple(KinodynamicSettings.__dataclass_fields__)}, got {sorted(bad)}")
+        return replace(self, **{f"{KINO_PREFIX[planner]}_{k}": v for k, v in kw.items()})
 
 
 @dataclass
@@ -145,6 +216,9 @@ class RRTResult:
     iterations: int  #: iterations to the first solution, summed over the segments
     iterations_total: int  #: iterations run (RRT* keeps optimising to its budget)
     metrics: dict[str, float]
+    #: kinodynamic planners, per segment planned: iterations run, wall and CPU seconds, solved,
+    #: and whether the budget (or time limit) stopped it
+    segments: list[dict[str, Any]] = field(default_factory=list)
 
     def summary_row(self) -> dict[str, Any]:
         row = dict(planner=self.planner, space=self.space, seed=self.seed, success=self.success,
@@ -422,22 +496,39 @@ def _set_se2(st, x: float, y: float, phi: float) -> None:
 
 
 class _Counter:
-    """The termination condition: counts the planner's iterations, stops at the budget, and
-    notes the first iteration (and time) at which an exact solution exists."""
+    """The termination condition: counts the planner's iterations, stops at the budget (or, with
+    ``time_limit_s``, after that many seconds of this process's CPU time from :meth:`start`), and
+    notes the first iteration (and time) at which an exact solution exists (RRT*)."""
 
-    def __init__(self, budget: int, planner, name: str) -> None:
+    def __init__(self, budget: int, planner, name: str, time_limit_s: float | None = None) -> None:
         self.budget, self.n = budget, 0
         self.planner, self.name = planner, name
+        self.time_limit_s = time_limit_s
         self.first_iter: int | None = None
         self.first_time: float | None = None
-        self.t0 = time.perf_counter()
+        self.stopped = False
+        self.start()
+
+    def start(self) -> None:
+        self.t0, self.c0 = time.perf_counter(), time.process_time()
+
+    @property
+    def cpu_s(self) -> float:
+        return time.process_time() - self.c0
 
     def __call__(self) -> bool:
         if self.name == "RRTstar" and self.first_iter is None and self.n > 0:
             if math.isfinite(self.planner.bestCost().value()):
                 self.first_iter, self.first_time = self.n, time.perf_counter() - self.t0
         self.n += 1
-        return self.n > self.budget
+        self.stopped = self.n > self.budget or (
+            self.time_limit_s is not None and self.cpu_s > self.time_limit_s)
+        return self.stopped
+
+    @property
+    def iterations_run(self) -> int:
+        """Iterations the planner ran (the last evaluation that stopped it starts none)."""
+        return self.n - 1 if self.stopped else self.n
 
 
 def _plan_geometric_segment(start_rear, goal_rear, planner: str, space: str, cfg: RRTConfig,
@@ -614,113 +705,346 @@ def _propagate_one(x, y, phi, v, a0p, c0, c1, vp: VehicleParams, ts: float, rate
             phi + ts * v * td / vp.wheelbase, v + ts * uv, a0)
 
 
-def _plan_control(scenario: Scenario, cfg: RRTConfig, seed: int) -> RRTResult:
+def _goal_excess(x: float, y: float, phi: float, v: float, wp, tol: tuple) -> float:
+    """The kinodynamic planners' goal distance: the sum of the EV-aligned deviations' excess over
+    their tolerances, each in units of its tolerance -- 0 exactly when the paper's goal holds."""
+    gx, gy, gphi, gv = wp
+    c, s = math.cos(phi), math.sin(phi)
+    dx, dy = gx - x, gy - y
+    dev = (c * dx + s * dy, -s * dx + c * dy, math.remainder(gphi - phi, 2 * math.pi), gv - v)
+    return sum(max(0.0, abs(d) - t) / t for d, t in zip(dev, tol, strict=True))
+
+
+def control_distance(a: np.ndarray, b: np.ndarray, speed_weight: float) -> np.ndarray:
+    """The kinodynamic state space's metric between states ``(x, y, phi, v, a0)`` (broadcast over
+    leading axes): OMPL's compound distance ``|dxy| + 0.5 |dphi| + speed_weight |(dv, da0)|``
+    (SE(2) weights 1 and 0.5, the heading difference wrapped), vectorised for the Python SST."""
+    d = np.asarray(a, dtype=float) - np.asarray(b, dtype=float)
+    dphi = np.abs(np.remainder(d[..., 2] + math.pi, 2 * math.pi) - math.pi)
+    return (np.hypot(d[..., 0], d[..., 1]) + 0.5 * dphi
+            + speed_weight * np.hypot(d[..., 3], d[..., 4]))
+
+
+class _Problem:
+    """What every kinodynamic planner of a run shares: the validity check (box, |v| bound,
+    chassis), the propagator (:meth:`step`: ``n`` Euler steps of ``ts``, one control held),
+    the goal tolerances and the OMPL state space (built per segment; KPIECE1's projection on it)."""
+
+    def __init__(self, scenario: Scenario, cfg: RRTConfig, planner: str) -> None:
+        self.vp = scenario.vehicle
+        self.cfg = cfg
+        self.planner = planner
+        self.chk = ValidityChecker(scenario, cfg.margin_m)
+        self.ts = cfg.ts
+        self.rate = self.vp.rate_limit(cfg.ts)
+        self.vmax = cfg.v_max_kmh * KMH
+        self.ks = cfg.kinodynamic(planner)
+        t = cfg.tolerances
+        self.tol = (t.xi, t.eta, t.phi, t.v)
+
+    def valid(self, st: tuple) -> bool:
+        return abs(st[3]) <= self.vmax and self.chk.valid_cog(st[0], st[1], st[2])
+
+    def step(self, st: tuple, c0: float, c1: float, n: int) -> tuple:
+        vp, ts, rate = self.vp, self.ts, self.rate
+        for _ in range(n):
+            st = _propagate_one(*st, c0, c1, vp, ts, rate)
+        return st
+
+    def ompl_space(self, ob):
+        space = ob.CompoundStateSpace()
+        se2 = _space(ob, "se2", 1.0, self.chk.bounds)
+        rv = ob.RealVectorStateSpace(2)
+        b = ob.RealVectorBounds(2)
+        b.setLow(0, -self.vmax)
+        b.setHigh(0, self.vmax)
+        b.setLow(1, -1.0)
+        b.setHigh(1, 1.0)
+        rv.setBounds(b)
+        space.addSubspace(se2, 1.0)
+        space.addSubspace(rv, self.cfg.control_speed_weight)
+        if self.planner == "KPIECE1":
+            # KPIECE1's grid: the SE(2) part's default projection (x, y), square cells of
+            # kpiece_cell_m; set on the subspace's own projection, which SubspaceProjection
+            # evaluator copies its cell sizes from
+            se2.setup()
+            p = se2.getDefaultProjection()
+            p.setCellSizes(0, self.cfg.kpiece_cell_m)
+            p.setCellSizes(1, self.cfg.kpiece_cell_m)
+            space.registerDefaultProjection(ob.SubspaceProjectionEvaluator(space, 0))
+        return space
+
+
+def _ompl_control_segment(pb: _Problem, cur: tuple, wp: np.ndarray, counter: _Counter):
+    """One waypoint segment with OMPL's control RRT or KPIECE1; returns (exact, status, the
+    controls of the solution path -- exact or OMPL's approximate one -- as (c0, c1, Euler
+    steps))."""
     ob, _, oc, _ = _ompl()
-    vp = scenario.vehicle
-    chk = ValidityChecker(scenario, cfg.margin_m)
+    space = pb.ompl_space(ob)
+    cs = oc.RealVectorControlSpace(space, 2)
+    cb = ob.RealVectorBounds(2)
+    cb.setLow(-1.0)
+    cb.setHigh(1.0)
+    cs.setBounds(cb)
+    ss = oc.SimpleSetup(cs)
+    n_euler = pb.ks.propagation_steps
+    ts = pb.ts
+
+    def valid(s) -> bool:
+        p, r = s[0], s[1]
+        return pb.valid((p.getX(), p.getY(), p.getYaw(), r[0], r[1]))
+
+    def propagate(start, control, duration, out) -> None:
+        p, r = start[0], start[1]
+        st = pb.step((p.getX(), p.getY(), p.getYaw(), r[0], r[1]), control[0], control[1],
+                     max(1, int(round(duration / ts))))
+        o, q = out[0], out[1]
+        o.setX(st[0])
+        o.setY(st[1])
+        o.setYaw(_yaw(st[2]))
+        q[0] = st[3]
+        q[1] = st[4]
+
+    ss.setStateValidityChecker(valid)
+    ss.setStatePropagator(propagate)
+    si = ss.getSpaceInformation()
+    si.setPropagationStepSize(ts * n_euler)
+    si.setMinMaxControlDuration(pb.ks.min_steps, pb.ks.max_steps)
+    start = space.allocState()
+    start[0].setX(cur[0])
+    start[0].setY(cur[1])
+    start[0].setYaw(_yaw(cur[2]))
+    start[1][0] = cur[3]
+    start[1][1] = cur[4]
+    ss.setStartState(start)
+    goal = _WaypointGoal(si, space, np.asarray(wp, float), pb.tol)
+    ss.setGoal(goal)
+    pl = getattr(oc, pb.planner)(si)
+    ss.setPlanner(pl)
+    ss.setup()
+    counter.planner = pl
+    counter.start()
+    status = ss.solve(ob.PlannerTerminationCondition(counter))
+    exact = bool(ss.haveExactSolutionPath())
+    controls = []
+    if ss.haveSolutionPath():
+        path = ss.getSolutionPath()
+        for i in range(path.getControlCount()):
+            c = path.getControl(i)
+            controls.append((float(c[0]), float(c[1]),
+                             int(round(path.getControlDuration(i) / ts))))
+    del ss, pl, si, space, goal
+    return exact, status.asString(), controls
+
+
+class _SSTTree:
+    """SST's node or witness set with the exact nearest-neighbour queries OMPL's GNAT answers,
+    by brute force: growable columns (position as a complex number, phi wrapped, v, a0), cost and
+    active flag.  A query computes ``|dxy|`` (a lower bound of :func:`control_distance`) for all
+    entries and the full metric only where that bound allows (inactive entries sit at infinity)."""
+
+    def __init__(self, w: float, cap: int = 4096) -> None:
+        self.w, self.n = w, 0
+        self.c = np.zeros(cap, dtype=complex)
+        self.r = np.zeros((3, cap))  # phi, v, a0
+        self.cost = np.zeros(cap)
+        self.active = np.zeros(cap, dtype=bool)
+
+    def add(self, st, cost: float = 0.0) -> int:
+        if self.n == len(self.cost):
+            self.c, self.r, self.cost, self.active = (
+                np.concatenate([a, np.zeros_like(a)], axis=-1)
+                for a in (self.c, self.r, self.cost, self.active))
+        i = self.n
+        self.c[i] = complex(st[0], st[1])
+        self.r[:, i] = (_wrap_pi(st[2]), st[3], st[4])
+        self.cost[i] = cost
+        self.active[i] = True
+        self.n += 1
+        return i
+
+    def deactivate(self, i: int) -> None:
+        self.active[i] = False
+        self.c[i] = complex(math.inf, math.inf)
+
+    def state(self, i: int) -> tuple:
+        return (self.c[i].real, self.c[i].imag, *(float(u) for u in self.r[:, i]))
+
+    def _full(self, idx: np.ndarray, st, dxy: np.ndarray) -> np.ndarray:
+        p, v, a = self.r[:, idx]
+        dp = np.abs(p - _wrap_pi(st[2]))
+        return dxy[idx] + 0.5 * np.minimum(dp, 2 * math.pi - dp) + self.w * np.hypot(
+            v - st[3], a - st[4])
+
+    def within(self, st, radius: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Indices of the active entries within ``radius`` of ``st`` and their distances, and
+        ``|dxy|`` of every entry."""
+        dxy = np.abs(self.c[:self.n] - complex(st[0], st[1]))
+        idx = np.flatnonzero(dxy <= radius)
+        if not len(idx):
+            return idx, dxy[idx], dxy
+        d = self._full(idx, st, dxy)
+        keep = d <= radius
+        return idx[keep], d[keep], dxy
+
+    def nearest(self, st, dxy: np.ndarray) -> int:
+        """The nearest active entry, given ``|dxy|`` from :meth:`within`."""
+        k = int(np.argmin(dxy))
+        p, v, a = self.r[:, k]
+        dp = abs(p - _wrap_pi(st[2]))
+        bound = dxy[k] + 0.5 * min(dp, 2 * math.pi - dp) + self.w * math.hypot(
+            v - st[3], a - st[4])
+        idx = np.flatnonzero(dxy <= bound)
+        return int(idx[np.argmin(self._full(idx, st, dxy))])
+
+
+def _wrap_pi(phi: float) -> float:
+    """``phi`` in [-pi, pi) (scalar, as :func:`_yaw`, without NumPy)."""
+    w = math.remainder(phi, 2 * math.pi)
+    return w - 2 * math.pi if w >= math.pi else w
+
+
+def _sst_segment(pb: _Problem, cur: tuple, wp: np.ndarray, counter: _Counter,
+                 rng: np.random.Generator):
+    """One waypoint segment with SST (Li, Littlefield and Bekris 2016), transcribed from OMPL's
+    ``control/planners/sst/src/SST.cpp`` (OMPL 2.0.1's Python bindings give ``ompl.control.SST``
+    no constructor): goal bias 0.05; the parent is the cheapest active node within
+    ``sst_selection_radius`` of a uniform sample (else the nearest active node); a uniform
+    control for a uniform duration, kept only if valid throughout; a witness within
+    ``sst_selection_radius / 2`` (OMPL's ratio) keeps only its cheapest representative; cost is
+    the path length in the space's metric (:func:`control_distance`), as OMPL's default
+    objective.  With ``sst_prune`` the replaced representative is deactivated and inactive leaves
+    removed, as in the paper (OMPL's loop never sets a node inactive).  It stops at the first
+    solution, as the other planners do.  Same return as :func:`_ompl_control_segment`."""
+    cfg, ks = pb.cfg, pb.ks
+    r_sel = cfg.sst_selection_radius
+    r_prune = 0.5 * r_sel
+    lo = np.array([pb.chk.bounds[0], pb.chk.bounds[2], -math.pi, -pb.vmax, -1.0])
+    span = np.array([pb.chk.bounds[1], pb.chk.bounds[3], math.pi, pb.vmax, 1.0]) - lo
+    goal_state = (float(wp[0]), float(wp[1]), _wrap_pi(float(wp[2])), float(wp[3]), 0.0)
+    nodes, wit = _SSTTree(cfg.control_speed_weight), _SSTTree(cfg.control_speed_weight)
+    parent, ctrl, children, rep = [-1], [(0.0, 0.0, 0)], [0], [0]
+    nodes.add(cur)
+    wit.add(cur)
+    solution, approx, approx_d = -1, -1, math.inf
+    counter.start()
+    while not counter():
+        xs = goal_state if rng.random() < 0.05 else tuple(lo + span * rng.random(5))
+        idx, _, dxy = nodes.within(xs, r_sel)
+        if len(idx):  # the cheapest in the selection radius (the first of equals)
+            j = int(idx[np.argmin(nodes.cost[idx])])
+        else:
+            j = nodes.nearest(xs, dxy)
+        c0, c1 = rng.uniform(-1.0, 1.0, 2).tolist()
+        cd = int(rng.integers(ks.min_steps, ks.max_steps + 1))
+        st = nodes.state(j)
+        ok = True
+        for _ in range(cd):
+            st = pb.step(st, c0, c1, ks.propagation_steps)
+            if not pb.valid(st):
+                ok = False
+                break
+        if not ok:
+            continue
+        new_cost = nodes.cost[j] + float(
+            control_distance(nodes.state(j), st, cfg.control_speed_weight))
+        widx, wd, _ = wit.within(st, r_prune)
+        fresh = not len(widx)
+        if not fresh:
+            wi = int(widx[np.argmin(wd)])
+            if not new_cost < nodes.cost[rep[wi]]:
+                continue
+        old = -1
+        if fresh:
+            wi = wit.add(st)
+            rep.append(-1)
+        else:
+            old = rep[wi]
+        i = nodes.add(st, new_cost)
+        parent.append(j)
+        ctrl.append((c0, c1, cd))
+        children.append(0)
+        children[j] += 1
+        rep[wi] = i
+        dist = _goal_excess(st[0], st[1], st[2], st[3], wp, pb.tol)
+        if dist == 0.0:
+            solution = i
+            break
+        if dist < approx_d:
+            approx, approx_d = i, dist
+        if cfg.sst_prune and old >= 0:
+            nodes.deactivate(old)
+            while old > 0 and not nodes.active[old] and children[old] == 0:
+                children[parent[old]] -= 1
+                old = parent[old]
+    end = solution if solution >= 0 else approx
+    chain = []
+    while end > 0:
+        c0, c1, cd = ctrl[end]
+        chain.append((c0, c1, cd * ks.propagation_steps))
+        end = parent[end]
+    status = ("Exact solution" if solution >= 0 else
+              "Approximate solution" if approx >= 0 else "No solution")
+    return solution >= 0, status, chain[::-1]
+
+
+def _plan_control(scenario: Scenario, cfg: RRTConfig, seed: int, planner: str = "RRT",
+                  time_limit_s: float | None = None) -> RRTResult:
+    """A kinodynamic planner (RRT, SST or KPIECE1) on the control space, waypoint by waypoint,
+    each segment from where the previous one ended; ``time_limit_s`` adds a limit of CPU seconds
+    per segment (the tuning's, :func:`tune_kinodynamic`; the iteration budget still applies)."""
+    pb = _Problem(scenario, cfg, planner)
     seed_ompl(seed)
-    ts, rate = cfg.ts, vp.rate_limit(cfg.ts)
-    vmax = cfg.v_max_kmh * KMH
-    tol = cfg.tolerances
+    rng = np.random.default_rng(seed)
+    budget = pb.ks.iterations
     z0 = scenario.mission.start
     cur = (float(z0[0]), float(z0[1]), float(z0[2]), float(z0[3]), 0.0)
     rows: list[tuple] = []  # (x, y, phi, v, a0_applied, a1, waypoint)
     t_plan, iters, iters_total = 0.0, 0, 0
     success, reason = True, "all waypoints reached"
+    segments = []
     for k, wp in enumerate(scenario.mission.waypoints):
-        space = ob.CompoundStateSpace()
-        se2 = _space(ob, "se2", 1.0, chk.bounds)
-        rv = ob.RealVectorStateSpace(2)
-        b = ob.RealVectorBounds(2)
-        b.setLow(0, -vmax)
-        b.setHigh(0, vmax)
-        b.setLow(1, -1.0)
-        b.setHigh(1, 1.0)
-        rv.setBounds(b)
-        space.addSubspace(se2, 1.0)
-        space.addSubspace(rv, cfg.control_speed_weight)
-        cs = oc.RealVectorControlSpace(space, 2)
-        cb = ob.RealVectorBounds(2)
-        cb.setLow(-1.0)
-        cb.setHigh(1.0)
-        cs.setBounds(cb)
-        ss = oc.SimpleSetup(cs)
-
-        def valid(s) -> bool:
-            p, r = s[0], s[1]
-            return abs(r[0]) <= vmax and chk.valid_cog(p.getX(), p.getY(), p.getYaw())
-
-        def propagate(start, control, duration, out) -> None:
-            p, r = start[0], start[1]
-            st = (p.getX(), p.getY(), p.getYaw(), r[0], r[1])
-            for _ in range(max(1, int(round(duration / ts)))):
-                st = _propagate_one(*st, control[0], control[1], vp, ts, rate)
-            o, q = out[0], out[1]
-            o.setX(st[0])
-            o.setY(st[1])
-            o.setYaw(_yaw(st[2]))
-            q[0] = st[3]
-            q[1] = st[4]
-
-        ss.setStateValidityChecker(valid)
-        ss.setStatePropagator(propagate)
-        si = ss.getSpaceInformation()
-        si.setPropagationStepSize(ts)
-        si.setMinMaxControlDuration(cfg.control_min_steps, cfg.control_max_steps)
-        start = space.allocState()
-        start[0].setX(cur[0])
-        start[0].setY(cur[1])
-        start[0].setYaw(_yaw(cur[2]))
-        start[1][0] = cur[3]
-        start[1][1] = cur[4]
-        ss.setStartState(start)
-        goal = _WaypointGoal(si, space, np.asarray(wp, float), tol)
-        ss.setGoal(goal)
-        pl = oc.RRT(si)
-        ss.setPlanner(pl)
-        ss.setup()
-        counter = _Counter(cfg.control_iterations, pl, "RRT")
-        t0 = time.perf_counter()
-        status = ss.solve(ob.PlannerTerminationCondition(counter))
-        elapsed = time.perf_counter() - t0
-        iters_total += min(counter.n, cfg.control_iterations)
-        exact = bool(ss.haveExactSolutionPath())
-        seg = []
-        if ss.haveSolutionPath():
-            path = ss.getSolutionPath()
-            st = cur
-            for i in range(path.getControlCount()):
-                c = path.getControl(i)
-                c0, c1 = float(c[0]), float(c[1])
-                for _ in range(int(round(path.getControlDuration(i) / ts))):
-                    nxt = _propagate_one(*st, c0, c1, vp, ts, rate)
-                    seg.append((*st[:4], nxt[4], c1, k))
-                    st = nxt
-            cur = st
-        rows.extend(seg)
-        del ss, pl, si, space, goal
+        counter = _Counter(budget, None, planner, time_limit_s)
+        if planner == "SST":
+            exact, status, controls = _sst_segment(pb, cur, wp, counter, rng)
+        else:
+            exact, status, controls = _ompl_control_segment(pb, cur, wp, counter)
+        elapsed, cpu = time.perf_counter() - counter.t0, counter.cpu_s
+        iters_total += counter.iterations_run
+        segments.append(dict(waypoint=k, iterations=counter.iterations_run, wall_s=elapsed,
+                             cpu_s=cpu, solved=exact, stopped=counter.stopped))
+        st = cur
+        for c0, c1, n in controls:
+            for _ in range(n):
+                nxt = _propagate_one(*st, c0, c1, pb.vp, pb.ts, pb.rate)
+                rows.append((*st[:4], nxt[4], c1, k))
+                st = nxt
+        cur = st
         if not exact:
             success = False
-            reason = (f"waypoint {k}: no exact solution in {cfg.control_iterations} iterations "
-                      f"({status.asString()})")
+            limit = f"{budget} iterations" + (
+                f" or {time_limit_s:g} CPU s" if time_limit_s is not None else "")
+            reason = f"waypoint {k}: no exact solution in {limit} ({status})"
             break
         t_plan += elapsed
         iters += counter.n
     rows.append((*cur[:4], math.nan, math.nan, len(scenario.mission.waypoints) - 1
                  if success else k))
     arr = np.array(rows, dtype=float)
-    steps = pd.DataFrame(dict(t=np.arange(len(arr)) * ts, x=arr[:, 0], y=arr[:, 1],
+    steps = pd.DataFrame(dict(t=np.arange(len(arr)) * pb.ts, x=arr[:, 0], y=arr[:, 1],
                               phi=arr[:, 2], v=arr[:, 3], a0=arr[:, 4], a1=arr[:, 5],
                               waypoint=arr[:, 6].astype(int)))
     if success:
-        success, reason = _verify_control(steps, scenario, cfg, chk)
-    metrics = control_metrics(steps, vp, ts)
-    return RRTResult(scenario, cfg, int(seed), "RRT", "control", success, reason, steps,
+        success, reason = _verify_control(steps, scenario, cfg, pb.chk)
+    metrics = control_metrics(steps, pb.vp, pb.ts)
+    return RRTResult(scenario, cfg, int(seed), planner, "control", success, reason, steps,
                      t_plan if success else math.nan, iters if success else -1, iters_total,
-                     metrics)
+                     metrics, segments)
 
 
 def _verify_control(steps, scenario, cfg, chk) -> tuple[bool, str]:
+    """Collision-free at every Euler step and each waypoint within the paper's tolerances at the
+    state where its segment ended."""
     z = steps[["x", "y", "phi", "v"]].to_numpy(float)
     hit = np.flatnonzero(chk.colliding_poses(z[:, :3]))
     if len(hit):
@@ -740,32 +1064,28 @@ def _goal_class():
     class WaypointGoal(ob.GoalSampleableRegion):
         """The paper's goal: every EV-aligned deviation within its tolerance.
 
-        ``distanceGoal`` is the sum of the deviations' excess over their tolerances, each in
-        units of its tolerance (0 inside, the threshold), so OMPL's ``isSatisfied`` is exactly
-        :func:`nnsample.features.reached`; OMPL also uses it to pick the approximate solution."""
+        ``distanceGoal`` is :func:`_goal_excess` (0 inside).  OMPL 2.0.1's ``isSatisfied`` is
+        ``distanceGoal < threshold`` (strict: a threshold of 0 is never satisfied), so the
+        threshold is the smallest positive double and ``isSatisfied`` is exactly "excess 0",
+        i.e. :func:`nnsample.features.reached`; OMPL also uses the distance to pick the
+        approximate solution.  Its goal samples are the waypoint itself."""
 
-        def __init__(self, si, space, wp: np.ndarray, tol: Tolerances) -> None:
+        def __init__(self, si, space, wp: np.ndarray, tol: tuple) -> None:
             super().__init__(si)
-            self.setThreshold(0.0)
-            self.wp = wp
-            self.tol = (tol.xi, tol.eta, tol.phi, tol.v)
+            self.setThreshold(math.ulp(0.0))
+            self.wp = tuple(float(u) for u in wp)
+            self.tol = tol
 
         def distanceGoal(self, s) -> float:
             p, r = s[0], s[1]
-            x, y, phi, v = p.getX(), p.getY(), p.getYaw(), r[0]
-            gx, gy, gphi, gv = self.wp
-            c, si_ = math.cos(phi), math.sin(phi)
-            dx, dy = gx - x, gy - y
-            dev = (c * dx + si_ * dy, -si_ * dx + c * dy,
-                   math.remainder(gphi - phi, 2 * math.pi), gv - v)
-            return sum(max(0.0, abs(d) - t) / t for d, t in zip(dev, self.tol, strict=True))
+            return _goal_excess(p.getX(), p.getY(), p.getYaw(), r[0], self.wp, self.tol)
 
         def sampleGoal(self, s) -> None:
             p, r = s[0], s[1]
-            p.setX(float(self.wp[0]))
-            p.setY(float(self.wp[1]))
+            p.setX(self.wp[0])
+            p.setY(self.wp[1])
             p.setYaw(_yaw(self.wp[2]))
-            r[0] = float(self.wp[3])
+            r[0] = self.wp[3]
             r[1] = 0.0
 
         def maxSampleCount(self) -> int:
@@ -788,7 +1108,8 @@ def _WaypointGoal(si, space, wp, tol):
 def plan(scenario: Scenario, planner: str = "RRT", space: str = "reedsshepp",
          config: RRTConfig | None = None, seed: int = 0) -> RRTResult:
     """Plan ``scenario``'s mission (its waypoints in order) with one OMPL planner on one space;
-    see the module docstring.  ``space="control"`` is the control RRT (``planner="RRT"``)."""
+    see the module docstring.  On ``space="control"`` the planner is one of
+    :data:`KINODYNAMIC_PLANNERS` (RRT, SST, KPIECE1)."""
     if not isinstance(scenario, Scenario):
         raise ValueError(f"scenario must be a Scenario, got {scenario!r}")
     config = config or RRTConfig()
@@ -797,9 +1118,10 @@ def plan(scenario: Scenario, planner: str = "RRT", space: str = "reedsshepp",
     if isinstance(seed, bool) or not isinstance(seed, int | np.integer) or seed < 0:
         raise ValueError(f"seed must be a non-negative integer, got {seed!r}")
     if space == "control":
-        if planner != "RRT":
-            raise ValueError(f"planner on space 'control' must be 'RRT', got {planner!r}")
-        return _plan_control(scenario, config, int(seed))
+        if planner not in KINODYNAMIC_PLANNERS:
+            raise ValueError(f"planner on space 'control' must be one of "
+                             f"{KINODYNAMIC_PLANNERS}, got {planner!r}")
+        return _plan_control(scenario, config, int(seed), planner)
     if space not in GEOMETRIC_SPACES:
         raise ValueError(f"space must be one of {GEOMETRIC_SPACES + ('control',)}, got {space!r}")
     if planner not in GEOMETRIC_PLANNERS:
@@ -807,21 +1129,77 @@ def plan(scenario: Scenario, planner: str = "RRT", space: str = "reedsshepp",
     return _plan_geometric(scenario, planner, space, config, int(seed))
 
 
+#: the RRTConfig fields every run depends on, and those of each family (:func:`config_fields`)
+_SHARED_FIELDS = ("margin_m", "tolerances")
+_GEOMETRIC_FIELDS = ("iterations", "rrtstar_iterations", "goal_threshold", "check_resolution_m",
+                     "verify_resolution_m", "speed_kmh", "ts")
+_KINODYNAMIC_FIELDS = ("ts", "v_max_kmh", "control_speed_weight")
+
+
+def config_fields(planner: str, space: str) -> tuple[str, ...]:
+    """The :class:`RRTConfig` fields whose values the rows of (``planner``, ``space``) depend on
+    (merging a run into stored results keeps other rows only where these agree)."""
+    if (planner, space) not in COMBINATIONS:
+        raise ValueError(f"(planner, space) must be one of {COMBINATIONS}, got "
+                         f"{(planner, space)!r}")
+    if space != "control":
+        return _SHARED_FIELDS + _GEOMETRIC_FIELDS
+    own = tuple(f for f in RRTConfig.__dataclass_fields__
+                if f.startswith(KINO_PREFIX[planner] + "_") and f != "control_speed_weight")
+    return _SHARED_FIELDS + _KINODYNAMIC_FIELDS + own
+
+
+def config_dict(config: RRTConfig) -> dict[str, Any]:
+    """``config`` as written to ``config.json`` (tolerances as a dict)."""
+    cfg = asdict(config)
+    cfg["tolerances"] = asdict(config.tolerances)
+    return cfg
+
+
+def _stored(target: Path) -> tuple[pd.DataFrame | None, pd.DataFrame | None, dict]:
+    import json
+
+    if not (target / "summary.csv").exists():
+        return None, None, {}
+    summary = pd.read_csv(target / "summary.csv")
+    paths = pd.read_csv(target / "paths.csv") if (target / "paths.csv").exists() else None
+    cfg = (json.loads((target / "config.json").read_text())
+           if (target / "config.json").exists() else {})
+    return summary, paths, cfg
+
+
+def _order(df: pd.DataFrame) -> pd.DataFrame:
+    rank = {c: i for i, c in enumerate(COMBINATIONS)}
+    key = [rank.get((p, s), len(rank)) for p, s in zip(df["planner"], df["space"], strict=True)]
+    return (df.assign(_rank=key).sort_values(["_rank", "seed"], kind="stable")
+            .drop(columns="_rank").reset_index(drop=True))
+
+
 def run_experiment(experiment: str, seeds: int = 10, config: RRTConfig | None = None,
                    combinations=COMBINATIONS, out_dir: Path | str | None = None,
-                   progress: bool = False) -> tuple[pd.DataFrame, pd.DataFrame]:
+                   progress: bool = False, resume: bool = False
+                   ) -> tuple[pd.DataFrame, pd.DataFrame]:
     """Every (planner, space) of ``combinations`` on ``experiment`` for seeds ``0 .. seeds-1``.
 
-    Returns ``(summary, paths)``; with ``out_dir`` writes ``out_dir/rrt/<experiment>/summary.csv``
-    (:data:`SUMMARY_COLUMNS`), ``paths.csv`` (planner, space, seed and the steps' columns) and
-    ``config.json``."""
+    Returns ``(summary, paths)`` of this call's runs.  With ``out_dir`` it merges them into
+    ``out_dir/rrt/<experiment>/summary.csv`` (:data:`SUMMARY_COLUMNS`), ``paths.csv`` (planner,
+    space, seed and the steps' columns) and ``config.json``, by (planner, space, seed): stored
+    rows of other keys are kept when the config fields they depend on (:func:`config_fields`)
+    equal ``config``'s (else ``ValueError``: they would be described by a config that did not
+    make them); the files are rewritten after each (planner, space).  ``resume`` reuses stored
+    rows of this call's keys whose fields agree instead of running them again."""
     from .. import scenarios
 
     if experiment not in EXPERIMENTS:
         raise ValueError(f"experiment must be one of {', '.join(EXPERIMENTS)}, got {experiment!r}")
     check_positive_int("seeds", seeds)
     config = config or RRTConfig()
+    combinations = [tuple(c) for c in combinations]
+    for planner, space in combinations:
+        config_fields(planner, space)
     target = None
+    old_s, old_p, old_cfg = None, None, {}
+    new_cfg = config_dict(config)
     if out_dir is not None:
         target = Path(out_dir) / "rrt" / experiment
         try:
@@ -831,10 +1209,62 @@ def run_experiment(experiment: str, seeds: int = 10, config: RRTConfig | None = 
             probe.unlink()
         except OSError as e:
             raise ValueError(f"out must be a writable folder, got {str(out_dir)!r} ({e})") from None
+        old_s, old_p, old_cfg = _stored(target)
+
+    def agrees(planner: str, space: str) -> bool:
+        return all(f in old_cfg and old_cfg[f] == new_cfg[f] for f in config_fields(planner, space))
+
+    keys = {(p, s, k) for p, s in combinations for k in range(seeds)}
+    kept_s = kept_p = None
+    if old_s is not None:
+        own = [(p, s, int(k)) in keys for p, s, k in
+               zip(old_s["planner"], old_s["space"], old_s["seed"], strict=True)]
+        kept_s = old_s[~np.asarray(own, dtype=bool)]
+        for (planner, space), _ in kept_s.groupby(["planner", "space"], sort=False):
+            if not agrees(planner, space):
+                bad = [f for f in config_fields(planner, space)
+                       if old_cfg.get(f, "absent") != new_cfg[f]]
+                raise ValueError(
+                    f"out: {target / 'summary.csv'} keeps {planner}/{space} rows made with other "
+                    f"{', '.join(bad)} than this config; run them too or write elsewhere")
+        if old_p is not None:
+            pk = set(zip(kept_s["planner"], kept_s["space"], kept_s["seed"].astype(int),
+                         strict=True))
+            mask = [(p, s, int(k)) in pk for p, s, k in
+                    zip(old_p["planner"], old_p["space"], old_p["seed"], strict=True)]
+            kept_p = old_p[np.asarray(mask, dtype=bool)]
     scen = scenarios.get(experiment)
     rows, paths = [], []
+
+    def write() -> None:
+        import json
+
+        summary = pd.DataFrame(rows, columns=SUMMARY_COLUMNS)
+        allp = pd.concat(paths, ignore_index=True) if paths else pd.DataFrame()
+        if kept_s is not None and len(kept_s):
+            summary = pd.concat([kept_s, summary], ignore_index=True)
+        if kept_p is not None and len(kept_p):
+            allp = pd.concat([kept_p, allp], ignore_index=True)
+        summary, allp = _order(summary), _order(allp) if len(allp) else allp
+        summary.to_csv(target / "summary.csv", index=False, float_format="%.6g")
+        allp.to_csv(target / "paths.csv", index=False, float_format="%.5f")
+        combos = [list(c) for c in COMBINATIONS
+                  if ((summary.planner == c[0]) & (summary.space == c[1])).any()]
+        cfg = dict(new_cfg, experiment=experiment, seeds=int(summary["seed"].nunique()),
+                   ompl="2.0.1", combinations=combos)
+        (target / "config.json").write_text(json.dumps(cfg, indent=1, sort_keys=True) + "\n")
+
     for planner, space in combinations:
+        reuse = resume and old_s is not None and agrees(planner, space)
         for seed in range(seeds):
+            if reuse:
+                hit = old_s[(old_s.planner == planner) & (old_s.space == space)
+                            & (old_s.seed == seed)]
+                if len(hit) and old_p is not None:
+                    rows.extend(hit.to_dict("records"))
+                    paths.append(old_p[(old_p.planner == planner) & (old_p.space == space)
+                                       & (old_p.seed == seed)])
+                    continue
             t0 = time.perf_counter()
             res = plan(scen, planner, space, config, seed)
             rows.append(res.summary_row())
@@ -847,18 +1277,10 @@ def run_experiment(experiment: str, seeds: int = 10, config: RRTConfig | None = 
                 print(f"{experiment} {planner:10s} {space:10s} seed {seed}: "
                       f"{'ok ' if res.success else 'FAIL'} {time.perf_counter() - t0:6.2f} s "
                       f"cusps {res.metrics.get('cusps')} ", flush=True)
+        if target is not None:
+            write()
     summary = pd.DataFrame(rows, columns=SUMMARY_COLUMNS)
     allp = pd.concat(paths, ignore_index=True) if paths else pd.DataFrame()
-    if target is not None:
-        import json
-
-        summary.to_csv(target / "summary.csv", index=False, float_format="%.6g")
-        allp.to_csv(target / "paths.csv", index=False, float_format="%.5f")
-        cfg = asdict(config)
-        cfg["tolerances"] = asdict(config.tolerances)
-        cfg.update(experiment=experiment, seeds=seeds, ompl="2.0.1",
-                   combinations=[list(c) for c in combinations])
-        (target / "config.json").write_text(json.dumps(cfg, indent=1, sort_keys=True) + "\n")
     return summary, allp
 
 
@@ -886,6 +1308,199 @@ def _aggregate_one(planner: str, space: str, g: pd.DataFrame) -> dict[str, Any]:
         max_curvature_ratio_median=ok["max_curvature_ratio"].median(),
         max_curvature_ratio_max=ok["max_curvature_ratio"].max(),
         max_steer_rate_ratio_median=ok["max_steer_rate_ratio"].median(),
+        max_steer_rate_ratio_max=ok["max_steer_rate_ratio"].max(),
         jaggedness_median=ok["jaggedness"].median(),
         max_slip_deg_max=ok["max_slip_deg"].max(),
         jaggedness_median_all_runs=g["jaggedness"].median())
+
+
+# ----------------------------------------------------------------------------- tuning
+#: the control RRT's original settings and budget: the reference of the common time budget
+REFERENCE = dict(planner="RRT", iterations=30000, propagation_steps=1, min_steps=1, max_steps=10)
+#: stage 1 of :func:`tune_kinodynamic`: (propagation_steps, min_steps, max_steps) -- with T_s =
+#: 0.1 s: steps of 0.1 s held 0.1-1 s, 0.1-2 s, 0.5-2 s; steps of 0.2 s held 0.2-2 s; of 0.5 s
+#: held 0.5-2 s
+PROPAGATION_GRID = ((1, 1, 10), (1, 1, 20), (1, 5, 20), (2, 1, 10), (5, 1, 4))
+#: stage 2: SST's selection radius (pruning radius half of it) with pruning, then without
+#: pruning at the best radius; KPIECE1's cell size (m)
+SST_RADII = (0.1, 0.5, 1.0, 2.0)
+KPIECE_CELLS = (0.25, 0.5, 2.0)
+TUNING_COLUMNS = ["stage", "planner", "propagation_steps", "min_steps", "max_steps",
+                  "sst_selection_radius", "sst_prune", "kpiece_cell_m", "experiment", "seed",
+                  "success", "waypoints_reached", "plan_time_s", "iterations", "iterations_total",
+                  "wall_s", "cpu_s", "limited_segments", "limited_iterations", "limited_cpu_s",
+                  "reason"]
+
+
+def _tuning_row(stage: str, planner: str, cfg: RRTConfig, experiment: str, seed: int,
+                res: RRTResult, wall: float) -> dict[str, Any]:
+    """One row of the tuning table (:data:`TUNING_COLUMNS`); ``limited_*``: the segments the
+    budget or time limit stopped, their iterations and CPU seconds."""
+    ks = cfg.kinodynamic(planner)
+    lim = [g for g in res.segments if g["stopped"]]
+    return dict(stage=stage, planner=planner, propagation_steps=ks.propagation_steps,
+                min_steps=ks.min_steps, max_steps=ks.max_steps,
+                sst_selection_radius=cfg.sst_selection_radius if planner == "SST" else math.nan,
+                sst_prune=cfg.sst_prune if planner == "SST" else None,
+                kpiece_cell_m=cfg.kpiece_cell_m if planner == "KPIECE1" else math.nan,
+                experiment=experiment, seed=seed, success=res.success,
+                waypoints_reached=sum(bool(g["solved"]) for g in res.segments),
+                plan_time_s=res.plan_time_s, iterations=res.iterations,
+                iterations_total=res.iterations_total, wall_s=wall,
+                cpu_s=sum(g["cpu_s"] for g in res.segments), limited_segments=len(lim),
+                limited_iterations=sum(g["iterations"] for g in lim),
+                limited_cpu_s=sum(g["cpu_s"] for g in lim), reason=res.reason)
+
+
+def _score(g: pd.DataFrame, n_wp: dict[str, int]) -> tuple[float, float, float]:
+    """A setting's rank on its tuning runs: successes, then the mean fraction of waypoints
+    reached, then the shorter median planning time of the successes."""
+    frac = np.mean([r.waypoints_reached / n_wp[r.experiment] for r in g.itertuples()])
+    t = g.loc[g.success.astype(bool), "plan_time_s"].median()
+    return (float(g.success.sum()), float(frac), -float(t) if np.isfinite(t) else -math.inf)
+
+
+def _tune_planner(planner: str, base: RRTConfig, run, W: float, n_wp: dict[str, int]
+                  ) -> tuple[RRTConfig, pd.DataFrame]:
+    """Stages 1 and 2 of :func:`tune_kinodynamic` for one planner: the best config, its runs."""
+    best, best_score, best_df = base, None, None
+
+    def consider(stage: str, cfg: RRTConfig) -> None:
+        nonlocal best, best_score, best_df
+        df = run(stage, planner, cfg.with_kinodynamic(planner, iterations=10**9), W)
+        sc = _score(df, n_wp)
+        if best_score is None or sc > best_score:
+            best, best_score, best_df = cfg, sc, df
+
+    for p_steps, lo, hi in PROPAGATION_GRID:
+        consider("stage1", base.with_kinodynamic(planner, propagation_steps=p_steps,
+                                                 min_steps=lo, max_steps=hi))
+    stage1 = best
+    if planner == "SST":
+        for radius in SST_RADII:
+            consider("stage2", stage1.with_(sst_selection_radius=radius))
+        consider("stage2", best.with_(sst_prune=not best.sst_prune))
+    elif planner == "KPIECE1":
+        for cell in KPIECE_CELLS:
+            consider("stage2", stage1.with_(kpiece_cell_m=cell))
+    return best, best_df
+
+
+def tune_kinodynamic(experiments: tuple[str, ...] = ("exp1", "exp5-2wp"),
+                     seeds: tuple[int, ...] = (100, 101, 102), config: RRTConfig | None = None,
+                     out_dir: Path | str | None = None, progress: bool = False
+                     ) -> tuple[pd.DataFrame, pd.DataFrame]:
+    """Tune the kinodynamic planners at a common time budget and calibrate their iteration
+    budgets to it (seeds disjoint from the reported 0-9).  Time is this process's CPU time
+    (``time.process_time``: a planner is one thread, and CPU time is what other jobs on a shared
+    machine disturb least).
+
+    1. The budget ``W``: the control RRT with its original settings (:data:`REFERENCE`, 30000
+       iterations per segment) on ``experiments`` x ``seeds``; ``W`` is the median CPU time of
+       the segments that ran the whole budget (this machine).
+    2. Stage 1, per planner: every :data:`PROPAGATION_GRID` setting with ``W`` CPU seconds per
+       segment (no iteration limit); stage 2 at each planner's stage-1 winner: SST's
+       :data:`SST_RADII` (and no pruning at the best), KPIECE1's :data:`KPIECE_CELLS`.  A setting
+       ranks by successes, then the mean fraction of waypoints reached, then the median planning
+       time (:func:`_score`).
+    3. Each planner's iteration budget: ``W`` x its iterations per CPU second at the chosen
+       setting, measured on the tuning segments the time limit stopped.
+
+    Returns ``(tuning, budget)``: one row per run (:data:`TUNING_COLUMNS`) and one per planner
+    (the chosen settings, ``W``, the rate, the iteration budget; ``RRTConfig``'s defaults are
+    these).  With ``out_dir`` writes ``out_dir/rrt/kinodynamic_tuning.csv`` and
+    ``kinodynamic_budget.csv``."""
+    from .. import scenarios
+
+    for e in experiments:
+        if e not in EXPERIMENTS:
+            raise ValueError(f"experiments must be among {', '.join(EXPERIMENTS)}, got {e!r}")
+    for s in seeds:
+        if isinstance(s, bool) or not isinstance(s, int | np.integer) or s < 0:
+            raise ValueError(f"seeds must be non-negative integers, got {s!r}")
+    base = config or RRTConfig()
+    scen = {e: scenarios.get(e) for e in experiments}
+    n_wp = {e: len(scen[e].mission.waypoints) for e in experiments}
+    rows: list[dict[str, Any]] = []
+
+    def run(stage: str, planner: str, cfg: RRTConfig, limit: float | None) -> pd.DataFrame:
+        out = []
+        for e in experiments:
+            for seed in seeds:
+                t0 = time.perf_counter()
+                res = _plan_control(scen[e], cfg, int(seed), planner, time_limit_s=limit)
+                wall = time.perf_counter() - t0
+                out.append(_tuning_row(stage, planner, cfg, e, int(seed), res, wall))
+                if progress:
+                    ks = cfg.kinodynamic(planner)
+                    extra = (f" r={cfg.sst_selection_radius:g} prune={cfg.sst_prune}"
+                             if planner == "SST" else
+                             f" cell={cfg.kpiece_cell_m:g}" if planner == "KPIECE1" else "")
+                    print(f"tune {stage:9s} {planner:8s} x{ks.propagation_steps} "
+                          f"{ks.min_steps}-{ks.max_steps}{extra} {e} seed {seed}: "
+                          f"{'ok ' if res.success else 'FAIL'} {wall:6.2f} s", flush=True)
+        rows.extend(out)
+        return pd.DataFrame(out)
+
+    ref = REFERENCE
+    ref_cfg = base.with_kinodynamic("RRT", iterations=ref["iterations"],
+                                    propagation_steps=ref["propagation_steps"],
+                                    min_steps=ref["min_steps"], max_steps=ref["max_steps"])
+    r = run("reference", "RRT", ref_cfg, None)
+    full = r[r.limited_segments > 0]
+    if not len(full):
+        raise ValueError("tuning: no reference segment ran its whole budget; W is undefined")
+    W = float(np.median((full.limited_cpu_s / full.limited_segments).to_numpy()))
+    budget_rows = [dict(planner="reference", propagation_steps=ref["propagation_steps"],
+                        min_steps=ref["min_steps"], max_steps=ref["max_steps"],
+                        sst_selection_radius=math.nan, sst_prune=None, kpiece_cell_m=math.nan,
+                        time_budget_cpu_s=W, iterations_per_cpu_s=ref["iterations"] / W,
+                        iterations=ref["iterations"], runs=len(r),
+                        successes=int(r.success.sum()))]
+    for planner in KINODYNAMIC_PLANNERS:
+        best, best_df = _tune_planner(planner, base, run, W, n_wp)
+        lim = best_df[best_df.limited_segments > 0]
+        rate = (float(np.median(lim.limited_iterations / lim.limited_cpu_s)) if len(lim) else
+                float(np.median(best_df.iterations_total / best_df.cpu_s)))
+        ks = best.kinodynamic(planner)
+        is_ref = planner == ref["planner"] and all(
+            getattr(ks, f) == ref[f] for f in ("propagation_steps", "min_steps", "max_steps"))
+        # the reference's own budget is W's definition, not its measured rate
+        iters = ref["iterations"] if is_ref else int(round(W * rate))
+        budget_rows.append(dict(
+            planner=planner, propagation_steps=ks.propagation_steps, min_steps=ks.min_steps,
+            max_steps=ks.max_steps,
+            sst_selection_radius=best.sst_selection_radius if planner == "SST" else math.nan,
+            sst_prune=best.sst_prune if planner == "SST" else None,
+            kpiece_cell_m=best.kpiece_cell_m if planner == "KPIECE1" else math.nan,
+            time_budget_cpu_s=W, iterations_per_cpu_s=rate, iterations=iters, runs=len(best_df),
+            successes=int(best_df.success.sum())))
+    tuning = pd.DataFrame(rows, columns=TUNING_COLUMNS)
+    budget = pd.DataFrame(budget_rows)
+    if out_dir is not None:
+        target = Path(out_dir) / "rrt"
+        try:
+            target.mkdir(parents=True, exist_ok=True)
+        except OSError as e:
+            raise ValueError(f"out must be a writable folder, got {str(out_dir)!r} ({e})") from None
+        tuning.to_csv(target / "kinodynamic_tuning.csv", index=False, float_format="%.6g")
+        budget.to_csv(target / "kinodynamic_budget.csv", index=False, float_format="%.6g")
+    return tuning, budget
+
+
+def config_from_budget(budget: pd.DataFrame, config: RRTConfig | None = None) -> RRTConfig:
+    """``config`` (default ``RRTConfig()``) with the kinodynamic budgets and settings of a
+    :func:`tune_kinodynamic` budget table (``data/rrt/kinodynamic_budget.csv``)."""
+    cfg = config or RRTConfig()
+    for r in budget.itertuples():
+        if r.planner not in KINODYNAMIC_PLANNERS:
+            continue
+        cfg = cfg.with_kinodynamic(r.planner, iterations=int(r.iterations),
+                                   propagation_steps=int(r.propagation_steps),
+                                   min_steps=int(r.min_steps), max_steps=int(r.max_steps))
+        if r.planner == "SST":
+            cfg = cfg.with_(sst_selection_radius=float(r.sst_selection_radius),
+                            sst_prune=str(r.sst_prune) == "True")
+        if r.planner == "KPIECE1":
+            cfg = cfg.with_(kpiece_cell_m=float(r.kpiece_cell_m))
+    return cfg
