@@ -16,6 +16,8 @@ Every notebook cell that draws calls one of these functions; every figure is sav
 * :func:`closed_loop_snapshot` / :func:`snapshot_figure` -- one control step of a closed loop: the
   path so far, a fan of sampled candidates' predictions, the winner's;
 * :func:`rrt_paths_figure` -- the RRT baselines' paths beside the NN sampler's closed loops;
+  :func:`rrt_kinodynamic_figure` -- the kinodynamic planners' success and planning time per
+  experiment;
 * :func:`tau_comparison` / :func:`scaling_figure` -- the performance figures;
 * :func:`seed_statistics_figure` / :func:`rates_figure` -- many seeds: per-seed values and the
   bootstrap interval of each 10-seed statistic beside the paper's, seed counts with Wilson
@@ -608,6 +610,58 @@ def rrt_paths_figure(name: str, summary: pd.DataFrame, paths: pd.DataFrame, scen
         ax.set_visible(False)
     fig.suptitle(f"{name}: RRT paths (rear axle planned, CoG drawn; dotted grey: failed, "
                  "approximate) beside the NN sampler", fontsize=9)
+    return fig
+
+
+def rrt_kinodynamic_figure(tables: dict[str, pd.DataFrame], planners: Sequence[str],
+                           budget_s: float | None = None) -> Figure:
+    """Per experiment (the keys of ``tables``, :func:`nnsample.baselines.rrt.aggregate` frames
+    with the NN sampler's row where present): the success rate of each kinodynamic planner
+    (``planners``, on space ``"control"``) and of the NN sampler (0: marked "0"), and the median
+    planning time of the successful runs (none solved: marked "-"), against the budget per
+    segment ``budget_s`` (CPU seconds, a dashed line)."""
+    exps = list(tables)
+    names = [(p, "control") for p in planners] + [("NN sampler", "closed loop")]
+    fig = Figure(figsize=(8.0, 3.3), layout="constrained")
+    ax_s, ax_t = fig.subplots(1, 2)
+    width = 0.8 / len(names)
+    cmap = matplotlib.colormaps["tab10"]
+    x = np.arange(len(exps))
+    for k, (planner, space) in enumerate(names):
+        rate, tmed = [], []
+        for e in exps:
+            t = tables[e]
+            r = t[(t.planner == planner) & (t.space == space)]
+            rate.append(float(r.success_rate.iloc[0]) if len(r) else math.nan)
+            tmed.append(float(r.plan_time_s_median.iloc[0]) if len(r) else math.nan)
+        if all(math.isnan(v) for v in rate):
+            continue
+        label = planner if space == "control" else "NN sampler (closed loop)"
+        off = x + (k - (len(names) - 1) / 2) * width
+        ax_s.bar(off, np.nan_to_num(rate), width, color=cmap(k), label=label)
+        for xo, v in zip(off, rate, strict=True):
+            if v == 0.0:
+                ax_s.text(xo, 0.0, "0", ha="center", va="bottom", fontsize=7, color=cmap(k))
+        if space == "control":
+            ax_t.bar(off, np.nan_to_num(tmed), width, color=cmap(k))
+            for xo, v in zip(off, tmed, strict=True):
+                if math.isnan(v):
+                    ax_t.text(xo, 0.0, "-", ha="center", va="bottom", fontsize=8, color=cmap(k))
+    for ax in (ax_s, ax_t):
+        ax.set_xticks(x, exps, fontsize=8)
+        ax.tick_params(labelsize=7)
+    ax_s.set_ylim(0, 1.05)
+    ax_s.set_ylabel("success rate", fontsize=8)
+    ax_s.set_title("solved within the budget (verified)", fontsize=9)
+    ax_t.set_ylabel("median planning time of successes (wall s)", fontsize=8)
+    ax_t.set_title("planning time (this machine; -: none solved)", fontsize=9)
+    if budget_s is not None and math.isfinite(budget_s):
+        ax_t.axhline(budget_s, color="0.4", ls="--", lw=0.8)
+        ax_t.text(x[-1] + 0.45, budget_s, f"budget per segment\n{budget_s:.2f} CPU s",
+                  ha="right", va="bottom", fontsize=7, color="0.3")
+        ax_t.set_ylim(0, 1.3 * budget_s)
+    fig.legend(*ax_s.get_legend_handles_labels(), loc="outside lower center", ncol=len(names),
+               fontsize=7, frameon=False)
     return fig
 
 

@@ -21,11 +21,25 @@
 # * geometric **RRT, RRT\*, RRTConnect** on **SE(2)** (Euclidean metric), **Dubins** (forward only)
 #   and **Reeds–Shepp** (forward and reverse), turning radius (l_f + l_r)/tan δ_max = 2.98 m (the
 #   rear axle of the paper's bicycle moves exactly like a Dubins/Reeds–Shepp car);
-# * a **control RRT** (`ompl.control`) that propagates the paper's own model (kinematic bicycle,
+# * three **kinodynamic planners** that propagate the paper's own model (kinematic bicycle,
 #   forward Euler at T_s, a ∈ [−1, 1]², steering-rate limit 0.05 per step, a[0] carried in the
-#   state) towards the paper's goal tolerances: the RRT with no model mismatch;
+#   state) towards the paper's goal tolerances, with no model mismatch: OMPL's **control RRT** and
+#   **KPIECE1** (`ompl.control`; KPIECE1's grid is the (x, y) projection of the SE(2) part), and
+#   **SST** (OMPL 2.0.1's bindings give `ompl.control.SST` no constructor, so it is OMPL's
+#   `SST.cpp` transcribed to Python over the same state space, propagator, validity check and
+#   goal; its nearest-neighbour queries are NumPy brute force, so its iterations cost more);
+# * one **time budget** for the three: the control RRT's original budget of 30 000 iterations per
+#   waypoint segment, measured in CPU seconds of this process on this machine (`W`), and for each
+#   planner the number of iterations it runs in `W` at its tuned settings
+#   (`data/rrt/kinodynamic_budget.csv`, from `python -m nnsample rrt --tune`; tuned on seeds
+#   100–102 of experiments 1 and 5-2wp, disjoint from the reported seeds 0–9).  The runs count
+#   iterations, so they are seeded and reproducible; the calibration itself is a timing of this
+#   machine and would give other iteration budgets elsewhere (CPU time rather than wall time,
+#   because the machine is shared with other jobs);
 # * validity = the project's collision check (chassis polygon, the 20 obstacle points), budgets in
-#   iterations, OMPL's RNG seeded with seed + 1: every number below is reproducible.
+#   iterations, OMPL's RNG seeded with seed + 1 (SST: NumPy's with the seed): every number below
+#   is reproducible.  Every result is verified afterwards: the collision check at every Euler
+#   step and the tolerances at each waypoint.
 #
 # Measured: success within the paper's tolerances, planning time to the first solution (wall clock,
 # this machine, Python validity callbacks included), path length, cusps, the largest curvature
@@ -67,7 +81,8 @@ ROOT = repo_root()
 if QUICK:
     OUT = Path(os.environ.get("NNSAMPLE_OUT") or tempfile.mkdtemp(prefix="nnsample_rrt_"))
     DATA, FIGS = OUT / "data", OUT / "figures"
-    CONFIG = rrt.RRTConfig(iterations=1500, rrtstar_iterations=40, control_iterations=400)
+    CONFIG = rrt.RRTConfig(iterations=1500, rrtstar_iterations=40, control_iterations=400,
+                           sst_iterations=150, kpiece_iterations=400)
     SEEDS, NN_SEEDS = 2, 1
 else:
     DATA, FIGS = ROOT / "data", ROOT / "figures"
@@ -79,7 +94,9 @@ print(CONFIG)
 # %% [markdown]
 # ## RRT runs
 # Full mode reads the committed results under `data/rrt/<experiment>/` (written by
-# `python -m nnsample rrt --experiment E --seeds 10`) and computes them only when absent.
+# `python -m nnsample rrt --experiment E --seeds 10`; the kinodynamic rows by
+# `python -m nnsample rrt --experiment E --seeds 10 --planners control`, merged into the same
+# files) and computes them only when absent.
 
 # %%
 RESULTS = {}
@@ -174,6 +191,47 @@ for exp in rrt.EXPERIMENTS:
     display(agg[cols].round(4))
 
 # %% [markdown]
+# ## The kinodynamic planners at one time budget
+# The budget and each planner's tuned settings (`data/rrt/kinodynamic_budget.csv`): `W` =
+# `time_budget_cpu_s` is the median CPU time of the control RRT's 30 000 iterations at its
+# original settings (propagation step T_s, controls held 1–10 steps) on the tuning segments that
+# used the whole budget; each planner's `iterations` is `W` times its iterations per CPU second at
+# its chosen settings on the tuning segments the time limit stopped.  The tuning (stage 1:
+# propagation step and control duration; stage 2: SST's selection radius — pruning radius half
+# of it, OMPL's ratio — and pruning, KPIECE1's cell size) ran every setting for `W` CPU seconds
+# per segment and ranks by successes, then the fraction of waypoints reached, then planning time;
+# its runs are in `data/rrt/kinodynamic_tuning.csv` (one row per run, summarised below).  Quick
+# mode reads the same committed tables (its own runs use small budgets).
+
+# %%
+BUDGET_F = ROOT / "data" / "rrt" / "kinodynamic_budget.csv"
+TUNING_F = ROOT / "data" / "rrt" / "kinodynamic_tuning.csv"
+BUDGET = pd.read_csv(BUDGET_F) if BUDGET_F.exists() else None
+W = float(BUDGET.time_budget_cpu_s.iloc[0]) if BUDGET is not None else math.nan
+if BUDGET is not None:
+    assert rrt.config_from_budget(BUDGET) == rrt.RRTConfig(), "defaults differ from the budget"
+    display(BUDGET.round(4))
+if TUNING_F.exists():
+    TUNING = pd.read_csv(TUNING_F)
+    keys = ["stage", "planner", "propagation_steps", "min_steps", "max_steps",
+            "sst_selection_radius", "sst_prune", "kpiece_cell_m"]
+    display(TUNING.groupby(keys, dropna=False, sort=False).agg(
+        runs=("success", "size"), successes=("success", "sum"),
+        waypoints_reached=("waypoints_reached", "sum"),
+        plan_time_s_median=("plan_time_s", "median")).reset_index().round(3))
+
+KINO_COLS = ["planner", "space", "runs", "success_rate", "plan_time_s_median",
+             "iterations_median", "path_len_m_median", "max_steer_rate_ratio_median",
+             "max_steer_rate_ratio_max", "max_curvature_ratio_max", "jaggedness_median"]
+for exp in rrt.EXPERIMENTS:
+    t = TABLES[exp]
+    print(f"\n{exp}: kinodynamic planners (and the NN sampler)")
+    display(t[t.space.isin(["control", "closed loop"])][KINO_COLS].round(4))
+fig = plotting.rrt_kinodynamic_figure(TABLES, rrt.KINODYNAMIC_PLANNERS, W)
+plotting.savefig(fig, "rrt_kinodynamic", FIGS)
+display(fig)
+
+# %% [markdown]
 # ## Checks on the numbers (they hold in quick mode too)
 
 # %%
@@ -184,12 +242,15 @@ for summary, paths in RESULTS.values():
     feas = summary[summary.space.isin(["dubins", "reedsshepp"]) & summary.success.astype(bool)]
     assert (feas.max_curvature_ratio <= 1 + 1e-6).all(), "a Dubins/RS path exceeded 1/R"
     ctl = paths[(paths.space == "control")]
-    for _, g in ctl.groupby("seed"):
+    assert set(ctl.planner) == set(rrt.KINODYNAMIC_PLANNERS)
+    for (planner, _), g in ctl.groupby(["planner", "seed"]):
         a0 = np.concatenate([[0.0], g["a0"].dropna().to_numpy()])
-        assert np.max(np.abs(np.diff(a0))) <= 0.05 + 1e-9, "control RRT broke the rate limit"
+        assert np.max(np.abs(np.diff(a0))) <= 0.05 + 1e-9, f"{planner} broke the rate limit"
     ctl_s = summary[summary.space == "control"]
     assert (ctl_s.max_curvature_ratio <= 1 + 1e-9).all()
     assert (ctl_s.max_steer_rate_ratio <= 1 + 1e-9).all()
+    ok = ctl_s[ctl_s.success.astype(bool)]
+    assert (ok.reason == "all waypoints reached").all() and (ok.iterations > 0).all()
 print("checks passed")
 
 # %% [markdown]
@@ -240,7 +301,8 @@ lines.append(
     f"**Dubins/Reeds–Shepp assume instantaneous steering changes — holds.** Driven at "
     f"{CONFIG.speed_kmh:g} km/h their paths need up to {fmt(max(steer), 1)}× the steering rate "
     f"δ̇_max allows (median over planners and experiments {fmt(float(np.median(steer)), 1)}×), "
-    f"while the NN sampler and the control RRT stay within it by construction (ratio ≤ 1).")
+    f"while the NN sampler and the kinodynamic planners stay within it by construction "
+    f"(ratio ≤ 1).")
 # 4 jagged paths
 jag_c = [rate(e, "RRT", "control").jaggedness_median_all_runs for e in rrt.EXPERIMENTS]
 jag_n = [rate(e, "NN sampler", "closed loop").jaggedness_median
@@ -258,15 +320,64 @@ else:
         f"**RRT paths are jagged.** The control RRT's controls change by "
         f"{', '.join(fmt(x) for x in jag_c)} per metre (all runs); the NN sampler's trajectories "
         f"are absent here ({'; '.join(NN_ORIGIN.values())}), so no comparison.")
+# the kinodynamic planners per experiment (paragraphs 5 and 6)
+kin = {p: {e: rate(e, p, "control") for e in rrt.EXPERIMENTS} for p in rrt.KINODYNAMIC_PLANNERS}
+
+
+def cannot(p):  # fewer than half of the seeds solved in every experiment
+    return all(r.success_rate < 0.5 for r in kin[p].values())
+
+
+def per_exp(p):
+    return ", ".join(f"{fmt(100 * kin[p][e].success_rate, 0)} %" for e in rrt.EXPERIMENTS)
+
+
 # 5 RRT struggles: time and success
 t_rs = [rate(e, "RRT", "reedsshepp").plan_time_s_median for e in rrt.EXPERIMENTS]
+rs_ok = np.mean([rate(e, "RRT", "reedsshepp").success_rate for e in rrt.EXPERIMENTS])
 lines.append(
-    f"**RRT struggles — does not hold for the geometric planners, holds for the model-exact "
-    f"one.** With the Reeds–Shepp metric, geometric RRT solves "
-    f"{fmt(100 * np.mean([rate(e, 'RRT', 'reedsshepp').success_rate for e in rrt.EXPERIMENTS]), 0)} % "
-    f"of the runs in a median of {', '.join(fmt(t, 3) for t in t_rs)} s (this CPU), but those "
-    f"paths are not drivable as planned (above). The control RRT, which drives the paper's own "
-    f"model with its rate limit, reaches the paper's tolerances in "
-    f"{fmt(100 * float(np.mean(ok_c)), 0)} % of the runs within {CONFIG.control_iterations} "
-    f"iterations per waypoint.")
+    f"**RRT struggles — does not hold for the geometric planners, "
+    f"{'holds' if cannot('RRT') else 'does not hold'} for the model-exact control RRT.** With "
+    f"the Reeds–Shepp metric, geometric RRT solves {fmt(100 * rs_ok, 0)} % of the runs in a "
+    f"median of {', '.join(fmt(t, 3) for t in t_rs)} s (this CPU), but those paths are not "
+    f"drivable as planned (above). The control RRT, which drives the paper's own model with its "
+    f"rate limit, reaches the paper's tolerances in {fmt(100 * float(np.mean(ok_c)), 0)} % of "
+    f"the runs within {CONFIG.control_iterations} iterations per waypoint.")
+# 6 with the real dynamics: is it the plain RRT, or every kinodynamic planner OMPL offers?
+# Per experiment: the claim holds for a planner that solves fewer than half of the seeds.
+best_e = {e: max(rrt.KINODYNAMIC_PLANNERS, key=lambda p, e=e: kin[p][e].success_rate)
+          for e in rrt.EXPERIMENTS}
+every = [e for e in rrt.EXPERIMENTS if kin[best_e[e]][e].success_rate < 0.5]
+only_rrt = [e for e in rrt.EXPERIMENTS if e not in every and kin["RRT"][e].success_rate < 0.5]
+none_ = [e for e in rrt.EXPERIMENTS if kin["RRT"][e].success_rate >= 0.5]
+parts = []
+if every:
+    parts.append(f"holds for the best kinodynamic OMPL planner too on {', '.join(every)}")
+if only_rrt:
+    parts.append(f"holds only for the plain RRT on {', '.join(only_rrt)} ("
+                 + ", ".join(f"{best_e[e]} solves {fmt(100 * kin[best_e[e]][e].success_rate, 0)} %"
+                             for e in only_rrt) + ")")
+if none_:
+    parts.append(f"does not hold on {', '.join(none_)}")
+verdict = "; ".join(parts)
+budget_txt = (f"{fmt(W)} CPU s of this machine per waypoint segment (the control RRT's 30 000 "
+              f"iterations at its original settings), as iterations: "
+              + ", ".join(f"{p} {CONFIG.kinodynamic(p).iterations}"
+                          for p in rrt.KINODYNAMIC_PLANNERS)
+              if math.isfinite(W) and not QUICK else "the small iteration budgets of quick mode")
+nn_ok = [rate(e, "NN sampler", "closed loop") for e in rrt.EXPERIMENTS]
+nn_txt = ""
+if all(r is not None for r in nn_ok):
+    nn_txt = "; the NN sampler's closed loop " + ", ".join(
+        f"{fmt(100 * r.success_rate, 0)} %" for r in nn_ok)
+solved = [(e, best_e[e]) for e in rrt.EXPERIMENTS if kin[best_e[e]][e].success_rate > 0]
+t_txt = ("; where the best one succeeds it needs a median " + ", ".join(
+    f"{fmt(kin[p][e].plan_time_s_median)} s ({p}, {e})" for e, p in solved)) if solved else ""
+lines.append(
+    f"**RRT cannot do it with the real dynamics — {verdict}.** At one time budget, "
+    f"{budget_txt}, on experiments {', '.join(rrt.EXPERIMENTS)}: the control RRT solves "
+    f"{per_exp('RRT')} of the seeds, SST {per_exp('SST')}, KPIECE1 {per_exp('KPIECE1')}"
+    f"{nn_txt}{t_txt}. Every kinodynamic path keeps the steering-rate limit (ratio ≤ 1), and "
+    f"every success passed the collision check at every Euler step. (\"Cannot do it\": fewer "
+    f"than half of the seeds solved within the budget; a larger budget is not measured here.)")
 display(Markdown("\n\n".join(lines)))
