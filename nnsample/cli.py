@@ -121,6 +121,56 @@ class _Parser(argparse.ArgumentParser):
         sys.exit(2)
 
 
+RRT_DOC = """``python -m nnsample rrt``: the OMPL RRT baselines (:mod:`nnsample.baselines.rrt`); the same
+runs as ``python -m nnsample run NAME --planner rrt [--rrt-planners P]``.
+
+``python -m nnsample rrt --experiment exp1|exp5-3wp|exp5-2wp --seeds 10 [--planners P] [--out DIR]``
+runs the planners/spaces ``P`` -- ``all`` (every one of
+:data:`nnsample.baselines.rrt.COMBINATIONS`, the default), ``geometric``, ``control`` (the
+kinodynamic RRT, SST and KPIECE1) or a comma list such as ``SST/control,RRT/reedsshepp`` -- for
+seeds ``0 .. seeds-1`` and merges them, by (planner, space, seed), into
+``DIR/rrt/<experiment>/summary.csv`` (one row per planner, space and seed), ``paths.csv`` (the
+paths, CoG pose per sample) and ``run.json``; stored rows of the planners not run are kept.
+``--resume`` reuses stored rows made with the same settings.
+
+``python -m nnsample rrt --tune [--tune-seeds 100,101,102] [--tune-experiments exp1,exp5-2wp]``
+tunes the kinodynamic planners and calibrates their iteration budgets to the control RRT's time
+(:func:`nnsample.baselines.rrt.tune_kinodynamic`), writing ``DIR/rrt/kinodynamic_tuning.csv`` and
+``kinodynamic_budget.csv``.  Bad input raises ``ValueError`` naming the field.
+"""
+
+
+def _rrt_parser(subparsers) -> argparse.ArgumentParser:
+    p = subparsers.add_parser(
+        "rrt", help="RRT baselines on OMPL (RRT, RRT*, RRTConnect on SE(2)/Dubins/Reeds-Shepp; "
+                    "kinodynamic RRT, SST, KPIECE1) for experiments 1 and 5",
+        description=RRT_DOC, formatter_class=argparse.RawDescriptionHelpFormatter)
+    p.add_argument("--experiment", default=None, help="exp1, exp5-3wp or exp5-2wp")
+    p.add_argument("--seeds", type=int, default=10, help="seeds 0 .. N-1 per planner and space")
+    p.add_argument("--out", default="data", help="output folder (writes OUT/rrt/<experiment>/)")
+    p.add_argument("--planners", default="all",
+                   help="all, geometric, control, or a comma list of PLANNER/SPACE")
+    p.add_argument("--iterations", type=int, default=None,
+                   help="RRT / RRTConnect iterations per waypoint segment (default: RRTConfig)")
+    p.add_argument("--rrtstar-iterations", type=int, default=None,
+                   help="RRT* iterations per waypoint segment")
+    p.add_argument("--control-iterations", type=int, default=None,
+                   help="kinodynamic RRT iterations per waypoint segment")
+    p.add_argument("--sst-iterations", type=int, default=None,
+                   help="SST iterations per waypoint segment")
+    p.add_argument("--kpiece-iterations", type=int, default=None,
+                   help="KPIECE1 iterations per waypoint segment")
+    p.add_argument("--resume", action="store_true",
+                   help="reuse stored rows made with the same settings")
+    p.add_argument("--tune", action="store_true",
+                   help="tune the kinodynamic planners and calibrate their budgets instead")
+    p.add_argument("--tune-seeds", default="100,101,102", help="seeds of --tune (comma list)")
+    p.add_argument("--tune-experiments", default="exp1,exp5-2wp",
+                   help="experiments of --tune (comma list)")
+    p.add_argument("--quiet", action="store_true", help="no per-run progress lines")
+    return p
+
+
 def build_parser() -> argparse.ArgumentParser:
     p = _Parser(prog="python -m nnsample", description=__doc__)
     sub = p.add_subparsers(dest="cmd", required=True, parser_class=_Parser)
@@ -132,7 +182,11 @@ def build_parser() -> argparse.ArgumentParser:
     r.add_argument("--threads", type=_positive_int)
     r.add_argument("--out", type=Path)
     r.add_argument("--force", action="store_true")
-    r.add_argument("--planner", choices=["nn", "mppi"], default="nn")
+    r.add_argument("--planner", choices=["nn", "mppi", "rrt"], default="nn",
+                   help="nn (the NN sampler), mppi (the peer) or rrt (the OMPL planners "
+                        "--rrt-planners, into DIR/rrt/NAME; resumes unless --force)")
+    r.add_argument("--rrt-planners", default="all",
+                   help="with --planner rrt: all, geometric, control or PLANNER/SPACE,...")
     r.add_argument("--budget", choices=["equal-time", "equal-steps"], default="equal-time",
                    help="MPPI's budget (with --planner mppi): data/mppi/<budget>/NAME")
     r.add_argument("--set", action="append", default=[], metavar="FIELD=VALUE",
@@ -186,12 +240,7 @@ def build_parser() -> argparse.ArgumentParser:
     fg = sub.add_parser("figures", help="execute every notebook in full mode from the committed results")
     fg.add_argument("--only", nargs="*", default=None, help="notebooks whose name contains one of these")
     _bench_parser(sub)
-    try:
-        from . import cli_rrt
-
-        cli_rrt.add_parser(sub)
-    except ImportError:
-        pass
+    _rrt_parser(sub)
     return p
 
 
@@ -209,6 +258,14 @@ def main(argv: list[str] | None = None) -> int:
 
             names = scenarios.names() if args.name == "all" else [args.name]
             overrides = runner.parse_overrides(args.set, args.planner)
+            if args.planner == "rrt":  # an offline planner: one table per experiment
+                from .baselines.rrt import RRTConfig
+                from .baselines.rrt.experiments import run_and_report
+
+                for name in names:
+                    run_and_report(name, args.seeds, RRTConfig(**overrides), args.rrt_planners,
+                                   args.out or REPO / "data", resume=not args.force)
+                return 0
             for name in names:
                 d = runner.run_experiment(name, seeds=args.seeds, quick=args.quick, arch=args.arch,
                                           out=args.out, force=args.force, planner=args.planner,
@@ -254,9 +311,9 @@ def main(argv: list[str] | None = None) -> int:
 
             return bench.main(args)
         if args.cmd == "rrt":
-            from . import cli_rrt
+            from .baselines.rrt.experiments import cli_main
 
-            return cli_rrt.main(args)
+            return cli_main(args)
     except (ValueError, RuntimeError) as exc:
         sys.stderr.write(f"nnsample: error: {exc}\n")
         return 2

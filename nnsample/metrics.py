@@ -26,6 +26,8 @@ import numpy as np
 import pandas as pd
 
 from .closed_loop import SimResult
+from .features import wrap_angle
+from .model import VehicleParams, kappa_max
 from .units import to_kmh
 from .verify import chassis_contact, road_lines
 
@@ -159,3 +161,113 @@ def aggregate(summary: pd.DataFrame, trajectories: pd.DataFrame) -> dict[str, An
         three_point_turns=int(summary["three_point_turn"].sum()),
         smoothness_per_m=float(summary["smoothness_per_m"].mean()),
     )
+
+
+# ----------------------------------------------------------------------------- path measures
+# what the RRT comparison measures, on the paths of every planner (notebook 10)
+# ----------------------------------------------------------------------------- metrics
+def _direction_changes(direction: np.ndarray) -> int:
+    d = direction[direction != 0]
+    return int(np.count_nonzero(d[1:] != d[:-1])) if len(d) > 1 else 0
+
+
+def _rear(x, y, phi, lr):
+    return x - lr * np.cos(phi), y - lr * np.sin(phi)
+
+
+def geometric_metrics(x: np.ndarray, y: np.ndarray, phi: np.ndarray, vp: VehicleParams,
+                      speed: float, ts: float, min_move: float = 1e-6,
+                      skip: np.ndarray | None = None) -> dict[str, float]:
+    """Measures of a densely sampled CoG path ``(x, y, phi)`` (heading unwrapped or not).
+
+    Per piece between consecutive samples: the rear axle's chord ``c`` and the heading change
+    ``dphi``; its arc length ``c (dphi/2) / sin(dphi/2)`` (exact on circular arcs), its curvature
+    ``dphi / arc`` (inf for a turn on the spot), its direction (sign of the chord along the mean
+    heading; pieces shorter than ``min_move`` have none) and its slip (angle between the chord and
+    the mean heading, 0 for a drivable arc, up to 90 deg sideways).  The implied steering is
+    ``delta = atan(l kappa)`` (signed for the direction, +-90 deg at infinite curvature); driven at
+    ``speed``, one control step covers ``speed ts`` metres, and ``max_steer_rate_ratio`` is the
+    largest change of delta within that distance, over ``delta_dot_max ts``.  Changes across a cusp
+    are not counted (the car stops there and may steer at standstill).  Pieces flagged in
+    ``skip`` (those that contain a Reeds-Shepp cusp) count as a stop: no direction, curvature,
+    slip or steering of their own.
+    """
+    x, y, phi = (np.asarray(a, dtype=float) for a in (x, y, phi))
+    if len(x) < 2:
+        return dict(path_len_m=0.0, cusps=0, max_curvature_ratio=0.0, max_steer_rate_ratio=0.0,
+                    max_slip_deg=0.0, jaggedness=math.nan)
+    xr, yr = _rear(x, y, phi, vp.lr)
+    dx, dy = np.diff(xr), np.diff(yr)
+    dphi = wrap_angle(np.diff(phi))
+    chord = np.hypot(dx, dy)
+    mid = phi[:-1] + 0.5 * dphi
+    along = dx * np.cos(mid) + dy * np.sin(mid)
+    across = -dx * np.sin(mid) + dy * np.cos(mid)
+    half = 0.5 * np.abs(dphi)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        arc = np.where(half > 1e-12, chord * half / np.sin(np.maximum(half, 1e-300)), chord)
+        kappa = np.where(arc > min_move, np.abs(dphi) / arc,
+                         np.where(np.abs(dphi) > 1e-12, np.inf, 0.0))
+    moving = chord > min_move
+    if skip is not None:
+        skip = np.asarray(skip, dtype=bool)
+        moving &= ~skip
+        kappa = np.where(skip, 0.0, kappa)
+    direction = np.where(moving, np.sign(along), 0.0)
+    slip = np.degrees(np.arctan2(np.abs(across), np.abs(along)))
+    cusps = _direction_changes(direction)
+    # signed steering per piece: tan(delta) = l dphi / (direction arc)
+    d_eff = direction.copy()
+    for i in range(len(d_eff)):  # a piece without motion keeps the previous direction
+        if d_eff[i] == 0.0:
+            d_eff[i] = d_eff[i - 1] if i > 0 else 1.0
+    with np.errstate(divide="ignore", invalid="ignore"):
+        finite = np.where(np.isinf(kappa), 0.0, kappa)
+        delta = np.where(np.isinf(kappa), np.sign(dphi) * d_eff * math.pi / 2,
+                         np.arctan(vp.wheelbase * np.sign(dphi) * d_eff * finite))
+    s = np.concatenate([[0.0], np.cumsum(arc)])
+    centre = 0.5 * (s[:-1] + s[1:])
+    step_len = speed * ts
+    j = np.searchsorted(centre, centre + step_len, side="right") - 1
+    j = np.clip(j, 0, len(delta) - 1)
+    # no rate across a direction change
+    brk = np.concatenate([[0], (d_eff[1:] != d_eff[:-1]).astype(int)])
+    if skip is not None:
+        delta = np.where(skip, np.nan, delta)
+        brk = brk | skip.astype(int)
+    seg_id = np.cumsum(brk)
+    same = (seg_id[j] == seg_id) & np.isfinite(delta) & np.isfinite(delta[j])
+    jumps = np.where(same, np.abs(np.nan_to_num(delta[j]) - np.nan_to_num(delta)), 0.0)
+    # a turn on the spot (zero arc, nonzero dphi) changes steering within no distance at all
+    rate_ratio = float(np.max(jumps)) / (vp.delta_rate_max * ts) if len(jumps) else 0.0
+    cog_len = float(np.sum(np.hypot(np.diff(x), np.diff(y))))
+    return dict(path_len_m=cog_len, cusps=cusps,
+                max_curvature_ratio=float(np.max(kappa)) / kappa_max(vp),
+                max_steer_rate_ratio=rate_ratio,
+                max_slip_deg=float(np.max(np.where(moving, slip, 0.0))),
+                jaggedness=math.nan)
+
+
+def control_metrics(steps: pd.DataFrame, vp: VehicleParams, ts: float) -> dict[str, float]:
+    """Measures of a trajectory driven with controls (columns x, y, phi, v, a0, a1; one row per
+    T_s, the last row's controls may be NaN): length (CoG polyline), cusps (sign changes of v
+    among steps that move more than 1 mm), curvature ``|tan(delta_max a0)| / tan(delta_max)``,
+    steering rate ``max |a0_t - a0_{t-1}|`` over the per-step limit, jaggedness ``sum_t
+    |a_t[0] - a_{t-1}[0]| + |a_t[1] - a_{t-1}[1]|`` per metre, slip from the states."""
+    x, y, phi = (steps[c].to_numpy(float) for c in ("x", "y", "phi"))
+    v = steps["v"].to_numpy(float)
+    a = steps[["a0", "a1"]].to_numpy(float)
+    a = a[~np.isnan(a).any(axis=1)]
+    length = float(np.sum(np.hypot(np.diff(x), np.diff(y))))
+    move = np.abs(v[:-1]) * ts > 1e-3 if len(v) > 1 else np.zeros(0, bool)
+    cusps = _direction_changes(np.where(move, np.sign(v[:-1]), 0.0))
+    if len(a):
+        curv = float(np.max(np.abs(np.tan(vp.delta_max * a[:, 0])))) / math.tan(vp.delta_max)
+    else:
+        curv = 0.0
+    da = np.abs(np.diff(a, axis=0))
+    rate = float(np.max(da[:, 0])) / vp.rate_limit(ts) if len(da) else 0.0
+    jag = float(da.sum()) / length if length > 0 else math.nan
+    slip = geometric_metrics(x, y, phi, vp, 1.0, ts)["max_slip_deg"] if len(x) > 1 else 0.0
+    return dict(path_len_m=length, cusps=cusps, max_curvature_ratio=curv,
+                max_steer_rate_ratio=rate, jaggedness=jag, max_slip_deg=slip)

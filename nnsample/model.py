@@ -101,6 +101,16 @@ class VehicleParams:
         return math.sqrt(1.0 + tb * tb)
 
 
+def turning_radius(vp: VehicleParams) -> float:
+    """Rear-axle turning radius at full steering: ``(l_f + l_r) / tan(delta_max)``."""
+    return vp.wheelbase / math.tan(vp.delta_max)
+
+
+def kappa_max(vp: VehicleParams) -> float:
+    """Largest curvature the vehicle can drive: ``tan(delta_max) / (l_f + l_r)``."""
+    return math.tan(vp.delta_max) / vp.wheelbase
+
+
 def map_controls(a: np.ndarray, vp: VehicleParams) -> tuple[np.ndarray, np.ndarray]:
     """Map normalised controls ``a[..., 0:2]`` to (steering angle delta, acceleration u_v)."""
     a = np.asarray(a, dtype=float)

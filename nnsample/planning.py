@@ -85,6 +85,17 @@ class OnlinePlanner(Protocol):
     def act(self, obs: Observation) -> tuple[np.ndarray, Report]: ...
 
 
+@runtime_checkable
+class OfflinePlanner(Protocol):
+    """A planner that plans the whole mission at once: ``plan(scenario, seed)`` returns a
+    :class:`~nnsample.closed_loop.SimResult` (its ``steps`` with the closed loop's columns)."""
+
+    name: str
+    config: Any
+
+    def plan(self, scenario: Any, seed: int) -> Any: ...
+
+
 def adopt(config: Any, problem: Problem) -> Any:
     """``config`` (a frozen dataclass with ``ts`` and ``tolerances``) predicting with the
     problem's T_s and tolerances.  A config that sets its own (not its defaults) must agree with

@@ -24,8 +24,7 @@ Every notebook cell that draws calls one of these functions; every figure is sav
   intervals;
 * :func:`closed_loop_diagram` -- the paper's Fig. 1 as boxes and arrows.
 
-``PAPER`` holds the numbers the paper prints for its five experiments (FACTS.md) and
-:func:`compare` puts ours beside them.
+:func:`compare` puts ours beside the numbers the paper prints (:data:`nnsample.paper.PAPER`).
 """
 
 from __future__ import annotations

@@ -123,6 +123,10 @@ def parse_overrides(items: list[str], planner: str = "nn") -> dict[str, Any]:
         from .baselines.mppi import MPPIConfig
 
         cls = MPPIConfig
+    elif planner == "rrt" and items:
+        from .baselines.rrt import RRTConfig
+
+        cls = RRTConfig
     known = {f.name for f in fields(cls)} - {"tolerances", "normalisation", "ts", "budget"}
     out: dict[str, Any] = {}
     for item in items:
@@ -279,12 +283,7 @@ def prepare_run(name: str, seeds: int = 10, quick: bool = False, arch: str | Non
     else:  # until the first seed comes back with its worker's (record_backend)
         backend = None if planner != "nn" else dict(arch=arch, threads=threads, device=None,
                                                     source="dask workers")
-    meta = dict(settings=settings, package_version=_version(), git_commit=git_commit(),
-                machine=dict(node=platform.node(), platform=platform.platform(),
-                             python=platform.python_version(), cpu_count=os.cpu_count(),
-                             cpu=cpu_model()),
-                backend=backend, started=None, **extra_meta)
-    _atomic_write(run_json, json.dumps(json.loads(json.dumps(meta, default=str)), indent=1) + "\n")
+    write_run_json(run_json, settings, backend=backend, started=None, **extra_meta)
     todo = [k for k in range(seeds) if force or not (dirpath / "seeds" / f"seed_{k}.json").exists()]
     return RunPlan(name=name, dirpath=dirpath, scenario=scenario, cfg=cfg, planner=planner,
                    quick=quick,
@@ -316,6 +315,18 @@ def load(dirpath: Path) -> tuple[pd.DataFrame, pd.DataFrame, dict]:
     dirpath = Path(dirpath)
     return (pd.read_csv(dirpath / "summary.csv"), pd.read_csv(dirpath / "trajectories.csv"),
             json.loads((dirpath / "run.json").read_text()))
+
+
+def write_run_json(path: Path, settings: dict[str, Any], **extra: Any) -> dict[str, Any]:
+    """Write a run's ``run.json``: its ``settings``, the package version, the commit
+    (:func:`git_commit`), the machine, then ``extra``; every planner's runs record the same."""
+    meta = dict(settings=settings, package_version=_version(), git_commit=git_commit(),
+                machine=dict(node=platform.node(), platform=platform.platform(),
+                             python=platform.python_version(), cpu_count=os.cpu_count(),
+                             cpu=cpu_model()), **extra)
+    meta = json.loads(json.dumps(meta, default=str))
+    _atomic_write(Path(path), json.dumps(meta, indent=1) + "\n")
+    return meta
 
 
 def _version() -> str:

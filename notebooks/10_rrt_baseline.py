@@ -49,9 +49,9 @@
 
 # %% tags=["parameters"]
 import os
-import tempfile
 
 QUICK = os.environ.get("NNSAMPLE_QUICK", "0") == "1"
+OUT = os.environ.get("NNSAMPLE_OUT")
 
 # %%
 import math
@@ -63,29 +63,20 @@ import pandas as pd
 from IPython.display import Markdown, display
 
 import nnsample as ns
-from nnsample import plotting, scenarios
+from nnsample import notebook, plotting, scenarios
 from nnsample.baselines import rrt
 
 warnings.filterwarnings("ignore", category=RuntimeWarning)
 
 
-def repo_root() -> Path:
-    here = Path(ns.__file__).resolve().parent  # an editable install: the checkout's package
-    for p in [Path.cwd(), *Path.cwd().parents, *here.parents]:
-        if (p / "pyproject.toml").exists() and (p / "nnsample").is_dir():
-            return p
-    raise RuntimeError("run the notebook inside the repository")
-
-
-ROOT = repo_root()
+ctx = notebook.setup("10_rrt_baseline", QUICK, OUT)
+ROOT = ctx.repo
+DATA, FIGS = ctx.tab_dir, ctx.fig_dir  # full mode: the repository's data/ and figures/
 if QUICK:
-    OUT = Path(os.environ.get("NNSAMPLE_OUT") or tempfile.mkdtemp(prefix="nnsample_rrt_"))
-    DATA, FIGS = OUT / "data", OUT / "figures"
     CONFIG = rrt.RRTConfig(iterations=1500, rrtstar_iterations=40, control_iterations=400,
                            sst_iterations=150, kpiece_iterations=400)
     SEEDS, NN_SEEDS = 2, 1
 else:
-    DATA, FIGS = ROOT / "data", ROOT / "figures"
     CONFIG = rrt.RRTConfig()
     SEEDS, NN_SEEDS = 10, 10
 print("quick" if QUICK else "full", "mode; outputs under", DATA, "and", FIGS)

@@ -2,6 +2,7 @@
 each planner replayed bit for bit."""
 
 import numpy as np
+import pandas as pd
 import pytest
 
 import nnsample as ns
@@ -78,3 +79,24 @@ def test_committed_runs_replay_bit_for_bit(ti_cpu, run, steps):
     ok, msg = replay.replay(REPO / "data" / run, 0, steps=steps)
     assert ok, msg
     assert msg == f"seed 0: identical ({steps} records)"
+
+
+@pytest.mark.parametrize("planner, space, seed", [
+    ("RRTConnect", "reedsshepp", 0),  # a geometric planner
+    ("RRT", "control", 5),  # control RRT, a seed it solves
+    ("SST", "control", 7),
+])
+def test_committed_rrt_paths_rerun_from_their_seeds(planner, space, seed):
+    pytest.importorskip("ompl")
+    from nnsample.baselines.rrt import RRTPlanner
+
+    stored = pd.read_csv(REPO / "data" / "rrt" / "exp1" / "paths.csv")
+    stored = stored[(stored.planner == planner) & (stored.space == space) & (stored.seed == seed)]
+    p = RRTPlanner(planner=planner, space=space)
+    assert isinstance(p, planning.OfflinePlanner) and not isinstance(p, planning.OnlinePlanner)
+    r = p.plan(ns.scenarios.get("exp1"), seed)
+    assert r.planner == f"rrt:{planner}/{space}" and r.success and len(r.steps) == len(stored)
+    cols = ["t", "x", "y", "phi", "v", "a0", "a1"]
+    got, want = r.steps[cols].to_numpy(float), stored[cols].to_numpy(float)
+    assert np.allclose(got, want, rtol=0, atol=1e-5, equal_nan=True)  # paths.csv: 5 decimals
+    assert (r.steps["waypoint"].to_numpy() == stored["waypoint"].to_numpy()).all()

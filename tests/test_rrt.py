@@ -11,6 +11,7 @@ pytest.importorskip("ompl")
 
 from nnsample import scenarios  # noqa: E402
 from nnsample.baselines import rrt  # noqa: E402
+from nnsample.baselines.rrt.kinodynamic import _Problem, _WaypointGoal  # noqa: E402
 from nnsample.collision import collides, halfplanes  # noqa: E402
 from nnsample.features import Tolerances, reached  # noqa: E402
 from nnsample.model import VehicleParams, step  # noqa: E402
@@ -149,10 +150,10 @@ def test_control_metrics_jaggedness():
 
 
 def _args(**kw):
-    from nnsample import cli_rrt
+    from nnsample import cli
 
     ap = argparse.ArgumentParser()
-    cli_rrt.add_parser(ap.add_subparsers())
+    cli._rrt_parser(ap.add_subparsers())
     argv = ["rrt"]
     for k, v in kw.items():
         argv += [f"--{k.replace('_', '-')}", str(v)]
@@ -160,32 +161,32 @@ def _args(**kw):
 
 
 def test_cli_bad_input_names_the_field(tmp_path):
-    from nnsample import cli_rrt
+    from nnsample.baselines.rrt import experiments as cli_rrt
 
     with pytest.raises(ValueError, match="experiment.*exp9"):
-        cli_rrt.main(_args(experiment="exp9"))
+        cli_rrt.cli_main(_args(experiment="exp9"))
     with pytest.raises(ValueError, match="seeds.*0"):
-        cli_rrt.main(_args(experiment="exp1", seeds=0))
+        cli_rrt.cli_main(_args(experiment="exp1", seeds=0))
     blocker = tmp_path / "file"
     blocker.write_text("x")
     with pytest.raises(ValueError, match="out"):
-        cli_rrt.main(_args(experiment="exp1", seeds=1, out=blocker / "sub"))
+        cli_rrt.cli_main(_args(experiment="exp1", seeds=1, out=blocker / "sub"))
     with pytest.raises(ValueError, match="space"):
         rrt.plan(scenarios.get("exp1"), "RRT", "hyperbolic")
     with pytest.raises(ValueError, match="RRTConfig.iterations"):
         rrt.RRTConfig(iterations=0)
     with pytest.raises(ValueError, match="planners.*SST/dubins"):
-        cli_rrt.main(_args(experiment="exp1", seeds=1, planners="SST/dubins"))
+        cli_rrt.cli_main(_args(experiment="exp1", seeds=1, planners="SST/dubins"))
 
 
 def test_cli_writes_summary_and_paths(tmp_path, capsys):
-    from nnsample import cli_rrt
+    from nnsample.baselines.rrt import experiments as cli_rrt
 
     args = _args(experiment="exp5-2wp", seeds=1, out=tmp_path, iterations=1500,
                  rrtstar_iterations=30, control_iterations=300, sst_iterations=100,
                  kpiece_iterations=300)
     args.quiet = True
-    assert cli_rrt.main(args) == 0
+    assert cli_rrt.cli_main(args) == 0
     d = tmp_path / "rrt" / "exp5-2wp"
     summary = pd.read_csv(d / "summary.csv")
     assert list(summary.columns) == rrt.SUMMARY_COLUMNS
@@ -274,7 +275,7 @@ def test_bad_kinodynamic_planner_names_raise(exp1):
         SMALL.with_kinodynamic("SST", speed=2)
     with pytest.raises(ValueError, match="RRTConfig.kpiece_min_steps"):
         rrt.RRTConfig(kpiece_min_steps=5, kpiece_max_steps=4)
-    from nnsample import cli_rrt
+    from nnsample.baselines.rrt import experiments as cli_rrt
 
     with pytest.raises(ValueError, match="--planners.*KPIECE"):
         cli_rrt.parse_planners("KPIECE")
@@ -286,7 +287,7 @@ def test_control_distance_is_ompls_metric_and_kpiece_cells(exp5):
     from ompl import base as ob
 
     cfg = rrt.RRTConfig(kpiece_cell_m=0.75)
-    pb = rrt._Problem(exp5, cfg, "KPIECE1")
+    pb = _Problem(exp5, cfg, "KPIECE1")
     space = pb.ompl_space(ob)
     space.setup()
     rng = np.random.default_rng(0)
@@ -310,12 +311,12 @@ def test_waypoint_goal_is_satisfied_exactly_within_the_tolerances(exp1):
     from ompl import base as ob
     from ompl import control as oc
 
-    pb = rrt._Problem(exp1, SMALL, "RRT")
+    pb = _Problem(exp1, SMALL, "RRT")
     space = pb.ompl_space(ob)
     cs = oc.RealVectorControlSpace(space, 2)
     si = oc.SimpleSetup(cs).getSpaceInformation()
     wp = np.array([1.0, 0.0, 0.0, 0.0])
-    goal = rrt._WaypointGoal(si, space, wp, pb.tol)
+    goal = _WaypointGoal(si, space, wp, pb.tol)
     st = space.allocState()
     for x, y, inside in ((1.0, 0.0, True), (1.99, 0.0, True), (1.0, 0.24, True),
                          (2.01, 0.0, False), (1.0, 0.26, False)):

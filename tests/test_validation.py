@@ -112,7 +112,9 @@ def test_import_does_not_initialise_taichi():
     (["run", "exp1", "--arch", "tpu"], "--arch"),
     (["bench", "kernel", "--n", "-4"], "--n"),
     (["run", "exp1", "--quick", "--set", "collision=bogus"], "PlannerConfig.collision"),
-    (["run", "exp1", "--planner", "rrt"], "--planner"),
+    (["run", "exp1", "--planner", "rrtx"], "--planner"),
+    (["run", "exp9", "--planner", "rrt"], "exp9"),
+    (["run", "exp1", "--planner", "rrt", "--rrt-planners", "SST/dubins"], "SST/dubins"),
 ])
 def test_cli_errors_exit_2_with_one_line(args, match):
     r = subprocess.run([PY, "-m", "nnsample", *args], capture_output=True, text=True, env=ENV)

@@ -1,0 +1,47 @@
+"""The RRT baselines on OMPL: the paper's claims about RRT (experiment 1 section), measured.
+
+The paper argues that RRT struggles where the NN sampler does not: the nearest-neighbour step needs
+a distance metric, a Euclidean metric ignores the car's kinematics, a Dubins metric forbids reverse
+driving and assumes instantaneous steering changes, and RRT paths are jagged.  This module runs the
+planners robotics people use -- OMPL 2.0.1 (PyPI ``ompl``, nanobind bindings) -- behind the NN
+sampler's planning contract: :func:`plan` takes a :class:`~nnsample.mission.Scenario`, a config and
+a seed and returns an :class:`RRTResult` whose ``.steps`` frame has the columns of the closed loop
+(``t, x, y, phi, v, a0, a1, waypoint``; CoG pose, as :func:`nnsample.closed_loop.simulate`);
+:class:`RRTPlanner` is the same behind the offline contract of :mod:`nnsample.planning`.
+
+Parts: :mod:`.config` (settings and result), :mod:`.adapter` (OMPL glue and seeding),
+:mod:`.validity` (the state validity check), :mod:`.geometric` and :mod:`.kinodynamic` (the
+planners), :mod:`.planner` (one run), :mod:`.experiments` (the protocol and its tables),
+:mod:`.tuning` (the kinodynamic budget and settings).  The path measures are
+:func:`nnsample.metrics.geometric_metrics` and :func:`nnsample.metrics.control_metrics`.
+"""
+
+from ...metrics import control_metrics, geometric_metrics
+from ...model import kappa_max, turning_radius
+from .adapter import seed_ompl
+from .config import (
+    COMBINATIONS,
+    EXPERIMENTS,
+    GEOMETRIC_PLANNERS,
+    GEOMETRIC_SPACES,
+    KINO_PREFIX,
+    KINODYNAMIC_PLANNERS,
+    SUMMARY_COLUMNS,
+    KinodynamicSettings,
+    RRTConfig,
+    RRTResult,
+)
+from .experiments import aggregate, config_dict, config_fields, run_experiment, trajectory_summary
+from .kinodynamic import control_distance
+from .planner import RRTPlanner, plan
+from .tuning import REFERENCE, config_from_budget, tune_kinodynamic
+from .validity import ValidityChecker
+
+__all__ = [
+    "COMBINATIONS", "EXPERIMENTS", "GEOMETRIC_PLANNERS", "GEOMETRIC_SPACES", "KINODYNAMIC_PLANNERS",
+    "KINO_PREFIX", "REFERENCE", "RRTConfig", "RRTPlanner", "RRTResult", "SUMMARY_COLUMNS",
+    "KinodynamicSettings", "ValidityChecker", "aggregate", "config_dict", "config_fields",
+    "config_from_budget", "control_distance", "control_metrics", "geometric_metrics",
+    "kappa_max", "plan", "run_experiment", "seed_ompl", "trajectory_summary", "tune_kinodynamic",
+    "turning_radius",
+]
