@@ -381,3 +381,21 @@ def test_defaults_are_the_committed_kinodynamic_budget():
     ref = budget[budget.planner == "reference"].iloc[0]
     assert int(ref.iterations) == rrt.REFERENCE["iterations"]
     assert np.allclose(budget.time_budget_cpu_s, ref.time_budget_cpu_s)
+
+
+def test_kinodynamic_propagator_is_the_model():
+    """The kinodynamic planners' scalar propagator is :func:`nnsample.model.step` after the
+    steering-rate limit, bit for bit."""
+    from nnsample.baselines.rrt.kinodynamic import _propagate_one
+    from nnsample.model import rate_limit_steering
+
+    vp, ts = VehicleParams(), 0.1
+    rate = vp.rate_limit(ts)
+    r = np.random.default_rng(3)
+    for _ in range(200):
+        x, y, phi, v = r.uniform([-30, -30, -7, -15], [30, 30, 7, 15])
+        a0p, c0, c1 = r.uniform(-1, 1, 3)
+        got = _propagate_one(x, y, phi, v, a0p, c0, c1, vp, ts, rate)
+        a0 = float(rate_limit_steering(c0, a0p, rate))
+        want = step(np.array([x, y, phi, v]), np.array([a0, c1]), vp, ts)
+        assert got[4] == a0 and np.array_equal(np.array(got[:4]), want)
