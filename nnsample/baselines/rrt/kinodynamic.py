@@ -25,6 +25,7 @@
 from __future__ import annotations
 
 import math
+import sys
 import time
 
 import numpy as np
@@ -415,13 +416,15 @@ def _goal_class():
 
         ``distanceGoal`` is :func:`_goal_excess` (0 inside).  OMPL 2.0.1's ``isSatisfied`` is
         ``distanceGoal < threshold`` (strict: a threshold of 0 is never satisfied), so the
-        threshold is the smallest positive double and ``isSatisfied`` is exactly "excess 0",
+        threshold is the smallest positive normal double (a subnormal one reads as 0 where a
+        library in the process set the CPU's denormals-are-zero flag, as the full test suite
+        showed) and ``isSatisfied`` is exactly "excess 0",
         i.e. :func:`nnsample.features.reached`; OMPL also uses the distance to pick the
         approximate solution.  Its goal samples are the waypoint itself."""
 
         def __init__(self, si, space, wp: np.ndarray, tol: tuple) -> None:
             super().__init__(si)
-            self.setThreshold(math.ulp(0.0))
+            self.setThreshold(sys.float_info.min)
             self.wp = tuple(float(u) for u in wp)
             self.tol = tol
 
