@@ -6,7 +6,7 @@
     while the mission is not completed and t < time limit:
         m_t       = scenario.perceive(z_t, t T_s)            step 3 (m^z_t = z_t)
         goal      = waypoints[active]                          step 4
-        a_t, rep  = planner.act(z_t, a_{t-1}, goal, m_t)       step 5 (timed: tau_a)
+        a_t, rep  = planner.act(z_t, a_{t-1}, goal, m_t, road)  step 5 (timed: tau_a)
         z_{t+1}   = f(z_t, a_t)                                step 6 (the plant: float64 Euler)
         if z_{t+1} reaches goal within tolerance: next waypoint (step 7)
 
@@ -144,7 +144,7 @@ def simulate(scenario: Scenario, config: Any = None, seed: int = 0,
         goal = wps[wp]
         pts = scenario.perceive(z, t * ts)
         t0 = time.perf_counter()
-        a, rep = online.act(Observation(t, z, a_prev, wp, goal, pts))
+        a, rep = online.act(Observation(t, z, a_prev, wp, goal, pts, scenario.road_bounds))
         tau = time.perf_counter() - t0
         rows.append(step_row(t * ts, z, a, wp, tau, rep))
         z = step(z, a, vp, ts)

@@ -12,14 +12,17 @@ the steering-rate limit.  The planner owns what the paper leaves open and the lo
   colliding candidates), so that the next replanning, with the points then in view, can find a
   free way; if even that collides at once (the pose is already in collision), hold the steering
   and brake towards standstill (:func:`nnsample.model.brake_control`).  Hold-and-brake alone was
-  tried first: at 50 km/h in experiment 3 it kept turning into the road bound while braking.
+  tried first: at 50 km/h in experiment 3 it kept turning into the road bound while braking;
+* the goal TSHC plans towards and the network's features use: the mission's active waypoint
+  (``waypoint_selection="off"``), or the setpoint the rules of :mod:`nnsample.waypoints` select
+  (``"rules"``); the selected setpoints of a run are kept in ``setpoints``.
 """
 
 from __future__ import annotations
 
 import numpy as np
 
-from . import network
+from . import network, waypoints
 from .features import feature_vector
 from .model import VehicleParams, brake_control, rate_limit_steering
 from .planning import Observation, Problem, Report, adopt
@@ -54,6 +57,8 @@ class NNPlanner:
         self.theta_ws: np.ndarray | None = None
         self.seed = 0
         self.vehicle = VehicleParams()
+        self.selector: waypoints.RuleSelector | None = None
+        self.setpoints: list[waypoints.Setpoint] = []
 
     def reset(self, problem: Problem, vehicle: VehicleParams, seed: int) -> None:
         self.config = cfg = adopt(self.config, problem)
@@ -62,18 +67,26 @@ class NNPlanner:
         self.vehicle = vehicle
         self.seed = int(seed)
         self.theta_ws = cfg.initial_theta(self.seed)
+        self.selector = waypoints.make_selector(cfg.waypoint_selection, problem, vehicle,
+                                                cfg.horizon)
+        self.setpoints = []
 
     def act(self, obs: Observation) -> tuple[np.ndarray, Report]:
         if self.theta_ws is None:
             raise RuntimeError("NNPlanner.act before reset")
         cfg, vp = self.config, self.vehicle
-        res = self.tshc.plan(obs.z, obs.a_prev[0], obs.goal, obs.points, self.theta_ws, self.seed,
+        goal = obs.goal
+        if self.selector is not None:
+            sp = self.selector.select(obs)
+            self.setpoints.append(sp)
+            goal = sp.goal
+        res = self.tshc.plan(obs.z, obs.a_prev[0], goal, obs.points, self.theta_ws, self.seed,
                              obs.step)
         fallback = res.status == COLLIDED
         if fallback and res.value < 1:
             a = brake_control(obs.z, obs.a_prev, vp, cfg.ts)
         else:
-            a = applied_control(obs.z, obs.goal, obs.a_prev, res.theta, cfg, vp)
+            a = applied_control(obs.z, goal, obs.a_prev, res.theta, cfg, vp)
             if not fallback and (res.reached or cfg.warm_start == "last_best"):
                 self.theta_ws = res.theta.copy()
         return a, Report(res.reached, fallback, STATUS_NAMES[res.status], res.value, res.work)

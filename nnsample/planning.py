@@ -49,7 +49,10 @@ class Problem:
 @dataclass(frozen=True, eq=False)
 class Observation:
     """What an online planner sees at control step ``step`` (time ``step * ts``): the state, the
-    last applied control, the active waypoint and the perceived obstacle points ``(M, 4)``."""
+    last applied control, the active waypoint and the perceived obstacle points ``(M, 4)``;
+    ``road_bounds``: the road's bound segments ``(K, 4)`` (x0, y0, x1, y1; map knowledge, the
+    same at every step), None without a road.  Planners that do not use the road ignore it (the
+    NN sampler's waypoint selection does, :mod:`nnsample.waypoints`)."""
 
     step: int
     z: np.ndarray
@@ -57,6 +60,7 @@ class Observation:
     waypoint: int
     goal: np.ndarray
     points: np.ndarray
+    road_bounds: np.ndarray | None = None
 
 
 @dataclass(frozen=True)

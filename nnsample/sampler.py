@@ -43,6 +43,7 @@ from .rollout import (
     rollout_numpy,
 )
 from .validation import check_array, check_positive, check_positive_int
+from .waypoints import check_selection
 
 INCUMBENT_MODES = ("compete", "ties_to_new", "replace")
 REACH_RANKS = ("earliest", "any", "binned")
@@ -52,7 +53,8 @@ THETA_INITS = ("zero", "random")
 #: (the check at the samples, and the readings before the fidelity study).
 LEGACY_FIELDS = dict(collision="samples", incumbent="compete", reach_bin=10, v_virtual=0.0,
                      sigma_scale="none", theta_init="zero", theta_init_sigma=1.0,
-                     feature_frame="predicted", output="tanh", v_bounds=None)
+                     feature_frame="predicted", output="tanh", v_bounds=None,
+                     waypoint_selection="off")
 SIGMA_REF_PARAMS = 18  # NN-[5,2,2]: sigma_scale="inv_sqrt_params" leaves its draws unchanged
 
 
@@ -102,6 +104,9 @@ class PlannerConfig:
     # "swept" (default): collisions between the samples too (chord test with a rigorous margin,
     # nnsample.collision.collides_swept); "samples": eq. (3) at the samples only, as in the paper
     collision: str = "swept"
+    # the setpoint TSHC plans towards: "off", the mission's active waypoint; "rules", the one
+    # nnsample.waypoints' rules select (lane change to overtake, the pose in front of a bay)
+    waypoint_selection: str = "off"
     lanes: int | None = None  # candidates per kernel thread; None: 8 for |theta| <= 32, else 2
     backend: str = "taichi"
 
@@ -162,6 +167,7 @@ class PlannerConfig:
             raise ValueError(
                 f"PlannerConfig.collision must be 'swept' or 'samples', got {self.collision!r}"
             )
+        check_selection(self.waypoint_selection)
         if self.backend not in ("taichi", "numpy"):
             raise ValueError(f"PlannerConfig.backend must be 'taichi' or 'numpy', got {self.backend!r}")
         if not isinstance(self.tolerances, Tolerances):

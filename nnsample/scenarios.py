@@ -180,3 +180,21 @@ def exp5_2wp() -> Scenario:
     return Scenario("exp5-2wp", Mission([0, 2, 0, 0], wps, auxiliary=(0,)),
                     obstacle_points=exp5_points(),
                     time_limit_s=60.0, description="reverse parking with 2 waypoints")
+
+
+@register("exp5-3wp-noaux")
+def exp5_3wp_noaux() -> Scenario:
+    """Experiment 5(a) without its hand-set auxiliary pose: (5, 2, 0), (0, -5, pi/2); speeds 0
+    (the mission for online waypoint selection, :mod:`nnsample.waypoints`)."""
+    wps = [[5, 2, 0, 0], [0, -5, math.pi / 2, 0]]
+    return Scenario("exp5-3wp-noaux", Mission([0, 2, 0, 0], wps), obstacle_points=exp5_points(),
+                    time_limit_s=60.0,
+                    description="reverse parking, experiment 5(a) without the auxiliary pose")
+
+
+@register("exp5-2wp-noaux")
+def exp5_2wp_noaux() -> Scenario:
+    """Experiment 5(b) without its hand-set auxiliary pose: the bay's pose (0, -5, pi/2) only."""
+    return Scenario("exp5-2wp-noaux", Mission([0, 2, 0, 0], [[0, -5, math.pi / 2, 0]]),
+                    obstacle_points=exp5_points(), time_limit_s=60.0,
+                    description="reverse parking, experiment 5(b) without the auxiliary pose")
