@@ -41,7 +41,7 @@ def _init(args):
 
 
 def _meta(info, **settings) -> dict:
-    from .runner import git_commit
+    from .provenance import git_commit
 
     return dict(arch=info.arch, device=info.device, threads=info.threads or os.cpu_count(),
                 commit=git_commit(), **settings)

@@ -19,7 +19,6 @@ from .store import (  # noqa: F401  (the store's public names, as runner.X)
     RunPlan,
     check_out_dir,
     config_dict,
-    git_commit,
     load,
     paper_config,
     parse_overrides,

@@ -13,8 +13,6 @@ from __future__ import annotations
 
 import json
 import os
-import platform
-import subprocess
 import sys
 import time
 from dataclasses import dataclass
@@ -27,7 +25,7 @@ from . import metrics, planners, scenarios
 from .closed_loop import SimResult, simulate
 from .mission import Scenario
 from .paths import REPO
-from .runtime import cpu_model
+from .provenance import _atomic_write, write_run_json
 from .sampler import LEGACY_FIELDS, PlannerConfig
 from .validation import check_positive
 
@@ -44,32 +42,10 @@ def quick_config() -> PlannerConfig:
     return PlannerConfig(n=512)
 
 
-def git_commit() -> str:
-    """The short commit, ``+dirty`` when the code that makes results (the package, the build
-    settings) differs from it; results being written (``data/``, ``figures/``) and the notebooks'
-    text do not count."""
-    try:
-        out = subprocess.run(["git", "rev-parse", "--short", "HEAD"], cwd=REPO,
-                             capture_output=True, text=True, timeout=10, check=False)
-        dirty = subprocess.run(["git", "status", "--porcelain", "--untracked-files=no", "--",
-                                "nnsample", "pyproject.toml"],
-                               cwd=REPO, capture_output=True, text=True, timeout=10, check=False)
-        c = out.stdout.strip() or "unknown"
-        return c + ("+dirty" if dirty.stdout.strip() else "")
-    except OSError:
-        return "unknown"
-
-
 def config_dict(cfg: Any) -> dict[str, Any]:
     from dataclasses import asdict, is_dataclass
 
     return asdict(cfg) if is_dataclass(cfg) else dict(cfg)
-
-
-def _atomic_write(path: Path, text: str) -> None:
-    tmp = path.with_name(path.name + f".tmp{os.getpid()}")
-    tmp.write_text(text)
-    os.replace(tmp, path)
 
 
 def check_out_dir(out: Path) -> Path:
@@ -317,19 +293,3 @@ def load(dirpath: Path) -> tuple[pd.DataFrame, pd.DataFrame, dict]:
             json.loads((dirpath / "run.json").read_text()))
 
 
-def write_run_json(path: Path, settings: dict[str, Any], **extra: Any) -> dict[str, Any]:
-    """Write a run's ``run.json``: its ``settings``, the package version, the commit
-    (:func:`git_commit`), the machine, then ``extra``; every planner's runs record the same."""
-    meta = dict(settings=settings, package_version=_version(), git_commit=git_commit(),
-                machine=dict(node=platform.node(), platform=platform.platform(),
-                             python=platform.python_version(), cpu_count=os.cpu_count(),
-                             cpu=cpu_model()), **extra)
-    meta = json.loads(json.dumps(meta, default=str))
-    _atomic_write(Path(path), json.dumps(meta, indent=1) + "\n")
-    return meta
-
-
-def _version() -> str:
-    from . import __version__
-
-    return __version__

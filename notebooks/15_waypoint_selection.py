@@ -56,7 +56,7 @@ import numpy as np
 import pandas as pd
 from IPython.display import display
 
-from nnsample import metrics, notebook, plotting, runner, scenarios, waypoints
+from nnsample import metrics, notebook, plotting, runner, scenarios, waypoint_study, waypoints
 
 ctx = notebook.setup("15_waypoint_selection", QUICK, OUT)
 FIG_DIR, REPO = ctx.fig_dir, ctx.repo
@@ -189,8 +189,8 @@ display(fig5)
 # step (`work_mean`, the same on any machine). The ratios are to the experiment's hand-set row.
 
 # %%
-checked = waypoints.verdicts({d.name: d for _e, _v, _n, d in runs})
-table = waypoints.comparison_table([(exp, v, d) for exp, v, _n, d in runs], checked)
+checked = waypoint_study.verdicts({d.name: d for _e, _v, _n, d in runs})
+table = waypoint_study.comparison_table([(exp, v, d) for exp, v, _n, d in runs], checked)
 (ctx.tab_dir / "waypoints").mkdir(parents=True, exist_ok=True)
 ctx.save_table(table, "waypoints/comparison.csv")
 ctx.save_table(checked, "waypoints/verification.csv")

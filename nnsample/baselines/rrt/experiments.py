@@ -25,7 +25,7 @@ import pandas as pd
 from ...features import Tolerances, reached
 from ...metrics import control_metrics
 from ...mission import Scenario
-from ...store import write_run_json
+from ...provenance import write_run_json
 from ...validation import check_positive_int
 from .config import (
     COMBINATIONS,
