@@ -185,6 +185,12 @@ def build_parser() -> argparse.ArgumentParser:
     bl.add_argument("--seeds", type=_positive_int, default=10)
     fg = sub.add_parser("figures", help="execute every notebook in full mode from the committed results")
     fg.add_argument("--only", nargs="*", default=None, help="notebooks whose name contains one of these")
+    mp = sub.add_parser("mppi", help="the MPPI peer: tune (CMA-ES, data/mppi/tuning/), calibrate "
+                        "its budgets, run the protocol (resumable), verify it")
+    mp.add_argument("action", choices=["tune", "calibrate", "protocol", "verify"])
+    mp.add_argument("--quick", action="store_true", help="tiny budget, outputs under tmp/quick")
+    mp.add_argument("--experiments", nargs="*", default=None)
+    mp.add_argument("--seeds", type=_positive_int, default=10)
     _bench_parser(sub)
     try:
         from . import cli_rrt
@@ -249,6 +255,11 @@ def main(argv: list[str] | None = None) -> int:
             from . import reproduce
 
             return reproduce.figures(args.only)
+        if args.cmd == "mppi":
+            from .baselines.mppi import protocol
+
+            return protocol.main(args.action, quick=args.quick, experiments=args.experiments,
+                                 seeds=args.seeds)
         if args.cmd == "bench":
             from . import bench
 

@@ -101,6 +101,28 @@ def trajectories_figure(scenario: Scenario, runs: Sequence[tuple[str, pd.DataFra
     return fig
 
 
+def mppi_tuning_figure(trace: pd.DataFrame) -> Figure:
+    """MPPI's tuning traces (notebook 13): the objective of every setting CMA-ES evaluated, in
+    order, per experiment (one panel each), coloured by variant; the running best as a line."""
+    names = list(dict.fromkeys(trace["experiment"]))
+    fig = Figure(figsize=(2.4 * max(1, len(names)), 2.6), layout="constrained")
+    axes = np.atleast_1d(fig.subplots(1, max(1, len(names)), squeeze=False)[0])
+    colors = {"mppi": "tab:red", "smppi": "tab:green", "kmppi": "tab:purple"}
+    for ax, name in zip(axes, names, strict=False):
+        g = trace[trace["experiment"] == name]
+        per = g.groupby(["variant", "evaluation"], sort=False)["objective"].mean().reset_index()
+        per["i"] = np.arange(len(per))
+        for var, h in per.groupby("variant", sort=False):
+            ax.scatter(h["i"], h["objective"], s=8, color=colors.get(var, "k"), label=var)
+        ax.plot(per["i"], per["objective"].cummin(), color="k", lw=0.8)
+        ax.set_title(name, fontsize=8)
+        ax.set_xlabel("setting evaluated", fontsize=7)
+        ax.tick_params(labelsize=7)
+    axes[0].set_ylabel("objective (s, lower is better)", fontsize=7)
+    axes[0].legend(fontsize=6)
+    return fig
+
+
 # ----------------------------------------------------------------------------- comparisons
 COUNT_KEYS = ("solved", "three_point_turns")
 

@@ -84,9 +84,9 @@ def baselines(seeds: int = 10) -> int:
             rrt.run_experiment(exp, seeds=seeds, out_dir=REPO / "data", progress=True)
         else:
             print(f"rrt {exp}: stored under data/rrt/{exp}, skipped", flush=True)
-    for budget in mppi.BUDGETS:
-        for exp in mppi.EXPERIMENTS:
-            runner.run_experiment(exp, seeds=seeds, planner="mppi", budget=budget)
+    # the tuned MPPI peer at its calibrated budgets (data/mppi/tuning/: python -m nnsample mppi
+    # tune, then mppi calibrate), both budgets, resumable per seed
+    mppi.run_protocol(REPO / "data" / "mppi", seeds=seeds)
     print(f"baselines finished in {time.perf_counter() - t0:.0f} s", flush=True)
     return 0
 

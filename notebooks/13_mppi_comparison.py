@@ -13,9 +13,10 @@
 #
 # The paper samples 18 numbers per candidate (the parameters of NN-[5,2,2]) and compares itself
 # with RRT only. MPPI (Williams et al. 2017), the standard sampling-based MPC of today, samples the
-# control sequence itself: 2 × H = 400 numbers per candidate at H = 200. This notebook measures what
-# the paper's dimensional argument buys, with the maintained library `pytorch-mppi` (0.9.1, CPU
-# torch) behind the same planning contract and closed loop (`nnsample.baselines.mppi`):
+# control sequence itself: 2 × H numbers per candidate. This notebook compares the NN sampler with
+# the best MPPI the maintained library `pytorch-mppi` (0.9.1, CPU torch) gives here, tuned with the
+# library's own tuner, behind the same planning contract and closed loop
+# (`nnsample.baselines.mppi`):
 #
 # * the same plant (`nnsample.model.step`, float64 forward Euler at T_s = 0.1 s), the same
 #   perception (`scenario.perceive`), waypoint switching (`features.reached`) and time limits;
@@ -23,31 +24,36 @@
 #   u = [ρ, a1] ∈ [−1, 1]² with ρ the **steering rate** in units of the limit
 #   (a0_h = clip(a0_{h−1} + 0.05 ρ_h, −1, 1)), so every sample respects the rate limit and bounds;
 # * the perceived obstacle points are extrapolated at constant velocity over the horizon once per
-#   step and checked against the chassis at every h;
+#   step and checked against the chassis at every h and between the samples (the swept check);
 # * cost: running w_goal · d_h · (1 − reached_h) + 10⁵ · collided_h, terminal w_T · d_H ·
-#   (1 − reached_H), w_goal = 100, w_T = 1000, with d the squared norm of the normalised
-#   EV-aligned deviations of the feature vector; *reached* (within the tolerances, collision-free)
-#   and *collided* are absorbing flags of the rollout;
-# * applied: MPPI's updated nominal U[0]; if its rollout collides, the lowest-cost collision-free
-#   sample; if none is collision-free, the NN loop's fallback (hold steering, brake), flagged.
+#   (1 − reached_H), with d the normalised squared EV-aligned deviations whose heading and speed
+#   terms carry the weights w_heading and w_speed, plus w_rate · Σ (ρ_h² + Δa1_h²);
+#   *reached* (within the tolerances, collision-free) and *collided* are absorbing flags;
+# * applied: the controller's updated nominal action (SMPPI: its action sequence); if its rollout
+#   collides, the lowest-cost collision-free sample; if none is collision-free, the NN loop's
+#   fallback (hold steering, brake), flagged.
 #
-# **Budgets.** The NN sampler's nominal work is n · N_restarts · H = 20480 · 15 · 200 rollout-steps
-# per control step, i.e. MPPI with K = 307200. The calibration below measures what one MPPI
-# control step costs on this machine. *Equal-time* is set per experiment: the power of two K whose
-# MPPI control step costs nearest the NN sampler's measured τ̄_a on that experiment. K = 307200 is
-# far out of reach of this CPU (11–25 s per control step, extrapolated from the cost per
-# rollout-step at K = 8192 below), so *equal-steps* is the largest K
-# whose full protocol fitted the session's CPU time, K = 4096 (its share of the NN's rollout-steps
-# is printed). On experiments 1 and 4 the two budgets give the same K, so one run serves both cells
-# (`mppi.storage_budget`). Both, and every shortfall of the protocol, are stated in
-# `data/mppi/<budget>/<scenario>/run.json` and printed below.
+# **Tuning** (`python -m nnsample mppi tune`, `nnsample.baselines.mppi.autotuning`): per experiment,
+# CMA-ES (`pytorch_mppi.autotune.CMAESOpt`, the `cma` package) over the horizon, λ, the noise
+# variance of each control (`SigmaParameter`), and the weights w_goal, w_heading, w_speed, w_rate;
+# then SMPPI (plus its action-difference weight) and KMPPI (plus its kernel width and number of
+# control points) from the MPPI optimum; the best of the three per experiment is the peer. Per
+# experiment, because each mission has its own scale (a 3 m turn in place, a 50 m straight, a
+# 113 m lot) and the comparison asks for the best MPPI on each. An evaluation is closed loops on
+# the calibration seeds 100 and 101 (the comparison uses 0–9) at a fixed work per control step
+# (K · H = 102 400 rollout-steps, so a longer horizon costs samples), the time limit capped at
+# twice the NN sampler's mean time to complete. Objective of a run (s): the time to complete; a
+# run that does not complete costs the cap × (1 + share of waypoints missed + final normalised
+# distance, clipped at 1); each collision adds the cap.
 #
-# **Cost evaluation.** `pytorch-mppi` calls the dynamics once per horizon step; the rollout costs
-# (goal distance, reach and collision flags) are computed once per control step over the stored
-# (K, H) rollouts in the terminal-cost hook, with a conservative nearest-point filter in front of
-# the exact swept test (tested against the NumPy twin). The cost is the same function as the
-# step-by-step definition above (tested), at a quarter of the first version's cost per step with
-# obstacles.
+# **Budgets** (`python -m nnsample mppi calibrate`): *equal-time* per experiment is the largest K
+# (multiple of 32) whose tuned MPPI control step costs at most the NN sampler's τ̄_a, both measured
+# in the same script on this machine; *equal-steps* is one work K · H for every experiment, the
+# largest of 102 400 · 2^j whose estimated protocol half fits 45 minutes here (the NN sampler's
+# nominal 20480 · 15 · 200 rollout-steps per step are out of reach of this CPU).
+#
+# The first peer (H = 200, λ and σ_ρ from a 4-point grid, MPPI only) is kept as the "before"
+# table (`data/mppi/comparison_untuned.csv`, notebook 13 at 8f6284b).
 
 # %% tags=["parameters"]
 import os
@@ -56,11 +62,13 @@ QUICK = os.environ.get("NNSAMPLE_QUICK", "0") == "1"
 OUT = os.environ.get("NNSAMPLE_OUT")
 
 # %% [markdown]
-# **Data flow.** Full mode reads the committed MPPI results `data/mppi/<budget>/<scenario>/` (made
-# by `python -m nnsample run NAME --planner mppi --budget B`, 10 seeds, per-seed files, resumable)
-# and the NN sampler's `data/<scenario>/`; it writes figures to `figures/mppi_*`. Quick mode
-# (`NNSAMPLE_QUICK=1`, CI) runs a tiny K, 2 seeds and short time limits for both planners and
-# writes everything under `NNSAMPLE_OUT` (a temporary folder if unset), never into tracked files.
+# **Data flow.** Full mode reads the committed tuning (`data/mppi/tuning/`), the committed MPPI
+# runs `data/mppi/<budget>/<scenario>/` (made by `python -m nnsample mppi protocol`, 10 seeds,
+# per-seed files, resumable) and the NN sampler's `data/<scenario>/`; it writes figures to
+# `figures/mppi_*` and `data/mppi/comparison.csv`. Quick mode (`NNSAMPLE_QUICK=1`, CI) runs the
+# whole path at a tiny budget (the tuner on one seed and 1 s of mission at K = 32, the calibration,
+# the protocol at 2 seeds and 2 s) and writes everything under `NNSAMPLE_OUT`, never into tracked
+# files.
 
 # %%
 import json
@@ -72,129 +80,95 @@ import torch
 from IPython.display import display
 
 import nnsample as ns
-from nnsample import metrics, notebook, plotting, runner, scenarios
+from nnsample import metrics, notebook, plotting, scenarios
 from nnsample.baselines import mppi
+from nnsample.baselines.mppi import autotuning, protocol
 
 torch.set_num_threads(1)
 
 ctx = notebook.setup("13_mppi_comparison", QUICK, OUT)
 REPO, BASE, FIG_DIR = ctx.repo, ctx.base, ctx.fig_dir
 MPPI_DIR = (BASE / "data" / "mppi") if QUICK else (REPO / "data" / "mppi")
+TUNE_DIR = MPPI_DIR / "tuning"
 EXPERIMENTS = list(mppi.EXPERIMENTS)
-# quick mode: both budgets would be the same tiny K, so only one is run
-BUDGETS = ["equal-time"] if QUICK else ["equal-steps", "equal-time"]
-QUICK_SEEDS, QUICK_LIMIT_S, QUICK_K = 2, 2.0, 64
+BUDGETS = ["equal-steps", "equal-time"]
+QUICK_SEEDS = 2
+QUICK_TUNED = ["exp2-nn522"]  # quick mode tunes one experiment; the others take its pick
 
 print(f"QUICK={QUICK}  repo={REPO}  outputs under {BASE}  torch {torch.__version__}, "
       f"{torch.get_num_threads()} thread(s)")
 
 # %% [markdown]
-# ## Budget calibration: what one MPPI control step costs here
-# Wall time of one control step against K at H = 200 on each experiment (the first step is
-# discarded), measured with `mppi.calibrate` on the quiet 2-core machine; full mode shows the
-# committed measurement (`data/mppi/calibration.csv`), quick mode re-measures two tiny K. Beside it,
-# the NN sampler's τ̄_a from `python -m nnsample bench closed-loop` (paper hyperparameters, same
-# machine, quiet). Full mode checks that `mppi.EQUAL_TIME_K` is the calibrated K nearest the NN's
-# τ̄_a measured at the calibration's commit on every experiment (later, faster NN rows give MPPI
-# more time than the NN takes, never less) (experiment 5 with 2 waypoints has the
-# same obstacles and vehicle as with 3, and uses its calibration). Equal-steps' K = 4096 is 1.3 %
-# of the NN sampler's nominal 307 200 rollouts per step.
+# ## Tuning: CMA-ES through `pytorch_mppi.autotune`
+# Every setting evaluated (two seeds each) is a row pair of `data/mppi/tuning/trace_<exp>.csv`;
+# `tuned.csv` holds the best setting of each variant per experiment (`picked`: the best of the
+# three), `budget.csv` what the tuning cost.
 
 # %%
 if QUICK:
-    calib = mppi.calibrate(Ks=(32, QUICK_K), steps=2)
+    tuned = autotuning.tune_all(TUNE_DIR, QUICK_TUNED, quick=True,
+                                problems=protocol.quick_problems(QUICK_TUNED))
+    rows = [tuned] + [tuned[tuned["picked"]].assign(experiment=n) for n in EXPERIMENTS
+                      if n not in QUICK_TUNED]
+    tuned = pd.concat(rows, ignore_index=True)
+    tuned.to_csv(TUNE_DIR / "tuned.csv", index=False)
 else:
-    calib = pd.read_csv(MPPI_DIR / "calibration.csv")
-calib["share_of_nn_rollout_steps"] = calib["K"] / mppi.NN_NOMINAL_K
-display(calib)
+    tuned = pd.read_csv(TUNE_DIR / "tuned.csv")
+trace = pd.concat([pd.read_csv(f) for f in sorted(TUNE_DIR.glob("trace_*.csv"))],
+                  ignore_index=True)
+spent = pd.read_csv(TUNE_DIR / "budget.csv")
+display(tuned.round(4))
+picked = tuned[tuned["picked"].astype(bool)].set_index("experiment")
+assert set(picked.index) == set(EXPERIMENTS) and picked.index.is_unique
+for _name, g in tuned.groupby("experiment"):  # the pick is the best variant's best setting
+    assert g.loc[g["picked"].astype(bool), "objective"].iloc[0] == g["objective"].min()
+# the tuner never made a setting worse than where it started (the start is evaluated first)
+for (name, var), g in trace.groupby(["experiment", "variant"], sort=False):
+    first = g[g["evaluation"] == g["evaluation"].min()]["objective"].mean()
+    best = tuned[(tuned["experiment"] == name) & (tuned["variant"] == var)]["objective"]
+    assert best.iloc[0] <= first + 1e-9, (name, var)
+display(spent)
+fig = plotting.mppi_tuning_figure(trace)
+plotting.savefig(fig, "mppi_tuning", FIG_DIR)
+display(fig)
+
+# %% [markdown]
+# **Tuning budget against the NN sampler's.** The NN sampler's defaults were chosen by the
+# fidelity study (notebook 04, `data/fidelity_study.csv`): its readings, seeds and closed loops are
+# counted below from that table beside MPPI's (settings evaluated, closed loops, CPU seconds, from
+# the traces' `cpu_s`).
+
+# %%
+fid = pd.read_csv(REPO / "data" / "fidelity_study.csv")
+fid = fid[fid["experiment"] != "(claims)"]
+budget_cmp = pd.DataFrame([
+    dict(planner="NN sampler (fidelity study)", settings=int(fid["reading"].nunique()),
+         closed_loops=int(fid["seeds"].sum()), cpu_s=np.nan),
+    dict(planner="MPPI (CMA-ES, all experiments)", settings=int(spent["settings"].sum()),
+         closed_loops=int(spent["closed_loops"].sum()), cpu_s=float(spent["cpu_s"].sum()))])
+display(budget_cmp)
+
+# %% [markdown]
+# ## Budget calibration: what one control step costs here
+# `mppi.calibrate_tuned` times the NN sampler (paper hyperparameters, the committed default) and
+# the tuned MPPI at three K on the first control steps of each experiment, in one script, one
+# after the other (the 1-minute load average of the machine is stored beside each row: the machine
+# is shared). Equal-time's K is the largest whose fitted cost (a + b K) is at most the NN's τ̄_a.
+
+# %%
+if QUICK:
+    budgets = mppi.calibrate_tuned(MPPI_DIR, EXPERIMENTS, quick=True)
+else:
+    budgets = pd.read_csv(TUNE_DIR / "budgets.csv")
+calib = pd.read_csv(TUNE_DIR / "calibration.csv")
+display(calib.round(4))
+display(budgets.round(4))
 assert (calib["tau_a_mean_s"] > 0).all()
-bench_file = REPO / "data" / "bench" / "closed_loop.csv"
-if not QUICK and not bench_file.exists():
-    raise FileNotFoundError(f"{bench_file} is missing: equal-time's K cannot be checked without "
-                            "the NN sampler's measured tau_a (python -m nnsample bench closed-loop)")
-if bench_file.exists():
-    nn_tau = pd.read_csv(bench_file)
-    nn_tau = nn_tau[nn_tau["early_exit"].astype(bool)]
-    print("NN sampler (paper hyperparameters, Taichi CPU, 2 threads), this machine:")
-    display(nn_tau[["experiment", "commit", "steps", "tau_a_mean_s", "tau_a_median_s",
-                    "work_mean", "work_fraction"]])
-    if not QUICK:  # equal-time's K: the calibrated power of two nearest the NN's tau_a, both
-        # measured at the calibration's commit (the NN sampler got faster afterwards, which only
-        # gives MPPI more time than the NN now takes: see the table above)
-        at = nn_tau[nn_tau["commit"].astype(str).str.replace("+dirty", "", regex=False)
-                    .isin(set(calib["commit"].astype(str)))]
-        latest = at.groupby("experiment").tail(1).set_index("experiment")["tau_a_mean_s"]
-        for name, K in mppi.EQUAL_TIME_K.items():
-            ref = "exp5-3wp" if name == "exp5-2wp" else name  # same obstacles and vehicle
-            c = calib[calib["scenario"] == ref]
-            if c.empty or ref not in latest:
-                raise ValueError(f"{name}: no MPPI calibration rows or NN tau_a for {ref!r} in "
-                                 "data/mppi/calibration.csv / data/bench/closed_loop.csv")
-            nearest = int(c.loc[(c["tau_a_mean_s"] - latest[ref]).abs().idxmin(), "K"])
-            print(f"{name}: NN tau_a {latest[ref]:.3f} s -> equal-time K = {nearest}")
-            assert nearest == K, (name, nearest, K)
-
-# %% [markdown]
-# **The NN default changed after this calibration** (the fidelity study of notebook 04: a
-# virtual velocity constraint and arrival ranked in 2 s bins). The MPPI runs were not rerun for
-# it: equal-time's K is pinned to the NN's τ̄_a at the calibration's commit, and the committed NN
-# runs' τ̄_a, printed below beside that reference, is below it on every experiment (at 10 seeds,
-# e379ffd: 0.13 s against 0.21 s on experiment 1, 0.024 s against 0.13 s on experiment 2), so
-# "equal time" now gives MPPI 1.6–5.3x the time the NN takes per step: the comparison favours MPPI.
-# The RRT baseline (notebook 10) has no per-step budget and is unaffected.
-
-# %%
-if not QUICK and bench_file.exists():
-    now = {name: float(pd.read_csv(REPO / "data" / name / "summary.csv")["tau_a_mean_s"].mean())
-           for name in mppi.EQUAL_TIME_K}
-    cmp_tau = pd.DataFrame([dict(experiment=n, nn_tau_a_at_calibration_s=latest[
-        "exp5-3wp" if n == "exp5-2wp" else n], nn_tau_a_committed_runs_s=t) for n, t in now.items()])
-    cmp_tau["mppi_gets_at_least_nn_time"] = (cmp_tau["nn_tau_a_committed_runs_s"]
-                                             <= cmp_tau["nn_tau_a_at_calibration_s"] * 1.10)
-    display(cmp_tau)
-
-# %% [markdown]
-# ## Tuning sweep (experiments 1 and 5 only)
-# Temperature λ ∈ {1, 10} and steering-rate noise σ_ρ ∈ {0.3, 1} (σ_a1 = 0.5) on experiment 1 and
-# 5 (3 waypoints), seed 0, at K = 2048 (experiment 5's equal-time K) with the time limit capped at
-# 30 s (`mppi.sweep`); the rule (`mppi.pick`): most missions solved, then fewest collisions, most
-# waypoints reached, shortest total time, smallest final distance to the active waypoint.
-# Experiments 2 and 4 and the other seeds are never used for tuning. The pick is `MPPIConfig`'s
-# default, used for every committed run.
-#
-# Earlier sweeps are kept beside it, each with what it showed:
-# * `sweep_w_goal_1.csv` (w_goal = 1, w_T = 10, collision penalty 10³, λ ∈ {0.1, 1}): MPPI's own
-#   control-cost term λ Σ U Σ⁻¹ ε (order λ · 2H per sequence) outweighed the state cost, and on
-#   experiment 5 the car drove 220–260 m in 20 s; the state-cost weights were then raised by 100 so
-#   that the mission dominates;
-# * `sweep_k256.csv` (K = 256, 15 s): did not discriminate, every setting failed both missions with
-#   the same waypoint count;
-# * `sweep_k1024.csv` (K = 1024, 30 s, the first cost evaluation step by step): picked σ_ρ = 0.3 on
-#   experiment 5's waypoint count, with no mission solved. At K = 2048, σ_ρ = 1 solves experiment 1
-#   and also reaches 2 of experiment 5's waypoints, so the pick moved to σ_ρ = 1.
-
-# %%
-if QUICK:
-    sweep = mppi.sweep(MPPI_DIR / "sweep.csv", K=QUICK_K, time_limit_s=QUICK_LIMIT_S,
-                       grid=dict(lambda_=(1.0, 10.0), sigma_rate=(1.0,)))
-else:
-    first = MPPI_DIR / "sweep_w_goal_1.csv"
-    if first.exists():
-        print("first sweep (w_goal = 1, w_T = 10, penalty 1e3):")
-        display(pd.read_csv(first))
-    sweep = pd.read_csv(MPPI_DIR / "sweep.csv")
-display(sweep)
-picked = mppi.pick(sweep)
-print("picked:", picked)
-keys = ["success", "collisions", "waypoints_reached", "sim_time_s"]
-per_setting = sweep.groupby(["lambda_", "sigma_rate"])[keys].sum()
-if len(per_setting.drop_duplicates()) == 1:
-    print("the sweep did not discriminate: every setting scored the same on the rule "
-          f"({per_setting.iloc[0].to_dict()}), so the pick is the grid's first setting")
-assert picked["lambda_"] in set(sweep["lambda_"]) and picked["sigma_rate"] in set(sweep["sigma_rate"])
-if not QUICK:  # the committed runs use the pick
-    assert (mppi.MPPIConfig().lambda_, mppi.MPPIConfig().sigma_rate) == (picked["lambda_"],
-                                                                         picked["sigma_rate"])
+if not QUICK:  # equal-time's K is the rule's on the measurement
+    for r in budgets.itertuples():
+        assert r.fit_a_s + r.fit_b_s * r.equal_time_K <= r.nn_tau_a_s or r.equal_time_K == 32
+        assert r.fit_a_s + r.fit_b_s * (r.equal_time_K + 32) > r.nn_tau_a_s
+    assert budgets["equal_steps_work"].nunique() == 1
 
 # %% [markdown]
 # ## Results: both planners, same missions
@@ -227,23 +201,21 @@ def nn_results(name: str, seeds: list[int], cap_s: float) -> tuple[pd.DataFrame,
     return pd.DataFrame(rows), pd.concat(trajs, ignore_index=True), "n=512 (fresh)"
 
 
+if QUICK:  # the protocol at a tiny budget: 2 seeds, 2 s, the quick budgets above
+    mppi.run_protocol(MPPI_DIR, EXPERIMENTS, quick=True)
+
+
 def mppi_results(name: str, budget: str) -> tuple[pd.DataFrame, pd.DataFrame, dict] | None:
-    if QUICK:
-        cfg = mppi.MPPIConfig(K=QUICK_K, budget=budget, **picked)
-        runner.run_experiment(name, seeds=QUICK_SEEDS, quick=True, planner="mppi", config=cfg,
-                              out=MPPI_DIR / mppi.storage_budget(budget, name, QUICK),
-                              time_limit_s=QUICK_LIMIT_S, progress=False)
-    d = MPPI_DIR / mppi.storage_budget(budget, name, QUICK) / name
+    d = MPPI_DIR / budget / name
     if not (d / "summary.csv").exists():
         return None
     meta = json.loads((d / "run.json").read_text())
-    if not QUICK:  # the stored run is the one this code and these budgets define
-        K = mppi.resolve_budget(budget, scenario=name)[1]
-        cfg = meta["settings"]["config"]
-        want = mppi.MPPIConfig(K=K)
-        assert meta["settings"]["K"] == K, (name, budget, meta["settings"]["K"], K)
-        assert (cfg["lambda_"], cfg["sigma_rate"], cfg["sigma_a1"], cfg["w_goal"]) == (
-            want.lambda_, want.sigma_rate, want.sigma_a1, want.w_goal), (name, budget, cfg)
+    # the stored run is the one the tuned settings and the calibrated budgets define
+    cfg = meta["settings"]["config"]
+    K = mppi.tuned_budget_K(name, budget, MPPI_DIR)
+    assert meta["settings"]["K"] == K, (name, budget, meta["settings"]["K"], K)
+    want = mppi.tuned_settings(name, MPPI_DIR)
+    assert all(cfg[f] == want[f] for f in want), (name, budget, cfg, want)
     return pd.read_csv(d / "summary.csv"), pd.read_csv(d / "trajectories.csv"), meta
 
 
@@ -290,12 +262,10 @@ for name in EXPERIMENTS:
         K = meta["settings"]["K"]
         settings[(name, budget)] = dict(K=K, seeds=len(s), time_limit_s=meta["settings"]
                                         ["time_limit_s"], threads=meta["threads"])
-        shared = mppi.storage_budget(budget, name, QUICK) != budget
-        tag = f"MPPI {budget} (K={K}{'; the equal-time run' if shared else ''})"
+        c = meta["settings"]["config"]
+        tag = f"MPPI {budget} ({c['variant'].upper()}, K={K}, H={c['horizon']})"
         table.append(dict(experiment=name, **row(tag, s, tr)))
-        if shared:  # the same run: drawn once, as equal-time
-            continue
-        drawn.append((f"MPPI {budget} (K={K})", tr, colors[budget], "--"))
+        drawn.append((tag, tr, colors[budget], "--"))
     fig = plotting.trajectories_figure(sc, drawn, f"{name}: closed-loop trajectories, all seeds")
     plotting.savefig(fig, f"mppi_{name}", FIG_DIR)
     display(fig)
@@ -311,6 +281,42 @@ incomplete = [f"{n} / {b}: {settings.get((n, b), {}).get('seeds', 0)} of {want} 
 print("protocol cells (experiment / budget) not complete:", incomplete or "none")
 (BASE / "data" / "mppi").mkdir(parents=True, exist_ok=True)
 table.to_csv(MPPI_DIR / "comparison.csv", index=False)  # data/mppi/ in full mode
+
+# %% [markdown]
+# **Tuned settings** of each committed run (from its run.json), and **before / after**: the first
+# peer's table (`data/mppi/comparison_untuned.csv`: H = 200, the 4-point sweep, MPPI only) beside
+# this one, per experiment and budget.
+
+# %%
+tuned_rows = []
+for name, budget in settings:
+    c = json.loads((MPPI_DIR / budget / name / "run.json").read_text())["settings"]["config"]
+    tuned_rows.append(dict(experiment=name, budget=budget, **{f: c[f] for f in (
+        "variant", "K", "horizon", "lambda_", "sigma_rate", "sigma_a1", "w_goal", "w_heading",
+        "w_speed", "w_rate", "w_action_seq", "support_pts", "kernel_sigma")}))
+display(pd.DataFrame(tuned_rows))
+
+
+def budget_of(planner: str) -> str:
+    return next((b for b in BUDGETS if b in planner), "NN")
+
+
+old_table = pd.read_csv(REPO / "data" / "mppi" / "comparison_untuned.csv")
+before_after = pd.merge(
+    old_table.assign(budget=old_table["planner"].map(budget_of)),
+    table.assign(budget=table["planner"].map(budget_of)), on=["experiment", "budget"],
+    suffixes=("_before", "_after"))
+cols = ["experiment", "budget"] + [f"{k}_{w}" for k in ("success_rate", "time_to_complete_s",
+                                                       "path_len_m", "smoothness_per_m")
+                                   for w in ("before", "after")]
+display(before_after[cols].round(3))
+if not QUICK:
+    ver = pd.read_csv(MPPI_DIR / "verification.csv")
+    ver = ver[ver["scenario"].isin(EXPERIMENTS)]
+    print("verification (python -m nnsample verify):", int(ver["ok"].sum()), "of", len(ver),
+          "MPPI seeds clean; not clean:",
+          ver.loc[~ver["ok"].astype(bool), ["budget", "scenario", "seed", "problems"]]
+          .to_dict("records") or "none")
 
 # %% [markdown]
 # ## Where each method wins (computed from the table)

@@ -308,3 +308,131 @@ def test_budgets_resolve_per_experiment():
         mppi.simulate(Scenario("wall", Mission([0, 0, 0, 0], [[5, 0, 0, 0]])))
     with pytest.raises(ValueError, match="budget"):
         mppi.storage_budget("equal-speed", "exp1")
+
+
+# --- the tuned peer: cost weights, variants, the library's tuner --------------------------------
+def _terminal_cost(cfg, seed=5):
+    sc = scenarios.get("exp5-3wp")
+    m = mppi.RolloutModel(cfg, sc.vehicle)
+    rng = np.random.default_rng(seed)
+    m.set_step(np.array([8.0, 1.0, 0.4, 1.0]), sc.perceive(np.asarray(sc.mission.start), 0.0))
+    dt = getattr(torch, cfg.dtype)
+    s0, st = _random_rollouts(m, 32, 25, rng, dtype=dt)
+    m.s0 = s0
+    u = torch.tensor(rng.uniform(-1, 1, (1, 32, 25, 2)), dtype=dt)
+    return m, st, u, m.terminal_cost(st[None], u)
+
+
+def test_new_cost_terms_at_their_defaults_are_the_first_cost_bit_for_bit():
+    """w_heading = w_speed = 1 and w_rate = 0 give the first cost's operations: the old formula,
+    spelled out here, equals terminal_cost exactly (float32), so old runs replay."""
+    cfg = mppi.MPPIConfig(K=32, horizon=25)
+    m, st, _, cost = _terminal_cost(cfg)
+    x, y, phi, v = st.permute(2, 0, 1)[:4]
+    gx, gy, gphi, gv = m.goal
+    nm = cfg.normalisation
+    c, s = torch.cos(phi), torch.sin(phi)
+    dxi, deta = c * (gx - x) + s * (gy - y), c * (gy - y) - s * (gx - x)
+    d = (dxi * (1.0 / nm.xi)).square_() + (deta * (1.0 / nm.eta)).square_() + \
+        (mppi.model.wrap_torch(gphi - phi) * (1.0 / nm.phi)).square_() + \
+        ((gv - v) * (1.0 / nm.v)).square_()
+    _, reach, coll = m.flags(st)
+    old = cfg.w_goal * (d * (1.0 - reach)).sum(1) + cfg.collision_penalty * coll.sum(1)
+    old = old + cfg.w_terminal * d[:, -1] * (1.0 - reach[:, -1])
+    assert torch.equal(cost, old)
+
+
+def test_heading_speed_and_rate_weights_change_the_cost_as_stated():
+    base = mppi.MPPIConfig(K=32, horizon=25, dtype="float64")
+    m, st, u, c0 = _terminal_cost(base)
+    _, reach, _ = m.flags(st)
+    phi, v = st[..., 2], st[..., 3]
+    nm = base.normalisation
+    hd = (mppi.model.wrap_torch(m.goal[2] - phi) / nm.phi) ** 2
+    sp = ((m.goal[3] - v) / nm.v) ** 2
+
+    def weighted(t):  # the goal-distance part of the cost a term t adds to d
+        return base.w_goal * (t * (1 - reach)).sum(1) + \
+            base.w_terminal * t[:, -1] * (1 - reach[:, -1])
+
+    c_h = _terminal_cost(base.with_(w_heading=3.0))[3]
+    torch.testing.assert_close(c_h - c0, 2.0 * weighted(hd))
+    c_s = _terminal_cost(base.with_(w_speed=0.5))[3]
+    torch.testing.assert_close(c_s - c0, -0.5 * weighted(sp))
+    c_r = _terminal_cost(base.with_(w_rate=2.0))[3]
+    uu = u[0].double()
+    rate = (uu[..., 0] ** 2).sum(1) + (uu[..., 1].diff(dim=1) ** 2).sum(1)
+    torch.testing.assert_close(c_r - c0, 2.0 * rate)
+
+
+@pytest.mark.parametrize("variant", mppi.VARIANTS)
+def test_variants_drive_rate_limited_bounded_controls(variant):
+    """MPPI, SMPPI and KMPPI behind the same planner: applied steering changes by at most the
+    rate limit, controls stay in [-1, 1], the car drives forward on the straight road without
+    collision; and the variants differ (each is its own controller)."""
+    sc = scenarios.get("exp2-nn522").with_(time_limit_s=1.0)
+    cfg = mppi.MPPIConfig(K=64, horizon=20, variant=variant, support_pts=5 if variant == "kmppi"
+                          else 0)
+    r = nn_simulate(sc, mppi.MPPIPlanner(cfg), seed=0)
+    df = r.steps
+    assert np.all(np.abs(np.diff(np.concatenate([[0.0], df["a0"].dropna()]))) <= 0.05 + 1e-12)
+    assert df["a1"].dropna().abs().max() <= 1.0
+    assert np.all(np.diff(df["x"]) > 0) and metrics.summarize(r)["collisions"] == 0
+    ref = nn_simulate(sc, mppi.MPPIPlanner(cfg.with_(variant="mppi")), seed=0).steps
+    assert (variant == "mppi") == np.array_equal(df["a0"].to_numpy(), ref["a0"].to_numpy(),
+                                                equal_nan=True)
+
+
+def test_shared_kernel_kmppi_interpolates_like_the_library():
+    from pytorch_mppi import KMPPI
+
+    cfg = mppi.MPPIConfig(K=16, horizon=30, variant="kmppi", support_pts=7, kernel_sigma=2.0,
+                          dtype="float64")
+    m = mppi.RolloutModel(cfg, VP)
+    ctrl = mppi.make_controller(m, cfg, VP)
+    assert isinstance(ctrl, KMPPI) and ctrl.num_support_pts == 7
+    theta = torch.randn(16, 7, 2, dtype=torch.float64)
+    torch.testing.assert_close(ctrl.deparameterize_to_trajectory_batch(theta)[0],
+                               KMPPI.deparameterize_to_trajectory_batch(ctrl, theta)[0])
+
+
+def test_new_config_fields_validate():
+    for kw, field in [(dict(variant="cem"), "variant"), (dict(w_heading=-1.0), "w_heading"),
+                      (dict(w_rate=float("inf")), "w_rate"), (dict(support_pts=1), "support_pts"),
+                      (dict(kernel_sigma=0.0), "kernel_sigma")]:
+        with pytest.raises(ValueError, match=field):
+            mppi.MPPIConfig(**kw)
+
+
+def test_objective_orders_runs_as_declared():
+    at = pytest.importorskip("nnsample.baselines.mppi.autotuning")
+    done = at.objective(True, 9.0, 20.0, 0.0, 0.0, 0)
+    late = at.objective(True, 19.0, 20.0, 0.0, 0.0, 0)
+    near = at.objective(False, 20.0, 20.0, 0.0, 0.2, 0)
+    far = at.objective(False, 20.0, 20.0, 0.5, 0.2, 0)
+    hit = at.objective(True, 9.0, 20.0, 0.0, 0.0, 1)
+    assert done < late < near < far and hit > done
+
+
+def test_library_tuner_improves_a_tiny_problem_and_resumes(tmp_path, monkeypatch):
+    """CMA-ES through pytorch_mppi.autotune on a tiny problem (one seed, 1.5 s of experiment 2 at
+    K = 32) from a poor start (lambda = 1000, almost no steering noise): it finds a setting with
+    a lower objective; a second run on the same trace reads every evaluation instead of rerunning
+    it."""
+    pytest.importorskip("cma")
+    from nnsample.baselines.mppi import autotuning as at
+
+    pr = at.Problem("exp2-nn522", seeds=(100,), cap_s=1.5, K=32)
+    start = mppi.MPPIConfig(horizon=15, lambda_=1000.0, sigma_rate=0.05, sigma_a1=0.05,
+                            w_goal=1.0)
+    trace = at.Trace(tmp_path / "trace.csv")
+    best, obj = at.tune_variant(pr, start, population=4, generations=2, trace=trace)
+    j0 = float(trace.df["objective"].iloc[0])  # the start's evaluation
+    assert obj < j0 and best != start
+    n = len(trace.df)
+    assert n >= 5
+    calls = []
+    monkeypatch.setattr(at, "run_setting", lambda *a, **k: calls.append(a) or [])
+    again = at.Trace(tmp_path / "trace.csv")
+    best2, obj2 = at.tune_variant(pr, start, population=4, generations=2, trace=again)
+    assert calls == [] and (best2, obj2) == (best, obj) and len(again.df) == n

@@ -5,7 +5,8 @@ control sequence itself, 2 x H = 400 numbers per candidate.  :class:`MPPIPlanner
 planner of :mod:`nnsample.planning`, so the one closed loop drives it with the same plant,
 perception and records as the NN sampler.  Parts: :mod:`.config` (settings), :mod:`.model`
 (prediction model and cost on torch), :mod:`.planner` (the planner), :mod:`.budget` (the budgets it
-is compared at), :mod:`.tuning` (calibration and tuning sweep).
+is compared at), :mod:`.tuning` (calibration and the first tuning sweep), :mod:`.autotuning`
+(CMA-ES with the library's tuner), :mod:`.protocol` (tune, calibrate, run).
 """
 
 from .budget import (
@@ -15,10 +16,15 @@ from .budget import (
     EXPERIMENTS,
     NN_NOMINAL_K,
     QUICK_K,
+    calibrate_tuned,
     resolve_budget,
+    run_protocol,
     storage_budget,
+    tuned_budget_K,
+    tuned_config,
+    tuned_settings,
 )
-from .config import MPPIConfig
+from .config import VARIANTS, MPPIConfig
 from .model import RolloutModel, dynamics_torch, make_controller
 from .planner import MPPIPlanner, config_for, simulate, versions
 from .tuning import SWEEP_GRID, calibrate, final_distance, pick, sweep
@@ -27,5 +33,6 @@ __all__ = [
     "BUDGETS", "EQUAL_STEPS_K", "EQUAL_TIME_K", "EXPERIMENTS", "MPPIConfig", "MPPIPlanner",
     "NN_NOMINAL_K", "QUICK_K", "RolloutModel", "SWEEP_GRID", "calibrate", "config_for",
     "dynamics_torch", "final_distance", "make_controller", "pick", "resolve_budget", "simulate",
-    "storage_budget", "sweep", "versions",
+    "storage_budget", "sweep", "versions", "VARIANTS", "calibrate_tuned", "run_protocol",
+    "tuned_budget_K", "tuned_config", "tuned_settings",
 ]

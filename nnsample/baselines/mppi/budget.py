@@ -11,6 +11,8 @@ shows the calibration (``data/mppi/calibration.csv``).
 
 from __future__ import annotations
 
+from pathlib import Path
+
 import numpy as np
 
 EXPERIMENTS = ("exp1", "exp2-nn522", "exp4", "exp5-3wp", "exp5-2wp")
@@ -66,3 +68,179 @@ def storage_budget(budget: str, scenario: str, quick: bool = False) -> str:
         return "equal-time"
     resolve_budget(budget, quick, scenario)  # validates
     return budget
+
+
+# --- the tuned peer: settings from data/mppi/tuning/, budgets measured by calibrate_tuned -------
+#: K values the tuned settings' control step is timed at, and the steps timed per K
+CALIBRATION_KS = (256, 1024, 4096)
+CALIBRATION_STEPS = 12
+#: the ladder of equal-steps work (rollout-steps per control step, the same for every experiment)
+#: and the time the equal-steps half of the protocol may take on this machine
+EQUAL_STEPS_LADDER = tuple(102400 * 2 ** j for j in range(6))
+PROTOCOL_HALF_S = 1800.0
+#: settings of the picked row of tuning/tuned.csv that an MPPIConfig takes
+TUNED_FIELDS = ("variant", "horizon", "lambda_", "sigma_rate", "sigma_a1", "w_goal", "w_heading",
+                "w_speed", "w_rate", "w_action_seq", "support_pts", "kernel_sigma")
+
+
+def tuned_settings(experiment: str, root: Path | None = None) -> dict:
+    """The tuned settings of ``experiment``: the picked row of ``root/tuning/tuned.csv``
+    (``root`` defaults to ``data/mppi``)."""
+    import pandas as pd
+
+    from ...paths import REPO
+
+    path = Path(root or REPO / "data" / "mppi") / "tuning" / "tuned.csv"
+    if not path.exists():
+        raise ValueError(f"no tuned MPPI settings at {path}: run python -m nnsample mppi tune")
+    df = pd.read_csv(path)
+    row = df[(df["experiment"] == experiment) & df["picked"].astype(bool)]
+    if row.empty:
+        raise ValueError(f"{path} has no picked setting for experiment={experiment!r}")
+    r = row.iloc[0]
+    out = {f: r[f].item() if hasattr(r[f], "item") else r[f] for f in TUNED_FIELDS}
+    out["variant"] = str(out["variant"])
+    for f in ("horizon", "support_pts"):
+        out[f] = int(out[f])
+    return out
+
+
+def tuned_config(experiment: str, K: int, budget: str, root: Path | None = None):
+    """The tuned MPPIConfig of ``experiment`` at ``K`` samples, labelled ``budget``."""
+    from .config import MPPIConfig
+
+    return MPPIConfig(K=int(K), budget=budget, **tuned_settings(experiment, root))
+
+
+def step_cost(experiment: str, cfg, steps: int = CALIBRATION_STEPS, seed: int = 0) -> float:
+    """Mean wall time of one control step of ``cfg`` on ``experiment``'s first ``steps`` steps
+    (the first step discarded)."""
+    from ... import scenarios
+    from ...closed_loop import simulate
+    from .planner import MPPIPlanner
+
+    sc = scenarios.get(experiment).with_(time_limit_s=(steps + 1) * sc_ts(experiment))
+    tau = simulate(sc, MPPIPlanner(cfg), seed=seed).steps["tau_a_s"].dropna().to_numpy()[1:]
+    return float(np.mean(tau))
+
+
+def sc_ts(experiment: str) -> float:
+    from ... import scenarios
+
+    return float(scenarios.get(experiment).problem.ts)
+
+
+def nn_step_cost(experiment: str, steps: int = CALIBRATION_STEPS, seed: int = 0,
+                 n: int | None = None) -> float:
+    """The NN sampler's mean tau_a at the committed default (paper hyperparameters; ``n``
+    candidates if given) over the first ``steps`` control steps of ``experiment`` (the first,
+    with the kernel compile, discarded)."""
+    from ... import scenarios
+    from ...closed_loop import simulate
+    from ...sampler import PlannerConfig
+
+    sc = scenarios.get(experiment)
+    cfg = PlannerConfig() if n is None else PlannerConfig(n=n)
+    if sc.layers is not None:
+        cfg = cfg.with_(layers=tuple(sc.layers))
+    if sc.tolerances is not None:
+        cfg = cfg.with_(tolerances=sc.tolerances)
+    sc = sc.with_(time_limit_s=(steps + 1) * sc_ts(experiment))
+    tau = simulate(sc, cfg, seed=seed).steps["tau_a_s"].dropna().to_numpy()[1:]
+    return float(np.mean(tau))
+
+
+def calibrate_tuned(root: Path, experiments=EXPERIMENTS, quick: bool = False):
+    """Measure, per experiment, the NN sampler's tau_a and the tuned MPPI's step cost at
+    :data:`CALIBRATION_KS` (fitted as ``a + b K``), then the budgets: equal-time's K is the
+    largest multiple of 32 whose fitted cost is at most the NN's tau_a; equal-steps is one work
+    ``K H`` for every experiment, the largest of :data:`EQUAL_STEPS_LADDER` whose estimated
+    protocol half (10 seeds, the steps per run of the picked setting's tuning runs) fits
+    :data:`PROTOCOL_HALF_S`.  Writes ``root/tuning/calibration.csv`` and ``budgets.csv``."""
+    import os
+
+    import pandas as pd
+
+    from ... import scenarios
+    from ...runtime import current, init
+
+    if current() is None:
+        init(arch="cpu")
+    Ks = (32, 64) if quick else CALIBRATION_KS
+    steps = 3 if quick else CALIBRATION_STEPS
+    rows, budgets = [], []
+    tr_dir = Path(root) / "tuning"
+    load = os.getloadavg()[0]
+    for name in experiments:
+        nn = nn_step_cost(name, steps, n=512 if quick else None)
+        rows.append(dict(experiment=name, planner="nn", K=np.nan, horizon=200, tau_a_mean_s=nn,
+                         steps=steps, load_1min=load))
+        taus = []
+        for K in Ks:
+            t = step_cost(name, tuned_config(name, K, "calibration", root), steps)
+            taus.append(t)
+            rows.append(dict(experiment=name, planner="mppi", K=K,
+                             horizon=tuned_settings(name, root)["horizon"], tau_a_mean_s=t,
+                             steps=steps, load_1min=os.getloadavg()[0]))
+        b, a = np.polyfit(np.asarray(Ks, float), np.asarray(taus), 1)
+        K_eq = int(max(32, ((nn - a) / b) // 32 * 32)) if b > 0 else int(Ks[-1])
+        s = tuned_settings(name, root)
+        path = tr_dir / f"trace_{name}.csv"
+        tr = pd.read_csv(path) if path.exists() else pd.DataFrame(columns=["steps", *s])
+        pick = np.ones(len(tr), bool)
+        for f in ("variant", "horizon", "lambda_", "sigma_rate", "sigma_a1"):
+            pick &= tr[f].astype(str).to_numpy() == str(s[f])
+        # steps per run: the picked setting's tuning runs (else the scenario's time limit)
+        est_steps = float(tr.loc[pick, "steps"].mean()) if pick.any() else \
+            float(scenarios.get(name).problem.max_steps)
+        budgets.append(dict(experiment=name, horizon=s["horizon"], variant=s["variant"],
+                            nn_tau_a_s=nn, fit_a_s=a, fit_b_s=b, equal_time_K=K_eq,
+                            est_steps_per_run=est_steps))
+    cal = pd.DataFrame(rows)
+    bud = pd.DataFrame(budgets)
+    work = EQUAL_STEPS_LADDER[0]
+    for w in EQUAL_STEPS_LADDER:
+        est = sum(10 * r.est_steps_per_run * (r.fit_a_s + r.fit_b_s * w / r.horizon)
+                  for r in bud.itertuples())
+        if est <= PROTOCOL_HALF_S:
+            work = w
+    bud["equal_steps_work"] = work
+    bud["equal_steps_K"] = [max(32, int(round(work / h / 32)) * 32) for h in bud["horizon"]]
+    if quick:
+        bud["equal_time_K"] = QUICK_K // 8
+        bud["equal_steps_K"] = QUICK_K // 4
+    tr_dir.mkdir(parents=True, exist_ok=True)
+    cal.to_csv(tr_dir / "calibration.csv", index=False)
+    bud.to_csv(tr_dir / "budgets.csv", index=False)
+    return bud
+
+
+def tuned_budget_K(experiment: str, budget: str, root: Path | None = None) -> int:
+    """K of the tuned peer at ``budget`` on ``experiment`` (``root/tuning/budgets.csv``)."""
+    import pandas as pd
+
+    from ...paths import REPO
+
+    if budget not in BUDGETS:
+        raise ValueError(f"budget must be one of {BUDGETS}, got {budget!r}")
+    path = Path(root or REPO / "data" / "mppi") / "tuning" / "budgets.csv"
+    if not path.exists():
+        raise ValueError(f"no MPPI budgets at {path}: run python -m nnsample mppi calibrate")
+    b = pd.read_csv(path).set_index("experiment")
+    if experiment not in b.index:
+        raise ValueError(f"{path} has no budget for experiment={experiment!r}")
+    return int(b.loc[experiment, budget.replace("-", "_") + "_K"])
+
+
+def run_protocol(root: Path, experiments=EXPERIMENTS, seeds: int = 10, quick: bool = False,
+                 time_limit_s: float | None = None) -> None:
+    """Every experiment at both budgets with its tuned settings into ``root/<budget>/<exp>``
+    (resumable per seed, tqdm): equal-time first, then equal-steps."""
+    from ... import runner
+
+    for budget in ("equal-time", "equal-steps"):
+        for name in experiments:
+            cfg = tuned_config(name, tuned_budget_K(name, budget, root), budget, root)
+            runner.run_experiment(name, seeds=2 if quick else seeds, quick=quick, planner="mppi",
+                                  config=cfg, out=Path(root) / budget,
+                                  time_limit_s=2.0 if quick else time_limit_s)

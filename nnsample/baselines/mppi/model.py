@@ -131,7 +131,8 @@ class RolloutModel:
 
     def goal_terms(self, x, y, phi, v):
         """For state components (any shape): whether the goal is within all four tolerances of
-        the EV-aligned deviations, and their normalised squared norm ``d``."""
+        the EV-aligned deviations, and their normalised squared norm ``d`` (heading and speed
+        terms weighted by ``w_heading`` and ``w_speed``)."""
         torch = self.torch
         gx, gy, gphi, gv = self.goal
         tol, nm = self.cfg.tolerances, self.cfg.normalisation
@@ -141,8 +142,12 @@ class RolloutModel:
         dphi, dv = wrap_torch(gphi - phi), gv - v
         ok = (dxi.abs() <= tol.xi) & (deta.abs() <= tol.eta) & (dphi.abs() <= tol.phi) & \
             (dv.abs() <= tol.v)
-        d = (dxi * (1.0 / nm.xi)).square_() + (deta * (1.0 / nm.eta)).square_() + \
-            (dphi * (1.0 / nm.phi)).square_() + (dv * (1.0 / nm.v)).square_()
+        hd, sp = (dphi * (1.0 / nm.phi)).square_(), (dv * (1.0 / nm.v)).square_()
+        if self.cfg.w_heading != 1.0:  # at 1 the first cost's operations, bit for bit
+            hd = hd * self.cfg.w_heading
+        if self.cfg.w_speed != 1.0:
+            sp = sp * self.cfg.w_speed
+        d = (dxi * (1.0 / nm.xi)).square_() + (deta * (1.0 / nm.eta)).square_() + hd + sp
         return ok, d
 
     def collides(self, z0, z, h0: int = 0):
@@ -289,13 +294,23 @@ class RolloutModel:
 
     def terminal_cost(self, states, actions):
         """The whole mission cost of each rollout: ``sum_h w_goal d_h (1 - reached_h) +
-        collision_penalty collided_h``, plus ``w_terminal d_H (1 - reached_H)``."""
+        collision_penalty collided_h``, plus ``w_terminal d_H (1 - reached_H)``, plus (``w_rate >
+        0``) ``w_rate sum_h rho_h^2 + (a1_h - a1_{h-1})^2``."""
         st = states[0] if states.dim() == 4 else states
         d, reach, coll = self.flags(st)
         self.last_collided = coll[:, -1] > 0
         cfg = self.cfg
         cost = cfg.w_goal * (d * (1.0 - reach)).sum(1) + cfg.collision_penalty * coll.sum(1)
-        return cost + cfg.w_terminal * d[:, -1] * (1.0 - reach[:, -1])
+        cost = cost + cfg.w_terminal * d[:, -1] * (1.0 - reach[:, -1])
+        if cfg.w_rate > 0.0:
+            cost = cost + cfg.w_rate * self.rate_cost(actions[0] if actions.dim() == 4 else actions)
+        return cost
+
+    def rate_cost(self, u):
+        """``sum_h rho_h^2 + (a1_h - a1_{h-1})^2`` of control sequences u (K, H, 2): the squared
+        steering rate (units of the limit) and throttle change, the first ``a1`` against the
+        applied one (``s0`` has no ``a1``: the first change is not counted)."""
+        return u[..., 0].square().sum(1) + u[..., 1].diff(dim=1).square().sum(1)
 
     def initial_state(self, z: np.ndarray, a0_prev: float):
         """The rollout start ``[x, y, phi, v, a0_prev]`` (also kept for the first chord)."""
@@ -336,15 +351,59 @@ class RolloutModel:
 
 
 def make_controller(model: RolloutModel, cfg: MPPIConfig, vp: VehicleParams):
+    """The ``pytorch_mppi`` controller ``cfg.variant`` names, on ``model``: MPPI, SMPPI (the
+    sampled ``u`` is the change of the action sequence between iterations, both bounded to
+    ``[-1, 1]``) or KMPPI (``support_pts`` control points, RBF kernel)."""
     torch = model.torch
-    from pytorch_mppi import MPPI
+    from pytorch_mppi import KMPPI, MPPI, SMPPI
+    from pytorch_mppi.mppi import RBFKernel
 
     sigma = torch.diag(torch.tensor([cfg.sigma_rate ** 2, cfg.sigma_a1 ** 2], dtype=model.dt))
     u_init = torch.tensor([0.0, vp.a_idle], dtype=model.dt)
-    return MPPI(model.dynamics, model.running_cost, RolloutModel.NX, sigma, num_samples=cfg.K,
-                horizon=cfg.horizon, device="cpu", terminal_state_cost=model.terminal_cost,
-                lambda_=cfg.lambda_, u_min=torch.tensor([-1.0, -1.0], dtype=model.dt),
-                u_max=torch.tensor([1.0, 1.0], dtype=model.dt), u_init=u_init,
-                U_init=u_init.repeat(cfg.horizon, 1), step_dependent_dynamics=True)
+    lo, hi = torch.tensor([-1.0, -1.0], dtype=model.dt), torch.tensor([1.0, 1.0], dtype=model.dt)
+    common = dict(num_samples=cfg.K, horizon=cfg.horizon, device="cpu",
+                  terminal_state_cost=model.terminal_cost, lambda_=cfg.lambda_, u_min=lo, u_max=hi,
+                  U_init=u_init.repeat(cfg.horizon, 1), step_dependent_dynamics=True)
+    args = (model.dynamics, model.running_cost, RolloutModel.NX, sigma)
+    if cfg.variant == "smppi":  # u_init fills the new tail of the action *change*: zero
+        return SMPPI(*args, u_init=torch.zeros(2, dtype=model.dt), action_min=lo, action_max=hi,
+                     w_action_seq_cost=cfg.w_action_seq, **common)
+    if cfg.variant == "kmppi":
+        return _shared_kernel_kmppi(KMPPI)(*args, u_init=u_init,
+                                           num_support_pts=cfg.support_pts or None,
+                                           kernel=RBFKernel(sigma=cfg.kernel_sigma), **common)
+    return MPPI(*args, u_init=u_init, **common)
 
 
+def _shared_kernel_kmppi(base):
+    """KMPPI whose batch interpolation uses one matrix for all samples: the library solves the
+    same (H x S) kernel system once per sample (``torch.vmap``), while every sample shares the
+    support and query times, so ``K(H, Tk) Ktktk^-1`` is solved once (the library's
+    single-sequence path, applied to the batch: the same interpolation, about 10x cheaper)."""
+
+    class SharedKernelKMPPI(base):
+        def deparameterize_to_trajectory_batch(self, theta):
+            torch = _torch()
+            key = (self.T, int(self.num_support_pts))
+            if getattr(self, "_kk_key", None) != key:
+                tk, hs = self.Tk[0].unsqueeze(-1), self.Hs[0].unsqueeze(-1)
+                self._kk = torch.linalg.solve(self.interpolation_kernel(tk, tk),
+                                              self.interpolation_kernel(hs, tk), left=False)
+                self._kk_key = key
+            return torch.matmul(self._kk, theta), None
+
+    return SharedKernelKMPPI
+
+
+def action_sequence(ctrl):
+    """The controller's nominal action sequence (H, 2) (SMPPI keeps it apart from ``U``)."""
+    return ctrl.get_action_sequence()
+
+
+def set_action_sequence(ctrl, seq) -> None:
+    """Make ``seq`` (H, 2) the controller's nominal action sequence (KMPPI: for this step only;
+    its next update interpolates its control points again)."""
+    if hasattr(ctrl, "action_sequence"):
+        ctrl.action_sequence = seq
+    else:
+        ctrl.U = seq

@@ -24,7 +24,15 @@ from ...model import VehicleParams, brake_control, rate_limit_steering
 from ...planning import Observation, Problem, Report, adopt
 from .budget import resolve_budget
 from .config import MPPIConfig
-from .model import STATUS_COLLIDED, STATUS_REACHED, RolloutModel, _torch, make_controller
+from .model import (
+    STATUS_COLLIDED,
+    STATUS_REACHED,
+    RolloutModel,
+    _torch,
+    action_sequence,
+    make_controller,
+    set_action_sequence,
+)
 
 
 class MPPIPlanner:
@@ -57,16 +65,16 @@ class MPPIPlanner:
         with torch.no_grad():
             model.set_step(obs.goal, obs.points)
             ctrl.command(model.initial_state(z, a_prev[0]))
-            status, value = model.evaluate(z, a_prev[0], ctrl.U)
+            status, value = model.evaluate(z, a_prev[0], action_sequence(ctrl))
             work = cfg.K * cfg.horizon + cfg.horizon
             if status == STATUS_COLLIDED:  # the best collision-free sample, where there is one
                 cost = torch.where(model.last_collided, torch.inf, ctrl.cost_total)
                 best = int(torch.argmin(cost))
                 if bool(torch.isfinite(cost[best])):
-                    ctrl.U = ctrl.perturbed_action[best].clone()
-                    status, value = model.evaluate(z, a_prev[0], ctrl.U)
+                    set_action_sequence(ctrl, ctrl.perturbed_action[best].clone())
+                    status, value = model.evaluate(z, a_prev[0], action_sequence(ctrl))
                     work += cfg.horizon
-            u = ctrl.U[0].to(torch.float64).numpy()
+            u = action_sequence(ctrl)[0].to(torch.float64).numpy()
         fallback = status == STATUS_COLLIDED
         if fallback:
             a = brake_control(z, a_prev, vp, cfg.ts)
