@@ -38,8 +38,10 @@
 # variance of each control (`SigmaParameter`), and the weights w_goal, w_heading, w_speed, w_rate;
 # then SMPPI (plus its action-difference weight) and KMPPI (plus its kernel width and number of
 # control points) from the MPPI optimum; the best of the three per experiment is the peer. Per
-# experiment, because each mission has its own scale (a 3 m turn in place, a 50 m straight, a
-# 113 m lot) and the comparison asks for the best MPPI on each. An evaluation is closed loops on
+# experiment, because each mission has its own scale (a turn in place, a 50 m straight, a long
+# lot) and the comparison asks for the best MPPI on each; experiment 5 with two waypoints takes
+# the settings tuned on experiment 5 with three (the same lot, obstacles and vehicle:
+# `autotuning.SHARED`). An evaluation is closed loops on
 # the calibration seeds 100 and 101 (the comparison uses 0–9) at a fixed work per control step
 # (K · H = 102 400 rollout-steps, so a longer horizon costs samples), the time limit capped at
 # twice the NN sampler's mean time to complete. Objective of a run (s): the time to complete; a
@@ -49,8 +51,9 @@
 # **Budgets** (`python -m nnsample mppi calibrate`): *equal-time* per experiment is the largest K
 # (multiple of 32) whose tuned MPPI control step costs at most the NN sampler's τ̄_a, both measured
 # in the same script on this machine; *equal-steps* is one work K · H for every experiment, the
-# largest of 102 400 · 2^j whose estimated protocol half fits 45 minutes here (the NN sampler's
-# nominal 20480 · 15 · 200 rollout-steps per step are out of reach of this CPU).
+# largest of 102 400 · 2^j whose estimated protocol half fits 25 minutes here
+# (`budget.PROTOCOL_HALF_S`; estimated from the steps per run of the picked setting's tuning runs;
+# the NN sampler's nominal 20480 · 15 · 200 rollout-steps per step are out of reach of this CPU).
 #
 # The first peer (H = 200, λ and σ_ρ from a 4-point grid, MPPI only) is kept as the "before"
 # table (`data/mppi/comparison_untuned.csv`, notebook 13 at 8f6284b).

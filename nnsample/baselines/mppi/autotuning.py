@@ -48,6 +48,9 @@ H_BOUNDS = (10, 200)
 #: optimum)
 PLAN = {"mppi": (6, 3), "smppi": (4, 1), "kmppi": (4, 1)}
 QUICK_PLAN = {"mppi": (2, 1), "smppi": (2, 1), "kmppi": (2, 1)}
+#: experiments that take another's tuned settings instead of their own tuning: experiment 5 with
+#: two waypoints has the lot, obstacles, vehicle and first waypoints of the three-waypoint mission
+SHARED = {"exp5-2wp": "exp5-3wp"}
 #: the first setting MPPI starts from: today's defaults at a shorter horizon
 START = dict(horizon=60)
 TRACE_FIELDS = ("variant", "horizon", "K", "lambda_", "sigma_rate", "sigma_a1", "w_goal",
@@ -347,18 +350,26 @@ def evaluations(trace: pd.DataFrame) -> dict[str, float]:
 
 def tune_all(out_dir: Path, experiments: Sequence[str] | None = None, quick: bool = False,
              problems: dict[str, Problem] | None = None) -> pd.DataFrame:
-    """:func:`tune` on every experiment; writes ``out_dir/tuned.csv`` (one row per experiment and
-    variant, the pick flagged) and ``out_dir/budget.csv`` (what each experiment's tuning cost)."""
+    """:func:`tune` on every experiment (those of :data:`SHARED` take the other's settings,
+    ``tuned_on`` names where a row was tuned); writes ``out_dir/tuned.csv`` (one row per
+    experiment and variant, the pick flagged) and ``out_dir/budget.csv`` (what each tuning cost)."""
     from .budget import EXPERIMENTS
 
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
     rows, spent = [], []
-    for name in experiments or EXPERIMENTS:
+    names = list(experiments or EXPERIMENTS)
+    for name in names:
+        if name in SHARED and SHARED[name] in names:
+            continue
         pr = (problems or {}).get(name)
-        rows.append(tune(name, out_dir, quick=quick, problem=pr))
+        rows.append(tune(name, out_dir, quick=quick, problem=pr).assign(tuned_on=name))
         tr = pd.read_csv(out_dir / f"trace_{name}.csv")
         spent.append(dict(experiment=name, **evaluations(tr), cpu=os.cpu_count()))
+    for name in names:  # the shared ones: the other experiment's rows, named for this one
+        if name in SHARED and SHARED[name] in names:
+            src = next(r for r in rows if r["experiment"].iloc[0] == SHARED[name])
+            rows.append(src.assign(experiment=name))
     df = pd.concat(rows, ignore_index=True)
     df.to_csv(out_dir / "tuned.csv", index=False)
     pd.DataFrame(spent).to_csv(out_dir / "budget.csv", index=False)

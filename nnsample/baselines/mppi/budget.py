@@ -6,7 +6,12 @@ rollout-steps, i.e. MPPI with ``K = 307200`` samples of ``H = 200``.  ``"equal-t
 (:data:`EQUAL_TIME_K`), ``"equal-steps"`` the largest ``K`` the CPU could afford for the whole
 protocol (:data:`EQUAL_STEPS_K`); both are stated in ``run.json``.  An ``int`` is used as ``K``
 directly.  :func:`nnsample.baselines.mppi.tuning.calibrate` measures the cost per step; notebook 13
-shows the calibration (``data/mppi/calibration.csv``).
+shows the calibration (``data/mppi/calibration.csv``).  Those constants are the first peer's
+(H = 200, default settings; its stored runs replay with them).
+
+The tuned peer (:func:`tuned_config`, :func:`run_protocol`) takes its settings from
+``data/mppi/tuning/tuned.csv`` and its K per budget from ``data/mppi/tuning/budgets.csv``, both
+measured on this machine by :func:`calibrate_tuned`.
 """
 
 from __future__ import annotations
@@ -73,11 +78,11 @@ def storage_budget(budget: str, scenario: str, quick: bool = False) -> str:
 # --- the tuned peer: settings from data/mppi/tuning/, budgets measured by calibrate_tuned -------
 #: K values the tuned settings' control step is timed at, and the steps timed per K
 CALIBRATION_KS = (256, 1024, 4096)
-CALIBRATION_STEPS = 12
+CALIBRATION_STEPS = 30
 #: the ladder of equal-steps work (rollout-steps per control step, the same for every experiment)
 #: and the time the equal-steps half of the protocol may take on this machine
 EQUAL_STEPS_LADDER = tuple(102400 * 2 ** j for j in range(6))
-PROTOCOL_HALF_S = 1800.0
+PROTOCOL_HALF_S = 1500.0
 #: settings of the picked row of tuning/tuned.csv that an MPPIConfig takes
 TUNED_FIELDS = ("variant", "horizon", "lambda_", "sigma_rate", "sigma_a1", "w_goal", "w_heading",
                 "w_speed", "w_rate", "w_action_seq", "support_pts", "kernel_sigma")
