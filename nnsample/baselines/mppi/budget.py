@@ -135,11 +135,13 @@ def sc_ts(experiment: str) -> float:
     return float(scenarios.get(experiment).problem.ts)
 
 
-def nn_step_cost(experiment: str, steps: int = CALIBRATION_STEPS, seed: int = 0,
-                 n: int | None = None) -> float:
+def nn_step_cost(experiment: str, steps: int | None = None, seed: int = 0,
+                 n: int | None = None) -> tuple[float, int]:
     """The NN sampler's mean tau_a at the committed default (paper hyperparameters; ``n``
-    candidates if given) over the first ``steps`` control steps of ``experiment`` (the first,
-    with the kernel compile, discarded)."""
+    candidates if given) over a whole mission of ``experiment`` (or its first ``steps`` control
+    steps), the first step (with the kernel compile) discarded: ``(tau_a, steps timed)``.  The
+    whole mission, because the NN's cost per step changes along it (every candidate runs the
+    full horizon until one reaches the goal in prediction)."""
     from ... import scenarios
     from ...closed_loop import simulate
     from ...sampler import PlannerConfig
@@ -150,15 +152,16 @@ def nn_step_cost(experiment: str, steps: int = CALIBRATION_STEPS, seed: int = 0,
         cfg = cfg.with_(layers=tuple(sc.layers))
     if sc.tolerances is not None:
         cfg = cfg.with_(tolerances=sc.tolerances)
-    sc = sc.with_(time_limit_s=(steps + 1) * sc_ts(experiment))
+    if steps is not None:
+        sc = sc.with_(time_limit_s=(steps + 1) * sc_ts(experiment))
     tau = simulate(sc, cfg, seed=seed).steps["tau_a_s"].dropna().to_numpy()[1:]
-    return float(np.mean(tau))
+    return float(np.mean(tau)), len(tau)
 
 
 def calibrate_tuned(root: Path, experiments=EXPERIMENTS, quick: bool = False):
-    """Measure, per experiment, the NN sampler's tau_a and the tuned MPPI's step cost at
-    :data:`CALIBRATION_KS` (fitted as ``a + b K``), then the budgets: equal-time's K is the
-    largest multiple of 32 whose fitted cost is at most the NN's tau_a; equal-steps is one work
+    """Measure, per experiment, the NN sampler's tau_a (a whole mission, seed 0) and the tuned
+    MPPI's step cost at :data:`CALIBRATION_KS` (fitted as ``a + b K``), then the budgets:
+    equal-time's K is the largest multiple of 32 whose fitted cost is at most the NN's tau_a; equal-steps is one work
     ``K H`` for every experiment, the largest of :data:`EQUAL_STEPS_LADDER` whose estimated
     protocol half (10 seeds, the steps per run of the picked setting's tuning runs) fits
     :data:`PROTOCOL_HALF_S`.  Writes ``root/tuning/calibration.csv`` and ``budgets.csv``."""
@@ -177,9 +180,9 @@ def calibrate_tuned(root: Path, experiments=EXPERIMENTS, quick: bool = False):
     tr_dir = Path(root) / "tuning"
     load = os.getloadavg()[0]
     for name in experiments:
-        nn = nn_step_cost(name, steps, n=512 if quick else None)
+        nn, nn_steps = nn_step_cost(name, steps if quick else None, n=512 if quick else None)
         rows.append(dict(experiment=name, planner="nn", K=np.nan, horizon=200, tau_a_mean_s=nn,
-                         steps=steps, load_1min=load))
+                         steps=nn_steps, load_1min=load))
         taus = []
         for K in Ks:
             t = step_cost(name, tuned_config(name, K, "calibration", root), steps)
@@ -190,7 +193,11 @@ def calibrate_tuned(root: Path, experiments=EXPERIMENTS, quick: bool = False):
         b, a = np.polyfit(np.asarray(Ks, float), np.asarray(taus), 1)
         K_eq = int(max(32, ((nn - a) / b) // 32 * 32)) if b > 0 else int(Ks[-1])
         s = tuned_settings(name, root)
+        from .autotuning import SHARED
+
         path = tr_dir / f"trace_{name}.csv"
+        if not path.exists() and name in SHARED:  # tuned on the other experiment
+            path = tr_dir / f"trace_{SHARED[name]}.csv"
         tr = pd.read_csv(path) if path.exists() else pd.DataFrame(columns=["steps", *s])
         pick = np.ones(len(tr), bool)
         for f in ("variant", "horizon", "lambda_", "sigma_rate", "sigma_a1"):
