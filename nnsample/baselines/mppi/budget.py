@@ -161,10 +161,11 @@ def nn_step_cost(experiment: str, steps: int | None = None, seed: int = 0,
 def calibrate_tuned(root: Path, experiments=EXPERIMENTS, quick: bool = False):
     """Measure, per experiment, the NN sampler's tau_a (a whole mission, seed 0) and the tuned
     MPPI's step cost at :data:`CALIBRATION_KS` (fitted as ``a + b K``), then the budgets:
-    equal-time's K is the largest multiple of 32 whose fitted cost is at most the NN's tau_a; equal-steps is one work
-    ``K H`` for every experiment, the largest of :data:`EQUAL_STEPS_LADDER` whose estimated
-    protocol half (10 seeds, the steps per run of the picked setting's tuning runs) fits
-    :data:`PROTOCOL_HALF_S`.  Writes ``root/tuning/calibration.csv`` and ``budgets.csv``."""
+    equal-time's K is the largest multiple of 32 whose fitted cost is at most the NN's tau_a;
+    equal-steps is one work ``K H`` for every experiment, the largest of
+    :data:`EQUAL_STEPS_LADDER` whose estimated protocol half (10 seeds, the steps per run of the
+    picked setting's tuning runs) fits :data:`PROTOCOL_HALF_S`.  Writes
+    ``root/tuning/calibration.csv`` and ``budgets.csv``."""
     import os
 
     import pandas as pd
