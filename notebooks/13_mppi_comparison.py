@@ -346,16 +346,35 @@ for name, g in table.groupby("experiment", sort=False):
 print("\n".join(lines))
 
 # %% [markdown]
-# Caveats, stated: every MPPI control step here runs on one CPU thread of a shared 2-core
-# machine, so K is orders of magnitude below the NN sampler's nominal 307200 (see the
-# calibration); the seeds and time limits actually run are in the settings table above (the
-# run.json files). The τ̄_a column is what each run measured while it ran, and the committed runs
-# shared the machine with other jobs (the NN runs with other NN runs, the MPPI runs two at a time),
-# so it is not a like-for-like timing: "equal time" rests on the quiet-machine calibration above.
-# A different cost design (e.g. time-optimal or reach-set costs) could change MPPI's numbers; the
-# cost used here expresses the same mission as the NN sampler's ranking (distance in the
-# normalised feature deviations, collisions excluded, reaching within tolerance rewarded), tuned
-# only on experiments 1 and 5.
+# **What the committed numbers show** (asserted below in full mode): every run of both planners
+# completed its mission without collision (10 of 10 seeds per cell). The tuned MPPI wins
+# experiment 2 at both budgets: the same success, a shorter time to complete. The NN sampler
+# wins experiments 1, 4 and 5 (both missions) at both budgets: the same success, a shorter time
+# to complete. MPPI drove the shorter paths on experiments 1 and 4; the NN sampler's controls are
+# the smoother (Σ|Δa| per metre) in every cell.
+
+# %%
+if not QUICK:
+    wins = {(ln.split(",")[0], "equal-time" if "equal-time" in ln else "equal-steps"):
+            "MPPI" if "MPPI wins" in ln else ("NN" if "NN sampler wins" in ln else "tie")
+            for ln in lines}
+    assert (table["success_rate"] == 1.0).all() and (table["collisions"] == 0).all()
+    assert all(w == ("MPPI" if n == "exp2-nn522" else "NN") for (n, _), w in wins.items()), wins
+    for name, g in table.groupby("experiment"):
+        nn, ms = g.iloc[0], g.iloc[1:]
+        assert (ms["smoothness_per_m"] > nn.smoothness_per_m).all()
+        if name in ("exp1", "exp4"):
+            assert (ms["path_len_m"] < nn.path_len_m).all()
+
+# %% [markdown]
+# Caveats, stated: every MPPI control step runs on one CPU thread of a shared 2-core machine
+# (the NN sampler on two Taichi threads); equal-time's K rests on the calibration above (the NN's
+# τ̄_a over one whole mission, seed 0; MPPI's over 30 steps at three K), measured while other jobs
+# ran (the load is stored beside each row); the τ̄_a column is what each run measured while it
+# ran, not a like-for-like timing. MPPI was tuned per experiment on seeds 100–101 for the earliest
+# arrival; the NN sampler's defaults were chosen by the fidelity study on experiments 1 and 2
+# against the paper's numbers, and it is not a minimum-time planner (arrivals ranked in 2 s bins),
+# so a shorter time to complete is what MPPI was tuned for and the NN sampler was not.
 
 # %%
 if QUICK:  # real properties at tiny K

@@ -72,7 +72,7 @@ def test_a_planner_predicts_with_the_problems_tolerances():
     ("exp5-3wp", 12),  # the NN sampler at the paper's hyperparameters, static points
     ("exp3-explicit", 8),  # moving points and road bounds
     ("commonroad-ZAM_Tutorial-1_1_T-1", 8),  # a CommonRoad scene
-    ("mppi/equal-time/exp5-3wp", 6),  # MPPI, recorded on an AMD EPYC
+    ("mppi/equal-time/exp5-3wp", 6),  # the tuned MPPI peer (KMPPI), recorded on an Intel Xeon
 ])
 def test_committed_runs_replay_bit_for_bit(ti_cpu, run, steps):
     ok, msg = replay.replay(REPO / "data" / run, 0, steps=steps)

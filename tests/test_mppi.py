@@ -436,3 +436,34 @@ def test_library_tuner_improves_a_tiny_problem_and_resumes(tmp_path, monkeypatch
     again = at.Trace(tmp_path / "trace.csv")
     best2, obj2 = at.tune_variant(pr, start, population=4, generations=2, trace=again)
     assert calls == [] and (best2, obj2) == (best, obj) and len(again.df) == n
+
+
+def test_committed_tuning_and_budgets_define_every_protocol_run():
+    """data/mppi/tuning/: one picked setting per experiment, the best objective its trace holds
+    (where it was tuned); the budgets follow the calibration rule; every experiment's tuned
+    MPPIConfig at both budgets is valid."""
+    import pandas as pd
+
+    from nnsample.paths import REPO
+
+    d = REPO / "data" / "mppi" / "tuning"
+    if not (d / "tuned.csv").exists():
+        pytest.skip("no committed tuning")
+    tuned = pd.read_csv(d / "tuned.csv")
+    for name in mppi.EXPERIMENTS:
+        rows = tuned[tuned["experiment"] == name]
+        assert rows["picked"].sum() == 1
+        src = rows["tuned_on"].iloc[0]
+        trace = pd.read_csv(d / f"trace_{src}.csv")
+        per = trace.groupby(["variant", "evaluation"])["objective"].mean()
+        assert math.isclose(rows.loc[rows["picked"], "objective"].iloc[0], per.min())
+        assert (trace["seed"] >= 100).all()  # disjoint from the comparison's seeds 0-9
+        for b in mppi.BUDGETS:
+            cfg = mppi.tuned_config(name, mppi.tuned_budget_K(name, b), b)
+            assert cfg.variant in mppi.VARIANTS and cfg.K >= 32
+    bud = pd.read_csv(d / "budgets.csv")
+    fit = bud["fit_a_s"] + bud["fit_b_s"] * bud["equal_time_K"]
+    assert ((fit <= bud["nn_tau_a_s"]) | (bud["equal_time_K"] == 32)).all()
+    assert bud["equal_steps_work"].nunique() == 1
+    np.testing.assert_allclose(bud["equal_steps_K"] * bud["horizon"], bud["equal_steps_work"],
+                               rtol=0.1)
