@@ -76,7 +76,8 @@ def paper(seeds: int = 10, notebooks: bool = True, only: list[str] | None = None
 
 def baselines(seeds: int = 10) -> int:
     """The RRT protocol and the MPPI peer at both budgets into ``data/`` (resumable)."""
-    from .baselines import mppi, rrt
+    from .baselines import rrt
+    from .baselines.mppi import protocol
 
     t0 = time.perf_counter()
     for exp in rrt.EXPERIMENTS:
@@ -86,7 +87,7 @@ def baselines(seeds: int = 10) -> int:
             print(f"rrt {exp}: stored under data/rrt/{exp}, skipped", flush=True)
     # the tuned MPPI peer at its calibrated budgets (data/mppi/tuning/: python -m nnsample mppi
     # tune, then mppi calibrate), both budgets, resumable per seed
-    mppi.run_protocol(REPO / "data" / "mppi", seeds=seeds)
+    protocol.run_protocol(REPO / "data" / "mppi", seeds=seeds)
     print(f"baselines finished in {time.perf_counter() - t0:.0f} s", flush=True)
     return 0
 

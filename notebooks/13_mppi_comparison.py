@@ -153,14 +153,14 @@ display(budget_cmp)
 
 # %% [markdown]
 # ## Budget calibration: what one control step costs here
-# `mppi.calibrate_tuned` times the NN sampler (paper hyperparameters, the committed default) and
+# `protocol.calibrate_tuned` times the NN sampler (paper hyperparameters, the committed default) and
 # the tuned MPPI at three K on the first control steps of each experiment, in one script, one
 # after the other (the 1-minute load average of the machine is stored beside each row: the machine
 # is shared). Equal-time's K is the largest whose fitted cost (a + b K) is at most the NN's τ̄_a.
 
 # %%
 if QUICK:
-    budgets = mppi.calibrate_tuned(MPPI_DIR, EXPERIMENTS, quick=True)
+    budgets = protocol.calibrate_tuned(MPPI_DIR, EXPERIMENTS, quick=True)
 else:
     budgets = pd.read_csv(TUNE_DIR / "budgets.csv")
 calib = pd.read_csv(TUNE_DIR / "calibration.csv")
@@ -205,7 +205,7 @@ def nn_results(name: str, seeds: list[int], cap_s: float) -> tuple[pd.DataFrame,
 
 
 if QUICK:  # the protocol at a tiny budget: 2 seeds, 2 s, the quick budgets above
-    mppi.run_protocol(MPPI_DIR, EXPERIMENTS, quick=True)
+    protocol.run_protocol(MPPI_DIR, EXPERIMENTS, quick=True)
 
 
 def mppi_results(name: str, budget: str) -> tuple[pd.DataFrame, pd.DataFrame, dict] | None:

@@ -16,9 +16,7 @@ from .budget import (
     EXPERIMENTS,
     NN_NOMINAL_K,
     QUICK_K,
-    calibrate_tuned,
     resolve_budget,
-    run_protocol,
     storage_budget,
     tuned_budget_K,
     tuned_config,
@@ -33,6 +31,6 @@ __all__ = [
     "BUDGETS", "EQUAL_STEPS_K", "EQUAL_TIME_K", "EXPERIMENTS", "MPPIConfig", "MPPIPlanner",
     "NN_NOMINAL_K", "QUICK_K", "RolloutModel", "SWEEP_GRID", "calibrate", "config_for",
     "dynamics_torch", "final_distance", "make_controller", "pick", "resolve_budget", "simulate",
-    "storage_budget", "sweep", "versions", "VARIANTS", "calibrate_tuned", "run_protocol",
+    "storage_budget", "sweep", "versions", "VARIANTS",
     "tuned_budget_K", "tuned_config", "tuned_settings",
 ]

@@ -4,11 +4,27 @@ resumable per seed).  ``python -m nnsample mppi tune|calibrate|protocol|verify [
 
 from __future__ import annotations
 
+import os
 import time
 from collections.abc import Sequence
 from pathlib import Path
 
+import numpy as np
+import pandas as pd
+
+from ... import runner
 from ...paths import REPO
+from .budget import (
+    CALIBRATION_KS,
+    CALIBRATION_STEPS,
+    EQUAL_STEPS_LADDER,
+    EXPERIMENTS,
+    PROTOCOL_HALF_S,
+    QUICK_K,
+    tuned_budget_K,
+    tuned_config,
+    tuned_settings,
+)
 
 
 def out_root(quick: bool) -> Path:
@@ -27,8 +43,6 @@ def verify_protocol(root: Path, experiments: Sequence[str]) -> int:
     """Every stored protocol run through the independent verifier (:mod:`nnsample.verify`);
     writes ``root/verification.csv`` (one row per budget, experiment and seed, the CommonRoad
     rows kept); returns the number of seeds not clean."""
-    import pandas as pd
-
     from ... import verify
 
     rows, bad = [], 0
@@ -65,12 +79,134 @@ def main(action: str, quick: bool = False, experiments: Sequence[str] | None = N
                                  problems=quick_problems(names) if quick else None)
         print(df[df["picked"]].to_string(index=False))
     elif action == "calibrate":
-        print(budget.calibrate_tuned(root, names, quick=quick).to_string(index=False))
+        print(calibrate_tuned(root, names, quick=quick).to_string(index=False))
     elif action == "protocol":
-        budget.run_protocol(root, names, seeds=seeds, quick=quick)
+        run_protocol(root, names, seeds=seeds, quick=quick)
     elif action == "verify":
         bad = verify_protocol(root, names)
         print(f"{bad} seed(s) not clean")
         return 1 if bad else 0
     print(f"mppi {action} finished in {time.perf_counter() - t0:.0f} s", flush=True)
     return 0
+
+
+def run_protocol(root: Path, experiments=EXPERIMENTS, seeds: int = 10, quick: bool = False,
+                 time_limit_s: float | None = None) -> None:
+    """Every experiment at both budgets with its tuned settings into ``root/<budget>/<exp>``
+    (resumable per seed, tqdm): equal-time first, then equal-steps."""
+    for budget in ("equal-time", "equal-steps"):
+        for name in experiments:
+            cfg = tuned_config(name, tuned_budget_K(name, budget, root), budget, root)
+            runner.run_experiment(name, seeds=2 if quick else seeds, quick=quick, planner="mppi",
+                                  config=cfg, out=Path(root) / budget,
+                                  time_limit_s=2.0 if quick else time_limit_s)
+
+
+def step_cost(experiment: str, cfg, steps: int = CALIBRATION_STEPS, seed: int = 0) -> float:
+    """Mean wall time of one control step of ``cfg`` on ``experiment``'s first ``steps`` steps
+    (the first step discarded)."""
+    from ... import scenarios
+    from ...closed_loop import simulate
+    from .planner import MPPIPlanner
+
+    sc = scenarios.get(experiment).with_(time_limit_s=(steps + 1) * sc_ts(experiment))
+    tau = simulate(sc, MPPIPlanner(cfg), seed=seed).steps["tau_a_s"].dropna().to_numpy()[1:]
+    return float(np.mean(tau))
+
+
+def sc_ts(experiment: str) -> float:
+    from ... import scenarios
+
+    return float(scenarios.get(experiment).problem.ts)
+
+
+def nn_step_cost(experiment: str, steps: int | None = None, seed: int = 0,
+                 n: int | None = None) -> tuple[float, int]:
+    """The NN sampler's mean tau_a at the committed default (paper hyperparameters; ``n``
+    candidates if given) over a whole mission of ``experiment`` (or its first ``steps`` control
+    steps), the first step (with the kernel compile) discarded: ``(tau_a, steps timed)``.  The
+    whole mission, because the NN's cost per step changes along it (every candidate runs the
+    full horizon until one reaches the goal in prediction)."""
+    from ... import scenarios
+    from ...closed_loop import simulate
+    from ...sampler import PlannerConfig
+
+    sc = scenarios.get(experiment)
+    cfg = PlannerConfig() if n is None else PlannerConfig(n=n)
+    if sc.layers is not None:
+        cfg = cfg.with_(layers=tuple(sc.layers))
+    if sc.tolerances is not None:
+        cfg = cfg.with_(tolerances=sc.tolerances)
+    if steps is not None:
+        sc = sc.with_(time_limit_s=(steps + 1) * sc_ts(experiment))
+    tau = simulate(sc, cfg, seed=seed).steps["tau_a_s"].dropna().to_numpy()[1:]
+    return float(np.mean(tau)), len(tau)
+
+
+def calibrate_tuned(root: Path, experiments=EXPERIMENTS, quick: bool = False):
+    """Measure, per experiment, the NN sampler's tau_a (a whole mission, seed 0) and the tuned
+    MPPI's step cost at :data:`CALIBRATION_KS` (fitted as ``a + b K``), then the budgets:
+    equal-time's K is the largest multiple of 32 whose fitted cost is at most the NN's tau_a;
+    equal-steps is one work ``K H`` for every experiment, the largest of
+    :data:`EQUAL_STEPS_LADDER` whose estimated protocol half (10 seeds, the steps per run of the
+    picked setting's tuning runs) fits :data:`PROTOCOL_HALF_S`.  Writes
+    ``root/tuning/calibration.csv`` and ``budgets.csv``."""
+
+    import pandas as pd
+
+    from ... import scenarios
+    from ...runtime import current, init
+
+    if current() is None:
+        init(arch="cpu")
+    Ks = (32, 64) if quick else CALIBRATION_KS
+    steps = 3 if quick else CALIBRATION_STEPS
+    rows, budgets = [], []
+    tr_dir = Path(root) / "tuning"
+    load = os.getloadavg()[0]
+    for name in experiments:
+        nn, nn_steps = nn_step_cost(name, steps if quick else None, n=512 if quick else None)
+        rows.append(dict(experiment=name, planner="nn", K=np.nan, horizon=200, tau_a_mean_s=nn,
+                         steps=nn_steps, load_1min=load))
+        taus = []
+        for K in Ks:
+            t = step_cost(name, tuned_config(name, K, "calibration", root), steps)
+            taus.append(t)
+            rows.append(dict(experiment=name, planner="mppi", K=K,
+                             horizon=tuned_settings(name, root)["horizon"], tau_a_mean_s=t,
+                             steps=steps, load_1min=os.getloadavg()[0]))
+        b, a = np.polyfit(np.asarray(Ks, float), np.asarray(taus), 1)
+        K_eq = int(max(32, ((nn - a) / b) // 32 * 32)) if b > 0 else int(Ks[-1])
+        s = tuned_settings(name, root)
+        from .autotuning import SHARED
+
+        path = tr_dir / f"trace_{name}.csv"
+        if not path.exists() and name in SHARED:  # tuned on the other experiment
+            path = tr_dir / f"trace_{SHARED[name]}.csv"
+        tr = pd.read_csv(path) if path.exists() else pd.DataFrame(columns=["steps", *s])
+        pick = np.ones(len(tr), bool)
+        for f in ("variant", "horizon", "lambda_", "sigma_rate", "sigma_a1"):
+            pick &= tr[f].astype(str).to_numpy() == str(s[f])
+        # steps per run: the picked setting's tuning runs (else the scenario's time limit)
+        est_steps = float(tr.loc[pick, "steps"].mean()) if pick.any() else \
+            float(scenarios.get(name).problem.max_steps)
+        budgets.append(dict(experiment=name, horizon=s["horizon"], variant=s["variant"],
+                            nn_tau_a_s=nn, fit_a_s=a, fit_b_s=b, equal_time_K=K_eq,
+                            est_steps_per_run=est_steps))
+    cal = pd.DataFrame(rows)
+    bud = pd.DataFrame(budgets)
+    work = EQUAL_STEPS_LADDER[0]
+    for w in EQUAL_STEPS_LADDER:
+        est = sum(10 * r.est_steps_per_run * (r.fit_a_s + r.fit_b_s * w / r.horizon)
+                  for r in bud.itertuples())
+        if est <= PROTOCOL_HALF_S:
+            work = w
+    bud["equal_steps_work"] = work
+    bud["equal_steps_K"] = [max(32, int(round(work / h / 32)) * 32) for h in bud["horizon"]]
+    if quick:
+        bud["equal_time_K"] = QUICK_K // 8
+        bud["equal_steps_K"] = QUICK_K // 4
+    tr_dir.mkdir(parents=True, exist_ok=True)
+    cal.to_csv(tr_dir / "calibration.csv", index=False)
+    bud.to_csv(tr_dir / "budgets.csv", index=False)
+    return bud
