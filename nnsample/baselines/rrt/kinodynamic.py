@@ -416,9 +416,9 @@ def _goal_class():
 
         ``distanceGoal`` is :func:`_goal_excess` (0 inside).  OMPL 2.0.1's ``isSatisfied`` is
         ``distanceGoal < threshold`` (strict: a threshold of 0 is never satisfied), so the
-        threshold is the smallest positive normal double (a subnormal one reads as 0 where a
-        library in the process set the CPU's denormals-are-zero flag, as the full test suite
-        showed) and ``isSatisfied`` is exactly "excess 0",
+        threshold is the smallest positive normal double (a subnormal one reads as 0 once a
+        library in the process has set the CPU's denormals-are-zero flag) and ``isSatisfied``
+        is exactly "excess 0",
         i.e. :func:`nnsample.features.reached`; OMPL also uses the distance to pick the
         approximate solution.  Its goal samples are the waypoint itself."""
 

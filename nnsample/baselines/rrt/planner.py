@@ -52,11 +52,7 @@ class RRTPlanner:
 
     def __init__(self, config: RRTConfig | None = None, planner: str = "RRT",
                  space: str = "reedsshepp") -> None:
-        if space == "control" and planner not in KINODYNAMIC_PLANNERS:
-            raise ValueError(f"planner on space 'control' must be one of "
-                             f"{KINODYNAMIC_PLANNERS}, got {planner!r}")
-        if space != "control" and (space not in GEOMETRIC_SPACES
-                                   or planner not in GEOMETRIC_PLANNERS):
+        if (planner, space) not in COMBINATIONS:
             raise ValueError(f"(planner, space) must be one of {COMBINATIONS}, got "
                              f"{(planner, space)!r}")
         self.config = config or RRTConfig()
