@@ -66,11 +66,42 @@ READINGS: dict[str, dict[str, Any]] = {
     # and the default with sigma at most 0.1 (candidates near the incumbent: straight paths)
     "vv1-binned20-sigma0.1": dict(v_virtual=1.0, reach_rank="binned", reach_bin=20,
                                   sigma_max=0.1),
+    # stage 6: theta that keeps moving (the paper's controls saturate and chatter).  On top of
+    # the default: a new candidate that ties the incumbent's bin replaces it (neutral drift, the
+    # hill climber's ">=" acceptance), or the best new candidate always replaces it; each also
+    # with narrow (0.1) and wide (10) sigma
+    "vv1-binned20-drift": dict(v_virtual=1.0, reach_rank="binned", reach_bin=20,
+                               incumbent="ties_to_new"),
+    "vv1-binned20-drift-sigma0.1": dict(v_virtual=1.0, reach_rank="binned", reach_bin=20,
+                                        incumbent="ties_to_new", sigma_max=0.1),
+    "vv1-binned20-drift-sigma10": dict(v_virtual=1.0, reach_rank="binned", reach_bin=20,
+                                       incumbent="ties_to_new", sigma_max=10.0),
+    "vv1-binned20-replace": dict(v_virtual=1.0, reach_rank="binned", reach_bin=20,
+                                 incumbent="replace"),
+    "vv1-binned20-replace-sigma0.1": dict(v_virtual=1.0, reach_rank="binned", reach_bin=20,
+                                          incumbent="replace", sigma_max=0.1),
+    # sigma at most 0.2, 0.3, 0.5: between stage 5's 0.1 and the default's 1
+    "vv1-binned20-sigma0.2": dict(v_virtual=1.0, reach_rank="binned", reach_bin=20,
+                                  sigma_max=0.2),
+    "vv1-binned20-sigma0.3": dict(v_virtual=1.0, reach_rank="binned", reach_bin=20,
+                                  sigma_max=0.3),
+    "vv1-binned20-sigma0.5": dict(v_virtual=1.0, reach_rank="binned", reach_bin=20,
+                                  sigma_max=0.5),
+    # stage 5's length ranking (0.01 m) with 1 s bins, and with sigma up to 10
+    "vv1-binned10-length": dict(v_virtual=1.0, reach_rank="binned", reach_bin=10,
+                                reach_tie="length"),
+    "vv1-binned20-length-sigma10": dict(v_virtual=1.0, reach_rank="binned", reach_bin=20,
+                                        reach_tie="length", sigma_max=10.0),
 }
 STAGE_1B = ("vv0.75", "vv1-binned20", "vv1-sigma10", "vv1-independent", "vv1-binned20-sigma10")
 STAGE_4 = ("vv1-binned20-start-frame+scaled", "vv1-binned20-clip+scaled")
 STAGE_5 = ("vv1-binned20-length+scaled", "vv1-binned20-length0.5+scaled",
            "vv1-binned20-length2+scaled", "vv1-binned20-sigma0.1+scaled")
+STAGE_6 = ("vv1-binned20-drift+scaled", "vv1-binned20-drift-sigma0.1+scaled",
+           "vv1-binned20-drift-sigma10+scaled", "vv1-binned20-replace+scaled",
+           "vv1-binned20-replace-sigma0.1+scaled", "vv1-binned20-sigma0.2+scaled",
+           "vv1-binned20-sigma0.3+scaled", "vv1-binned20-sigma0.5+scaled",
+           "vv1-binned10-length+scaled", "vv1-binned20-length-sigma10+scaled")
 STUDY_COLUMNS = ["stage", "reading", "overrides", "experiment", "seeds", "solved", "collisions",
                  "v_min_kmh", "v_mean_kmh", "v_max_kmh", "P_min_m", "P_mean_m", "P_max_m",
                  "y_abs_max_m", "seed0_time_s", "three_point_turns", "tau_a_mean_s",
