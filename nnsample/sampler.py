@@ -4,12 +4,12 @@ NumPy twin.
 Per control step, for ``restart = 1 .. N_restarts`` and ``iteration = 1 .. N_iter_max``: draw
 ``n`` candidates around the incumbent (candidate 0 is the unperturbed incumbent, candidate ``i`` is
 ``theta + sigma_i eps_i`` with ``eps_i ~ N(0, I)`` and ``sigma_i`` log-uniform in
-``[sigma_min, sigma_max] * sqrt(18 / |theta|)``), roll them all out, and make the best
-(lexicographic key, see :mod:`nnsample.rollout`: arrivals ranked in 2 s bins, the virtual velocity
-constraint with kappa = 1 / s; arrivals of the same bin tie, the lower index wins, unless
-``reach_tie="length"`` prefers the shorter path) the incumbent.  These defaults won the fidelity
-study of notebook 04 (``python -m nnsample study``); every alternative it measured is a
-``PlannerConfig`` option.
+``[sigma_min, sigma_max] * sqrt(18 / |theta|)``, by default [0.01, 10]), roll them all out, and
+make the best (lexicographic key, see :mod:`nnsample.rollout`: arrivals ranked in 2 s bins, the
+virtual velocity constraint with kappa = 1 / s; of the arrivals in the same bin the shortest path
+wins, ``reach_tie="length"``, paths within 1 cm alike, then the lower index) the incumbent.
+These defaults won the fidelity study of notebook 04 (``python -m nnsample study``, stage 6);
+every alternative it measured is a ``PlannerConfig`` option.
 Restart 1 starts from ``theta*_{t-1}``; restart ``i`` starts from the result of restart
 ``i - 1`` (``restart_init="chain"``, the default reading of the paper's
 ``theta(i) = theta(i - 1)``) or again from ``theta*_{t-1}`` (``"independent"``, the best of the
@@ -18,7 +18,9 @@ independent batches wins).
 Early termination (``early_exit=True``) evaluates the incumbent first; when it reaches the goal in
 arrival bin b (bins of ``q`` steps, ``q = 1`` for the earliest arrival), the batch runs at most
 ``q b - 1`` steps (``PlannerConfig.batch_bound``) and prunes candidates that can no longer reach.
-The selected theta is identical with and without it (tested).  The incumbent is rolled out once
+Under ``reach_tie="length"`` a candidate runs to the end of the incumbent's bin, since reaching in
+the same bin with a shorter path also wins.  The selected theta is identical with and without it
+(tested).  The incumbent is rolled out once
 per control step: after that it is always the last batch's winner, rolled out from the same state,
 so its result is that winner's key (at index 0, so that it still wins ties).
 """
@@ -75,7 +77,7 @@ class PlannerConfig:
     layers: tuple[int, ...] = (5, 2, 2)
     ts: float = 0.1
     sigma_min: float = 0.01
-    sigma_max: float = 1.0
+    sigma_max: float = 10.0  # the fidelity study's stage 6 (1.0 before it)
     tolerances: Tolerances = field(default_factory=Tolerances)
     normalisation: Normalisation = field(default_factory=Normalisation)
     restart_init: str = "chain"
@@ -85,9 +87,10 @@ class PlannerConfig:
     # fidelity study of notebook 04 with the two fields below)
     reach_rank: str = "binned"
     reach_bin: int = 20
-    # ties among arrivals of equal rank: "index" (the lowest candidate index, the incumbent
-    # first) or "length" (the shortest path, then the index)
-    reach_tie: str = "index"
+    # ties among arrivals of equal rank: "length" (the shortest path, then the index; the
+    # default since the fidelity study's stage 6) or "index" (the lowest candidate index, the
+    # incumbent first)
+    reach_tie: str = "length"
     length_quantum: float = 0.01  # m: reach_tie="length" ranks path lengths in these units
     # the virtual velocity constraint kappa (1/s; 0: off): |v_goal - v| <= eps_v + kappa d
     v_virtual: float = 1.0

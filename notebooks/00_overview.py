@@ -65,7 +65,7 @@ display(fig)
 # n are drawn, as the planner draws them, and rolled out with the NumPy twin of the kernel), each
 # rolled out over the whole horizon with the network in the loop; the winner θ* of all restarts
 # (bold blue) gives the control applied now, and 0.1 s later everything starts again from the
-# new pose. The candidates with a small σ stay close to the warm start, those with σ near 1
+# new pose. The candidates with a small σ stay close to the warm start, those with σ of 1 to 10
 # scatter. Full mode: the paper's n = 20480; quick mode: n = 512. It costs 10 planner calls and
 # one small NumPy rollout.
 

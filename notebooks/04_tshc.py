@@ -20,6 +20,7 @@
 # | field | values | what it is |
 # | --- | --- | --- |
 # | `reach_rank` | `earliest`, `any`, `binned` (`reach_bin` steps) | the rank among candidates that reach the goal: earliest arrival (minimum time), any arrival alike (the sparsest reward), or arrivals in bins of `reach_bin` steps |
+# | `reach_tie`, `length_quantum` | `length` (units of `length_quantum` m), `index` | among arrivals of the same rank: the shorter path wins (paths within one unit alike, then the index), or the lower index |
 # | `incumbent` | `compete`, `ties_to_new`, `replace` | the incumbent is candidate 0 and wins ties; a new candidate that ties it replaces it (drift on the plateau of a sparse reward); the best new candidate replaces it even when worse |
 # | `sigma_min`, `sigma_max`, `sigma_scale` | log-uniform range; `none` or `inv_sqrt_params` | the perturbation scale per candidate, optionally $\times\sqrt{18/|\theta|}$ so that every network's perturbation norm is NN-[5,2,2]'s |
 # | `theta_init`, `theta_init_sigma` | `zero`, `random` | $\theta^\star_{-1}$ |
@@ -136,8 +137,9 @@ display(totals[["stage", "reading", "overrides", "numbers_agree", "numbers", "cl
 per_exp = fs[fs["experiment"] != "(claims)"]
 display(per_exp.pivot_table(index=["stage", "reading"], columns="experiment",
                             values="numbers_agree", aggfunc="first"))
-# the decision was stage 3's; stages 4 and 5 came after it (readings checked against the default)
-final_stage = "3" if not QUICK else str(totals["stage"].astype(str).max())
+# stage 3 made the first decision; stages 4 and 5 checked readings against that default, and
+# stage 6b (10 seeds) made the second: its winner is today's default
+final_stage = "6b" if not QUICK else str(totals["stage"].astype(str).max())
 fin = totals[totals["stage"].astype(str) == final_stage]
 best = fin.sort_values("score", ascending=False).iloc[0]
 print(f"stage {final_stage}: best reading {best['reading']} ({best['overrides']}), score "
@@ -184,8 +186,8 @@ if not QUICK:  # the default is the winner
 #   10 seeds, as in stage 3, it scored 18 (11 of 23, 7 of 9) against the default's 23. The
 #   3-point turns came in 2 of 10 seeds, and NN-[5,2,2]'s $|y|_\max$ rose to 2.34 m. The default
 #   stays.
-# * **Stage 5** (a later session, 5 seeds, each on top of the default): what ranks the arrivals
-#   of one bin, where the default leaves them to the candidate index. (a) The shorter path wins
+# * **Stage 5** (a later session, 5 seeds, each on top of the stage-3 default): what ranks the
+#   arrivals of one bin, where that default leaves them to the candidate index. (a) The shorter path wins
 #   (`reach_tie="length"`, lengths in units of 0.01, 0.5 or 2 m, paths within one unit alike).
 #   With 0.01 m, experiment 2 drives straight: $|y|_\max$ 0.19–0.27 m, the paper's range, but
 #   without its ordering; experiment 1 turns in too little room (P 11.7–38.0 m, the paper's
@@ -198,6 +200,45 @@ if not QUICK:  # the default is the winner
 #   then as straight as the paper's ($|y|_\max$ 0.22–0.37 m, three of the four rows agree), but
 #   experiment 1 drives its whole turn in reverse (speeds −35.8…1.5 km/h, no 3-point turn, paths
 #   40–48 m). It scored 21. The default (25 on these seeds in stage 2) stays.
+# * **Stage 6** (a later session, 5 seeds, each on top of the stage-3 default; measured on a
+#   2-core AMD EPYC, where the earlier stages ran on a 2-core Xeon): θ that keeps moving, since
+#   the paper's controls saturate and chatter; σ between 0.1 and 1; the length ranking again.
+#   (a) *Drift* (`incumbent="ties_to_new"`: a new candidate that reaches in the incumbent's bin
+#   replaces it) and *replace* (`incumbent="replace"`: the best new candidate always does). On
+#   experiment 2 NN-[5,2,2] the two give the same paths (some new candidate always reaches in
+#   the incumbent's bin, so the best new one ties it): $|y|_\max$ 0.54–1.5 m per seed, lowest
+#   speed 45 km/h. Drift with σ up to 10 makes $a[1]$ bang-bang (saturated in 36–62 % of the
+#   steps of the four rows) but keeps the swerves (up to 2.0 m): 9 of 16 numbers on the four
+#   rows, the default 10. Replace turns experiment 1 with the paper's kind of moves (+6.5, −6.8,
+#   +3.2 m; the paper's seed 0: +10.3, −7.9, +3.7) in 4 of 5 seeds, but reverses at no more than
+#   13 km/h (the paper: 29) at 2.6 times the default's $\bar\tau_a$. Both were stopped when
+#   they could no longer catch up: replace 15 on three rows where the default has 17, drift
+#   with σ up to 10 15 on the four experiment-2 rows against 17.
+#   (b) σ at most 0.2, 0.3 or 0.5 straightens experiment 2 (NN-[5,10,10,2] 0.20 m at 0.2), but
+#   experiment 1 loses its 3-point turns (0 or 1 of 5) and loops (|y| up to 11–13 m, P 38–59 m):
+#   20, 18, 19.
+#   (c) Stage 5's length ranking (1 cm) with 1 s bins (`reach_bin=10`): experiment 2 straight in
+#   the paper's order (0.40 > 0.35 > 0.23 m), experiment 1's turns tight and slow (moves
+#   +4.8, −4.9, +1.8 m; P 12.5–37.9 m; v ≥ −10.6 km/h): 24. With σ up to 10 (`sigma_max=10`):
+#   experiment 2 at 0.26–0.31 m with $a[1]$ saturated in 26–44 % of the steps (the 25 m row:
+#   never), bang-bang as the paper's, and experiment 1 at −15…25 km/h; 17 of 23 numbers and 7 of 9 claims (3-point
+#   turns in 3 of 5, and no network-size ordering): 24. The default: 25 on these seeds.
+# * **Stage 6b** (10 seeds, seeds 0–9 as in stage 3): the two stage-6 readings within one point
+#   of the default, against the default's committed runs. The length ranking with σ up to 10
+#   scored **25** (18 of 23 numbers, 7 of 9 claims), the one with 1 s bins 24 (16, 8), the
+#   stage-3 default 23 (15, 8). By the declared rule the first is the winner, and it is the
+#   default now (`reach_tie="length"`, `sigma_max=10`); all ten scenarios were rerun with it.
+#   What it gains: experiment 2 drives as straight as the paper's (|y|max 0.25–0.31 m on all
+#   four rows; the paper 0.26–0.51) with the paper's bang-bang speed ($a[1]$ saturated in 24–43 %
+#   of the steps on the 50 m rows; before, never), and experiment 1's speeds are the paper's (−23.7 / −1.2 /
+#   25.3 km/h; the paper −29 / −1.1 / 26). What it loses: the network-size ordering of
+#   $|y|_\max$ (0.30, 0.31, 0.30: flat), and three of its six 3-point turns in experiment 1 start
+#   in reverse (the declared rule counts two reversals, whichever way the turn starts; the
+#   paper's seed 0 and all six of the stage-3 default's start forward). It costs more per step, since a candidate now runs to the end of the
+#   incumbent's bin: $\bar\tau_a$ 0.20 s in experiment 1 and 0.07–0.67 s in experiment 2, where
+#   the stage-3 default's committed runs took 0.13 s and 0.004–0.15 s (on the Xeon; 1.5 and 4–17
+#   times). The margin, 2 points of 32, is small
+#   against the seed-to-seed spread (the stage-3 default scored 25 on seeds 0–4 and 23 on 0–9).
 #
 # **What no reading reproduced.** Experiment 2's $|y|_\max$ stays at 1.3–2.1 m under the default
 #   (the paper: 0.26–0.51 m); the two readings of stage 5 that straighten it break experiment 1.

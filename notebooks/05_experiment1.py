@@ -106,8 +106,10 @@ if QUICK:  # real properties, even at n = 512
 # ## 100 seeds: how sure is "3-point turn in 9 of 10"?
 #
 # Ten seeds carry wide uncertainty. Full mode reads `data/seeds100/exp1` (100 seeds at the
-# paper's hyperparameters, `python -m nnsample run exp1 --seeds 100 --out data/seeds100`; seeds
-# 0–9 are the committed runs above) and gives the 3-point-turn rate with its Wilson 95 % interval
+# paper's hyperparameters, `python -m nnsample run exp1 --seeds 100 --out data/seeds100`). They
+# were run with the stage-3 default of notebook 04 (ties to the index, σ up to 1), before stage 6
+# changed it; their seeds 0–9 are that default's runs in `data/default-stage3/exp1`, not the
+# runs above, and rerunning the 100 seeds with today's default is still to do. It gives the 3-point-turn rate with its Wilson 95 % interval
 # and the mean path length with a bootstrap 95 % interval, each beside the paper's 10-seed value.
 # Quick mode computes the same on its two quick seeds (it exercises the code, nothing more).
 

@@ -25,7 +25,9 @@
 #    one AVX vector), one kernel launch per batch (it draws the candidates and rolls them out);
 # 2. **exact early termination**: the incumbent's result is known first (rolled out once per
 #    control step; afterwards the incumbent is the last batch's winner, whose key is known); when
-#    it reaches the goal at step $k^\star$ no candidate needs to run past $k^\star - 1$, and a
+#    it reaches the goal in arrival bin $b$ (bins of $q$ steps) no candidate needs to run past
+#    the end of that bin, step $q(b+1) - 1$ (the default ranks the arrivals of one bin by path
+#    length; under `reach_tie="index"` the bound is $q b - 1$, the bin's start), and a
 #    candidate stops as soon as a conservative reachability bound (the speeds it can still reach,
 #    rising from now and falling back to the goal speed) shows it cannot reach the goal in the
 #    steps left. The result is identical (tested:

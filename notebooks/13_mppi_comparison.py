@@ -86,6 +86,7 @@ import nnsample as ns
 from nnsample import metrics, notebook, plotting, scenarios
 from nnsample.baselines import mppi
 from nnsample.baselines.mppi import autotuning, protocol
+from nnsample.paths import STAGE3_RUNS
 
 torch.set_num_threads(1)
 
@@ -183,7 +184,7 @@ NN_LABEL = "NN sampler"
 def nn_results(name: str, seeds: list[int], cap_s: float) -> tuple[pd.DataFrame, pd.DataFrame, str]:
     """The NN sampler's committed results, or fresh n = 512 runs when there are none; a mission
     counts as solved only within MPPI's time limit ``cap_s`` (the same for both planners)."""
-    d = REPO / "data" / name
+    d = STAGE3_RUNS / name  # the default MPPI's equal-time budgets were calibrated against
     if not QUICK and (d / "summary.csv").exists() and (d / "trajectories.csv").exists():
         run = json.loads((d / "run.json").read_text()) if (d / "run.json").exists() else {}
         n = (run.get("settings", {}).get("config") or {}).get("n", "?")

@@ -50,6 +50,7 @@ import pandas as pd
 from IPython.display import display
 
 from nnsample import notebook, plotting, primitive_study, primitives
+from nnsample.paths import STAGE3_RUNS
 from nnsample.sampler import PlannerConfig
 
 ctx = notebook.setup("14_motion_primitives", QUICK, OUT)
@@ -190,17 +191,17 @@ else:
     checked = pd.read_csv(DATA / "verification.csv")
     redo = primitive_study.table(runs, restarts, exps)
     pd.testing.assert_frame_equal(redo.reset_index(drop=True), table, check_dtype=False)
-    # the sweep's default point (N_restarts = 15, no primitives) is the committed paper run,
-    # bit for bit, seed by seed
+    # the sweep's default point (N_restarts = 15, no primitives) is the committed paper run of
+    # the default it was made with (the stage-3 default, data/default-stage3), bit for bit
     from nnsample.replay import compare_records, read_records
 
     for e in exps:
         for k in range(10):
-            old = REPO / "data" / e / "seeds" / f"seed_{k}.csv"
+            old = STAGE3_RUNS / e / "seeds" / f"seed_{k}.csv"
             new = primitive_study.run_dir(runs, e, 15, "off") / "seeds" / f"seed_{k}.csv"
             assert compare_records(read_records(old.read_text()),
                                    read_records(new.read_text()))[0], (e, k)
-    print("N_restarts = 15 without primitives: identical to data/<scenario>/ in all",
+    print("N_restarts = 15 without primitives: identical to data/default-stage3/ in all",
           10 * len(exps), "seeds")
 display(table.drop(columns=["run"]).round(4))
 display(fid)

@@ -57,6 +57,7 @@ import pandas as pd
 from IPython.display import display
 
 from nnsample import metrics, notebook, plotting, runner, scenarios, waypoint_study, waypoints
+from nnsample.paths import STAGE3_RUNS
 
 ctx = notebook.setup("15_waypoint_selection", QUICK, OUT)
 FIG_DIR, REPO = ctx.fig_dir, ctx.repo
@@ -81,8 +82,8 @@ def run_dir(name: str, overrides: dict | None):
         return runner.run_experiment(name, seeds=2, quick=True, overrides=overrides,
                                      out=ctx.base / "runs" / ctx.notebook, progress=False,
                                      force=True, time_limit_s=20.0)
-    if name in COMMITTED and not overrides:
-        return REPO / "data" / name
+    if name in COMMITTED and not overrides:  # the default the waypoint runs were made with
+        return STAGE3_RUNS / name
     return REPO / "data" / "waypoints" / runner.variant_name(name, overrides)
 
 

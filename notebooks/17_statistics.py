@@ -58,6 +58,7 @@ from IPython.display import display
 
 from nnsample import fidelity, notebook, plotting
 from nnsample import statistics as seedstats
+from nnsample.paths import STAGE3_RUNS
 
 ctx = notebook.setup("17_statistics", QUICK, OUT)
 FIG_DIR, TAB_DIR = ctx.fig_dir, ctx.tab_dir
@@ -84,7 +85,7 @@ for name in seedstats.SCENARIOS:
     assert len(s) == int(meta["settings"]["seeds"]) == t["seed"].nunique()
     assert meta["settings"]["quick"] is False  # the paper's hyperparameters
     runs[name] = r
-    ref = ctx.repo / "data" / name / "trajectories.csv"
+    ref = STAGE3_RUNS / name / "trajectories.csv"  # the default the 100 seeds were run with
     same = seedstats.same_first_seeds(t, pd.read_csv(ref)) if ref.exists() else None
     clean = int((s["success"].astype(bool) & (s["collisions"] == 0)).sum())
     lines.append(dict(scenario=name, seeds=len(s), commit=meta.get("git_commit"),

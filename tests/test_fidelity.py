@@ -10,7 +10,7 @@ import pytest
 import nnsample as ns
 from nnsample import fidelity, hostmath, metrics, paper, study
 from nnsample.paths import REPO
-from nnsample.rollout import ANY_QUANTUM, REACHED, pack_key
+from nnsample.rollout import ANY_QUANTUM, LEN_BITS, REACHED, pack_key
 
 
 def test_paper_seed0_is_a_three_point_turn():
@@ -89,10 +89,12 @@ def test_reach_quantum_ranks():
     assert np.argmin(pack_key(st, steps, idx, 1)) == 1  # earliest
     assert np.argmin(pack_key(st, steps, idx, ANY_QUANTUM)) == 0  # any: the lowest index
     assert np.argmin(pack_key(st, steps, idx, 10)) == 0  # 17 and 12 share bin 1
-    cfg = ns.PlannerConfig(reach_rank="binned", reach_bin=10)
+    cfg = ns.PlannerConfig(reach_rank="binned", reach_bin=10, reach_tie="index")
     assert cfg.batch_bound(REACHED, 1) == 9  # a winner must reach before step 10
     assert cfg.with_(incumbent="ties_to_new").batch_bound(REACHED, 1) == 19
-    assert ns.PlannerConfig(reach_rank="any").batch_bound(REACHED, 0) == 0
+    assert ns.PlannerConfig(reach_rank="any", reach_tie="index").batch_bound(REACHED, 0) == 0
+    # the default ranks ties by length: a candidate may reach to the end of the incumbent's bin
+    assert ns.PlannerConfig().batch_bound(REACHED, 1 << LEN_BITS) == 39
 
 
 @pytest.mark.parametrize("kw", [dict(incumbent="ties_to_new"), dict(incumbent="replace"),
