@@ -240,14 +240,14 @@ if not QUICK:  # the default is the winner
 #   times). The margin, 2 points of 32, is small
 #   against the seed-to-seed spread (the stage-3 default scored 25 on seeds 0–4 and 23 on 0–9).
 #
-# **What no reading reproduced.** Experiment 2's $|y|_\max$ stays at 1.3–2.1 m under the default
-#   (the paper: 0.26–0.51 m); the two readings of stage 5 that straighten it break experiment 1.
-#   Its lowest speed stays at 44–48 km/h (the paper: 28–38): ours never slows down as the
-#   paper's seeds 8 and 9 do. 3-point turns come in 6 of 10 seeds (the paper: 9; the claim
-#   asks 8), and in only 30 of 100 (notebook 05): the study's 10 seeds flattered the winner; the
-#   other seeds turn with one reversal or a loop. The best reading on $|y|_\max$
-#   alone, σ up to 10, drives experiment 2 at minimum time (up to 75 km/h). Notebook 11 scores
-#   the test set (experiments 3 to 5), run only with the chosen reading.
+# **What no reading reproduced** (the stage-6 default, `data/<scenario>`). 3-point turns come in
+#   6 of 10 seeds of experiment 1 (the paper: 9; the claim asks 8), three of them starting in
+#   reverse; the stage-3 default also had 6 of 10, and 30 of 100 over 100 seeds (notebook 05).
+#   The larger networks' smaller $|y|_\max$: ours is flat at 0.30, 0.31, 0.30 m; the readings
+#   that keep the ordering (the stage-3 default) swerve 1.3–2.1 m. Experiment 2's slowest seeds:
+#   ours stay at 40 km/h or faster, the paper's dip to 28–38 km/h (its seeds 8 and 9 brake to
+#   35 km/h and arrive at 4.1 s, a bin later than any of ours). Notebook 11 scores the test set
+#   (experiments 3 to 5), run only with the chosen reading.
 
 # %% [markdown]
 # ## Ranking, on one batch

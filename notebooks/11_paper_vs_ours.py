@@ -71,30 +71,30 @@ display(cl)
 display(num[~num["holds"]])
 
 # %% [markdown]
-# **Measured on the committed runs** (10 seeds per scenario, e379ffd; the default the study of
-# notebook 04 chose): the calibration set agrees in 15 of 23 numbers and 8 of 9 claims, the test
-# set in 19 of 30 numbers and 6 of 10 claims, 34 of 53 numbers in all. Before the study
-# (99ffceb's runs, scored by the same rule): 7 of 23 and 6 of 9, 15 of 30 and 8 of 10, 22 of 53.
+# **Measured on the committed runs** (10 seeds per scenario, the default of stage 6 of notebook
+# 04's study): the calibration set agrees in 18 of 23 numbers and 7 of 9 claims, the test set in
+# 23 of 30 numbers and 10 of 10 claims, 41 of 53 numbers (77 %; the target is 80 %) and 17 of 19
+# claims in all. With the stage-3 default (e379ffd's runs, now `data/default-stage3`): 15 of 23
+# and 8 of 9, 19 of 30 and 6 of 10, 34 of 53. Before the study (99ffceb's runs, scored by the same
+# rule): 7 of 23 and 6 of 9, 15 of 30 and 8 of 10, 22 of 53. The test set, never used to choose a
+# reading, gained most: experiment 4 now drives both ways in every seed with the paper's path
+# lengths (73–136 m against 74–110 m), experiment 5's third waypoint makes its paths more
+# consistent (13.8–15.5 m against 13.5–16.2 m with two; the paper 13.8–15.2 and 12.5–17.8),
+# its steering saturates, and the obstacle points raise $\bar\tau_a$.
 #
 # What does not reproduce, with the evidence above and in `data/fidelity_study.csv`:
-# * **Experiment 2's lateral deviation and slow seeds.** $|y|_\max$ is 1.3–2.1 m (the paper
-#   0.26–0.51 m) and no seed slows below 44 km/h (the paper's slowest: 28–38 km/h). No reading of
-#   the study came within tolerance on both; the closest on $|y|_\max$ (σ up to 10) drove at
-#   minimum time.
-# * **3-point turns** in 6 of 10 seeds (the paper: 9); the others loop or reverse once. Over 100
-#   seeds (notebook 05, `data/seeds100/exp1`) the rate is 30 of 100 (Wilson 95 % interval
-#   0.22–0.40) and the mean path 35.9 m (bootstrap 95 % interval 33.3–38.5 m; the paper 26.7 m):
-#   the 10 seeds were a lucky draw, and the paper's 9 of 10 is far outside.
-# * **Bang-bang controls.** The paper's controls saturate (experiment 5: $|a[1]| = 1$ in 51 % and
-#   79 % of the steps); ours are smooth (12 % and 2 %), so the saturation shares and the steering
-#   claim fail, and the paper's jittery speed profiles are clean ramps here.
-# * **Obstacle points raise $\bar\tau_a$** no longer holds for experiment 3(b): its incumbent
-#   reaches the goal at most steps, and under the binned ranking a reaching incumbent leaves the
-#   batches little to roll out (0.007 s against experiment 2's 0.024 s).
-# * **The third waypoint is more consistent** fails: with three waypoints the paths spread over
-#   15.3–23.3 m, with two over 15.4–18.0 m (the paper: 13.8–15.2 m and 12.5–17.8 m).
-# * Experiment 4 drives both ways in 8 of 10 seeds (the paper: every seed), and its longest
-#   mission is 157 m (the paper 110 m).
+# * **3-point turns** in 6 of 10 seeds (the paper: 9); three of the six start in reverse; of
+#   the other four seeds, three turn with no reversal at all and one reverses three times. The
+#   stage-3 default also had 6 of 10, and over 100 seeds (notebook 05, `data/seeds100/exp1`,
+#   that default's) 30 of 100 (Wilson 95 % interval 0.22–0.40): the paper's 9 of 10 is far
+#   outside. Experiment 1's shortest path is 14.1 m (the paper 21.6 m).
+# * **Larger networks, smaller $|y|_\max$**: ours is flat (0.30, 0.31, 0.30 m), the paper's
+#   0.51, 0.29, 0.26 m, so NN-[5,2,2]'s 0.30 m is also below its tolerance.
+# * **Experiment 2's and 3(a)'s slow seeds.** No seed of experiment 2 slows below 40 km/h, none
+#   of 3(a) below 39.8 km/h (the paper's slowest: 28–38 km/h and 28.2 km/h).
+# * **Experiment 5's saturated $a[1]$ and its times.** $|a[1]| = 1$ in 15 % and 32 % of the steps
+#   (the paper's seed 0: 51 % and 79 %), $|a[0]| = 1$ in 19 % and 18 % (37 % and 34 %); seed 0
+#   reaches the bay in 10.8 s and 6.5 s (the paper's 15.8 s and 11.0 s).
 
 # %% [markdown]
 # ## Every printed number, with its verdict

@@ -16,7 +16,12 @@
 # control sequence itself: 2 × H numbers per candidate. This notebook compares the NN sampler with
 # the best MPPI the maintained library `pytorch-mppi` (0.9.1, CPU torch) gives here, tuned with the
 # library's own tuner, behind the same planning contract and closed loop
-# (`nnsample.baselines.mppi`):
+# (`nnsample.baselines.mppi`). Its NN side is the stage-3 default of notebook 04's study (ties to
+# the index, σ up to 1; its runs kept in `data/default-stage3/`), against which MPPI was tuned and
+# its equal-time budgets calibrated. Stage 6 changed the default, which costs more per control
+# step (mean $\bar\tau_a$ 0.101 s on experiment 2 against 0.024 s, 0.197 s on experiment 1
+# against 0.132 s); that changes the equal-time budgets, and rerunning the comparison against
+# today's default is still to do:
 #
 # * the same plant (`nnsample.model.step`, float64 forward Euler at T_s = 0.1 s), the same
 #   perception (`scenario.perceive`), waypoint switching (`features.reached`) and time limits;
