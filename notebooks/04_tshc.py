@@ -215,30 +215,32 @@ if not QUICK:  # the default is the winner
 #   they could no longer catch up: replace 15 on three rows where the default has 17, drift
 #   with σ up to 10 15 on the four experiment-2 rows against 17.
 #   (b) σ at most 0.2, 0.3 or 0.5 straightens experiment 2 (NN-[5,10,10,2] 0.20 m at 0.2), but
-#   experiment 1 loses its 3-point turns (0 or 1 of 5) and loops (|y| up to 11–13 m, P 38–59 m):
+#   experiment 1 loses its 3-point turns (0 or 1 of 5) and loops (|y| up to 10–13 m, P 29–59 m):
 #   20, 18, 19.
 #   (c) Stage 5's length ranking (1 cm) with 1 s bins (`reach_bin=10`): experiment 2 straight in
 #   the paper's order (0.40 > 0.35 > 0.23 m), experiment 1's turns tight and slow (moves
 #   +4.8, −4.9, +1.8 m; P 12.5–37.9 m; v ≥ −10.6 km/h): 24. With σ up to 10 (`sigma_max=10`):
 #   experiment 2 at 0.26–0.31 m with $a[1]$ saturated in 26–44 % of the steps (the 25 m row:
-#   never), bang-bang as the paper's, and experiment 1 at −15…25 km/h; 17 of 23 numbers and 7 of 9 claims (3-point
-#   turns in 3 of 5, and no network-size ordering): 24. The default: 25 on these seeds.
+#   never), bang-bang as the paper's, and experiment 1 at −15…25 km/h; 17 of 23 numbers and
+#   7 of 9 claims (3-point turns in 3 of 5, and no network-size ordering): 24. The default: 25 on these seeds.
 # * **Stage 6b** (10 seeds, seeds 0–9 as in stage 3): the two stage-6 readings within one point
 #   of the default, against the default's committed runs. The length ranking with σ up to 10
 #   scored **25** (18 of 23 numbers, 7 of 9 claims), the one with 1 s bins 24 (16, 8), the
 #   stage-3 default 23 (15, 8). By the declared rule the first is the winner, and it is the
 #   default now (`reach_tie="length"`, `sigma_max=10`); all ten scenarios were rerun with it.
 #   What it gains: experiment 2 drives as straight as the paper's (|y|max 0.25–0.31 m on all
-#   four rows; the paper 0.26–0.51) with the paper's bang-bang speed ($a[1]$ saturated in 24–43 %
-#   of the steps on the 50 m rows; before, never), and experiment 1's speeds are the paper's (−23.7 / −1.2 /
-#   25.3 km/h; the paper −29 / −1.1 / 26). What it loses: the network-size ordering of
+#   four rows; the paper 0.26–0.51) with the paper's bang-bang speed ($a[1]$ saturated in
+#   24–43 % of the steps on the 50 m rows; before, never), and experiment 1's speeds are the
+#   paper's (−23.7 / −1.2 / 25.3 km/h; the paper −29 / −1.1 / 26). What it loses: the network-size ordering of
 #   $|y|_\max$ (0.30, 0.31, 0.30: flat), and three of its six 3-point turns in experiment 1 start
 #   in reverse (the declared rule counts two reversals, whichever way the turn starts; the
-#   paper's seed 0 and all six of the stage-3 default's start forward). It costs more per step, since a candidate now runs to the end of the
-#   incumbent's bin: $\bar\tau_a$ 0.20 s in experiment 1 and 0.07–0.67 s in experiment 2, where
-#   the stage-3 default's committed runs took 0.13 s and 0.004–0.15 s (on the Xeon; 1.5 and 4–17
-#   times). The margin, 2 points of 32, is small
-#   against the seed-to-seed spread (the stage-3 default scored 25 on seeds 0–4 and 23 on 0–9).
+#   paper's seed 0 and all six of the stage-3 default's start forward). It costs more per step,
+#   since a candidate now runs to the end of the incumbent's bin: $\bar\tau_a$ 0.20 s in
+#   experiment 1 and 0.07–0.67 s in experiment 2, where the stage-3 default's committed runs took
+#   0.13 s and 0.004–0.15 s (on the Xeon; 1.5 and 4–17 times). The margin, 2 points of 32, is
+#   small against the seed-to-seed spread (the stage-3 default scored 25 on seeds 0–4 and 23 on
+#   0–9); the out-of-sample test set (notebook 11) went from 19 of 30 numbers and 6 of 10 claims
+#   to 23 of 30 and 10 of 10.
 #
 # **What no reading reproduced** (the stage-6 default, `data/<scenario>`). 3-point turns come in
 #   6 of 10 seeds of experiment 1 (the paper: 9; the claim asks 8), three of them starting in
