@@ -25,6 +25,15 @@ from .sampler import LEGACY_FIELDS
 BEFORE: dict[str, Any] = {**{k: v for k, v in LEGACY_FIELDS.items() if k != "collision"},
                           "reach_rank": "earliest", "sigma_min": 0.01, "sigma_max": 1.0,
                           "restart_init": "chain"}
+#: The stage-3 default's own choices (stage 1b's "vv1-binned20"): the later stages' readings are
+#: these plus their own overrides (run with "+scaled", the stage-3 default's sigma scaling).
+STAGE3 = dict(v_virtual=1.0, reach_rank="binned", reach_bin=20)
+
+
+def _on_stage3(**kw: Any) -> dict[str, Any]:
+    return {**STAGE3, **kw}
+
+
 #: The readings measured, by name: their overrides of :data:`BEFORE`.
 READINGS: dict[str, dict[str, Any]] = {
     "before": {},
@@ -44,54 +53,39 @@ READINGS: dict[str, dict[str, Any]] = {
     # stage 1b, added after stage 1: the best stage-1 reading (vv1) refined and combined with
     # the next best
     "vv0.75": dict(v_virtual=0.75),
-    "vv1-binned20": dict(v_virtual=1.0, reach_rank="binned", reach_bin=20),
+    "vv1-binned20": _on_stage3(),
     "vv1-sigma10": dict(v_virtual=1.0, sigma_max=10.0),
     "vv1-independent": dict(v_virtual=1.0, restart_init="independent"),
-    "vv1-binned20-sigma10": dict(v_virtual=1.0, reach_rank="binned", reach_bin=20,
-                                 sigma_max=10.0),
+    "vv1-binned20-sigma10": _on_stage3(sigma_max=10.0),
     # stage 4, after the decision: two further readings of what the paper leaves open, each on
-    # top of the default (run with "+scaled"): the goal deviations in the frame of the rollout's
+    # top of the stage-3 default (run with "+scaled"): the goal deviations in the frame of the rollout's
     # start, and the output layer linear, clipped to [-1, 1]
-    "vv1-binned20-start-frame": dict(v_virtual=1.0, reach_rank="binned", reach_bin=20,
-                                     feature_frame="start"),
-    "vv1-binned20-clip": dict(v_virtual=1.0, reach_rank="binned", reach_bin=20, output="clip"),
-    # stage 5: the default with arrivals of the same bin ranked by path length (reach_tie), the
+    "vv1-binned20-start-frame": _on_stage3(feature_frame="start"),
+    "vv1-binned20-clip": _on_stage3(output="clip"),
+    # stage 5: the stage-3 default with arrivals of the same bin ranked by path length (reach_tie), the
     # lengths in units of 0.01, 0.5 and 2 m (paths within one unit alike, then the index)
-    "vv1-binned20-length": dict(v_virtual=1.0, reach_rank="binned", reach_bin=20,
-                                reach_tie="length"),
-    "vv1-binned20-length0.5": dict(v_virtual=1.0, reach_rank="binned", reach_bin=20,
-                                   reach_tie="length", length_quantum=0.5),
-    "vv1-binned20-length2": dict(v_virtual=1.0, reach_rank="binned", reach_bin=20,
-                                 reach_tie="length", length_quantum=2.0),
-    # and the default with sigma at most 0.1 (candidates near the incumbent: straight paths)
-    "vv1-binned20-sigma0.1": dict(v_virtual=1.0, reach_rank="binned", reach_bin=20,
-                                  sigma_max=0.1),
+    "vv1-binned20-length": _on_stage3(reach_tie="length"),
+    "vv1-binned20-length0.5": _on_stage3(reach_tie="length", length_quantum=0.5),
+    "vv1-binned20-length2": _on_stage3(reach_tie="length", length_quantum=2.0),
+    # and the stage-3 default with sigma at most 0.1 (candidates near the incumbent: straight paths)
+    "vv1-binned20-sigma0.1": _on_stage3(sigma_max=0.1),
     # stage 6: theta that keeps moving (the paper's controls saturate and chatter).  On top of
-    # the default: a new candidate that ties the incumbent's bin replaces it (neutral drift, the
+    # the stage-3 default: a new candidate that ties the incumbent's bin replaces it (neutral drift, the
     # hill climber's ">=" acceptance), or the best new candidate always replaces it; each also
     # with narrow (0.1) and wide (10) sigma
-    "vv1-binned20-drift": dict(v_virtual=1.0, reach_rank="binned", reach_bin=20,
-                               incumbent="ties_to_new"),
-    "vv1-binned20-drift-sigma0.1": dict(v_virtual=1.0, reach_rank="binned", reach_bin=20,
-                                        incumbent="ties_to_new", sigma_max=0.1),
-    "vv1-binned20-drift-sigma10": dict(v_virtual=1.0, reach_rank="binned", reach_bin=20,
-                                       incumbent="ties_to_new", sigma_max=10.0),
-    "vv1-binned20-replace": dict(v_virtual=1.0, reach_rank="binned", reach_bin=20,
-                                 incumbent="replace"),
-    "vv1-binned20-replace-sigma0.1": dict(v_virtual=1.0, reach_rank="binned", reach_bin=20,
-                                          incumbent="replace", sigma_max=0.1),
-    # sigma at most 0.2, 0.3, 0.5: between stage 5's 0.1 and the default's 1
-    "vv1-binned20-sigma0.2": dict(v_virtual=1.0, reach_rank="binned", reach_bin=20,
-                                  sigma_max=0.2),
-    "vv1-binned20-sigma0.3": dict(v_virtual=1.0, reach_rank="binned", reach_bin=20,
-                                  sigma_max=0.3),
-    "vv1-binned20-sigma0.5": dict(v_virtual=1.0, reach_rank="binned", reach_bin=20,
-                                  sigma_max=0.5),
+    "vv1-binned20-drift": _on_stage3(incumbent="ties_to_new"),
+    "vv1-binned20-drift-sigma0.1": _on_stage3(incumbent="ties_to_new", sigma_max=0.1),
+    "vv1-binned20-drift-sigma10": _on_stage3(incumbent="ties_to_new", sigma_max=10.0),
+    "vv1-binned20-replace": _on_stage3(incumbent="replace"),
+    "vv1-binned20-replace-sigma0.1": _on_stage3(incumbent="replace", sigma_max=0.1),
+    # sigma at most 0.2, 0.3, 0.5: between stage 5's 0.1 and the stage-3 default's 1
+    "vv1-binned20-sigma0.2": _on_stage3(sigma_max=0.2),
+    "vv1-binned20-sigma0.3": _on_stage3(sigma_max=0.3),
+    "vv1-binned20-sigma0.5": _on_stage3(sigma_max=0.5),
     # stage 5's length ranking (0.01 m) with 1 s bins, and with sigma up to 10
     "vv1-binned10-length": dict(v_virtual=1.0, reach_rank="binned", reach_bin=10,
                                 reach_tie="length"),
-    "vv1-binned20-length-sigma10": dict(v_virtual=1.0, reach_rank="binned", reach_bin=20,
-                                        reach_tie="length", sigma_max=10.0),
+    "vv1-binned20-length-sigma10": _on_stage3(reach_tie="length", sigma_max=10.0),
 }
 STAGE_1B = ("vv0.75", "vv1-binned20", "vv1-sigma10", "vv1-independent", "vv1-binned20-sigma10")
 STAGE_4 = ("vv1-binned20-start-frame+scaled", "vv1-binned20-clip+scaled")
