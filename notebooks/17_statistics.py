@@ -50,6 +50,10 @@ OUT = os.environ.get("NNSAMPLE_OUT")
 # the same files under `NNSAMPLE_OUT` (a temporary folder if unset), never into tracked files.
 # The draws come from `numpy.random.default_rng([0, k])`, k the scenario's index in
 # `nnsample.statistics.SCENARIOS`, so the table is the same on every run.
+#
+# These 100-seed runs were made with the stage-3 default of notebook 04's study (ties to the
+# index, σ up to 1); their seeds 0–9 are that default's runs, kept in `data/default-stage3/`.
+# Stage 6 changed the default; rerunning them with it is still to do.
 
 # %%
 import numpy as np
