@@ -20,9 +20,9 @@ arrival bin b (bins of ``q`` steps, ``q = 1`` for the earliest arrival), the bat
 ``q b - 1`` steps (``PlannerConfig.batch_bound``) and prunes candidates that can no longer reach.
 Under ``reach_tie="length"`` a candidate runs to the end of the incumbent's bin, since reaching in
 the same bin with a shorter path also wins.  The selected theta is identical with and without it
-(tested).  The incumbent is rolled out once
-per control step: after that it is always the last batch's winner, rolled out from the same state,
-so its result is that winner's key (at index 0, so that it still wins ties).
+(tested).  The incumbent is rolled out once per control step: after that it is always the last
+batch's winner, rolled out from the same state, so its result is that winner's key (at index 0,
+so that it still wins ties).
 """
 
 from __future__ import annotations

@@ -58,21 +58,23 @@ READINGS: dict[str, dict[str, Any]] = {
     "vv1-independent": dict(v_virtual=1.0, restart_init="independent"),
     "vv1-binned20-sigma10": _on_stage3(sigma_max=10.0),
     # stage 4, after the decision: two further readings of what the paper leaves open, each on
-    # top of the stage-3 default (run with "+scaled"): the goal deviations in the frame of the rollout's
-    # start, and the output layer linear, clipped to [-1, 1]
+    # top of the stage-3 default (run with "+scaled"): the goal deviations in the frame of the
+    # rollout's start, and the output layer linear, clipped to [-1, 1]
     "vv1-binned20-start-frame": _on_stage3(feature_frame="start"),
     "vv1-binned20-clip": _on_stage3(output="clip"),
-    # stage 5: the stage-3 default with arrivals of the same bin ranked by path length (reach_tie), the
-    # lengths in units of 0.01, 0.5 and 2 m (paths within one unit alike, then the index)
+    # stage 5: the stage-3 default with arrivals of the same bin ranked by path length
+    # (reach_tie), the lengths in units of 0.01, 0.5 and 2 m (paths within one unit alike, then
+    # the index)
     "vv1-binned20-length": _on_stage3(reach_tie="length"),
     "vv1-binned20-length0.5": _on_stage3(reach_tie="length", length_quantum=0.5),
     "vv1-binned20-length2": _on_stage3(reach_tie="length", length_quantum=2.0),
-    # and the stage-3 default with sigma at most 0.1 (candidates near the incumbent: straight paths)
+    # and the stage-3 default with sigma at most 0.1 (candidates near the incumbent: straight
+    # paths)
     "vv1-binned20-sigma0.1": _on_stage3(sigma_max=0.1),
     # stage 6: theta that keeps moving (the paper's controls saturate and chatter).  On top of
-    # the stage-3 default: a new candidate that ties the incumbent's bin replaces it (neutral drift, the
-    # hill climber's ">=" acceptance), or the best new candidate always replaces it; each also
-    # with narrow (0.1) and wide (10) sigma
+    # the stage-3 default: a new candidate that ties the incumbent's bin replaces it (neutral
+    # drift, the hill climber's ">=" acceptance), or the best new candidate always replaces it;
+    # each also with narrow (0.1) and wide (10) sigma
     "vv1-binned20-drift": _on_stage3(incumbent="ties_to_new"),
     "vv1-binned20-drift-sigma0.1": _on_stage3(incumbent="ties_to_new", sigma_max=0.1),
     "vv1-binned20-drift-sigma10": _on_stage3(incumbent="ties_to_new", sigma_max=10.0),
@@ -83,8 +85,7 @@ READINGS: dict[str, dict[str, Any]] = {
     "vv1-binned20-sigma0.3": _on_stage3(sigma_max=0.3),
     "vv1-binned20-sigma0.5": _on_stage3(sigma_max=0.5),
     # stage 5's length ranking (0.01 m) with 1 s bins, and with sigma up to 10
-    "vv1-binned10-length": dict(v_virtual=1.0, reach_rank="binned", reach_bin=10,
-                                reach_tie="length"),
+    "vv1-binned10-length": _on_stage3(reach_bin=10, reach_tie="length"),
     "vv1-binned20-length-sigma10": _on_stage3(reach_tie="length", sigma_max=10.0),
 }
 STAGE_1B = ("vv0.75", "vv1-binned20", "vv1-sigma10", "vv1-independent", "vv1-binned20-sigma10")

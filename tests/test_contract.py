@@ -1,6 +1,7 @@
 """The planning contract: every online planner through the one closed loop, committed runs of
 each planner replayed bit for bit."""
 
+import json
 import re
 
 import numpy as np
@@ -14,6 +15,7 @@ from nnsample.model import brake_control
 from nnsample.nn_planner import NNPlanner
 from nnsample.paths import REPO
 from nnsample.planning import Observation, Problem, Report
+from nnsample.runtime import cpu_model
 
 pytest.importorskip("pytorch_mppi")
 
@@ -79,13 +81,14 @@ def test_a_planner_predicts_with_the_problems_tolerances():
     ("mppi/equal-time/exp5-3wp", 6),  # the tuned MPPI peer (KMPPI), recorded on an Intel Xeon
 ])
 def test_committed_runs_replay_bit_for_bit(ti_cpu, run, steps):
-    ok, msg = replay.replay(REPO / "data" / run, 0, steps=steps)
-    m = re.search(r"max \|difference\| (\S+);.*recorded on (.+), replayed on (.+)$", msg)
-    if not ok and run.startswith("mppi/") and m and m.group(2) != m.group(3):
+    d = REPO / "data" / run
+    ok, msg = replay.replay(d, 0, steps=steps)
+    other_cpu = replay.recorded_on(json.loads((d / "run.json").read_text())) != cpu_model()
+    if not ok and run.startswith("mppi/") and other_cpu:
         # MPPI runs through torch, whose CPU kernels pick their SIMD paths by CPU: recorded on
         # another CPU it agrees to float32 rounding, not bit for bit (the NN sampler's host
         # arithmetic is CPU-independent, nnsample.hostmath, so its runs must replay exactly)
-        assert float(m.group(1)) < 1e-5, msg
+        assert float(re.search(r"max \|difference\| (\S+);", msg).group(1)) < 1e-5, msg
         return
     assert ok, msg
     assert msg == f"seed 0: identical ({steps} records)"
@@ -117,7 +120,6 @@ def test_committed_rrt_paths_rerun_from_their_seeds(planner, space, seed):
 def test_a_scenario_is_the_world_and_a_problem_the_network_is_the_experiments(tmp_path):
     """Experiment 2's networks live in the experiment definition, not on the Scenario; ``run``
     builds the config every committed run of it was made with."""
-    import json
     import shutil
     from dataclasses import fields
 
