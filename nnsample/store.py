@@ -297,8 +297,9 @@ def prepare_run(name: str, seeds: int = 10, quick: bool = False, arch: str | Non
     else:  # until the first seed comes back with its worker's (record_backend)
         backend = None if planner != "nn" else dict(arch=arch, threads=threads, device=None,
                                                     source="dask workers")
-    write_run_json(run_json, settings, backend=backend, started=None, **extra_meta)
     todo = [k for k in range(seeds) if force or not (dirpath / "seeds" / f"seed_{k}.json").exists()]
+    if todo or force or not run_json.exists():  # a finished run keeps the provenance it recorded
+        write_run_json(run_json, settings, backend=backend, started=None, **extra_meta)
     return RunPlan(name=name, dirpath=dirpath, scenario=scenario, cfg=cfg, planner=planner,
                    quick=quick,
                    budget=budget, arch=arch, threads=threads, seeds=seeds, todo=todo)

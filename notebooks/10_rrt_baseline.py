@@ -35,7 +35,10 @@
 #   100–102 of experiments 1 and 5-2wp, disjoint from the reported seeds 0–9).  The runs count
 #   iterations, so they are seeded and reproducible; the calibration itself is a timing of this
 #   machine and would give other iteration budgets elsewhere (CPU time rather than wall time,
-#   because the machine is shared with other jobs);
+#   because the machine is shared with other jobs). The budget is the control RRT's own and does
+#   not depend on the NN sampler's cost per control step, so the fidelity study's new default
+#   (stage 6, notebook 04) left it unchanged and the RRT runs were not rerun; the NN rows below are
+#   today's default's runs;
 # * validity = the project's collision check (chassis polygon, the 20 obstacle points), budgets in
 #   iterations, OMPL's RNG seeded with seed + 1 (SST: NumPy's with the seed): every number below
 #   is reproducible.  Every result is verified afterwards: the collision check at every Euler

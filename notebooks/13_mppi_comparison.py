@@ -16,12 +16,12 @@
 # control sequence itself: 2 × H numbers per candidate. This notebook compares the NN sampler with
 # the best MPPI the maintained library `pytorch-mppi` (0.9.1, CPU torch) gives here, tuned with the
 # library's own tuner, behind the same planning contract and closed loop
-# (`nnsample.baselines.mppi`). Its NN side is the stage-3 default of notebook 04's study (ties to
-# the index, σ up to 1; its runs kept in `data/default-stage3/`), against which MPPI was tuned and
-# its equal-time budgets calibrated. Stage 6 changed the default, which costs more per control
-# step (mean $\bar\tau_a$ 0.101 s on experiment 2 against 0.024 s, 0.197 s on experiment 1
-# against 0.132 s); that changes the equal-time budgets, and rerunning the comparison against
-# today's default is still to do:
+# (`nnsample.baselines.mppi`). Its NN side is today's default (stage 6 of notebook 04's study,
+# `data/<scenario>/`). MPPI was tuned while the stage-3 default was the NN side (the tuner's time
+# cap, twice the NN sampler's mean time to complete, is that default's); the equal-time budgets
+# were recalibrated against today's default, which costs more per control step, and the
+# equal-time half rerun (the equal-steps budgets do not depend on the NN sampler and came out
+# unchanged, so those runs stand):
 #
 # * the same plant (`nnsample.model.step`, float64 forward Euler at T_s = 0.1 s), the same
 #   perception (`scenario.perceive`), waypoint switching (`features.reached`) and time limits;
@@ -54,8 +54,8 @@
 # distance, clipped at 1); each collision adds the cap.
 #
 # **Budgets** (`python -m nnsample mppi calibrate`): *equal-time* per experiment is the largest K
-# (multiple of 32) whose tuned MPPI control step costs at most the NN sampler's τ̄_a, both measured
-# in the same script on this machine; *equal-steps* is one work K · H for every experiment, the
+# (multiple of 32) whose tuned MPPI control step, timed over a whole mission, costs at most the NN
+# sampler's τ̄_a (its committed runs', on the same CPU model); *equal-steps* is one work K · H for every experiment, the
 # largest of 102 400 · 2^j whose estimated protocol half fits 25 minutes here
 # (`budget.PROTOCOL_HALF_S`; estimated from the steps per run of the picked setting's tuning runs;
 # the NN sampler's nominal 20480 · 15 · 200 rollout-steps per step are out of reach of this CPU).
@@ -91,7 +91,6 @@ import nnsample as ns
 from nnsample import metrics, notebook, plotting, scenarios
 from nnsample.baselines import mppi
 from nnsample.baselines.mppi import autotuning, protocol
-from nnsample.paths import STAGE3_RUNS
 
 torch.set_num_threads(1)
 
@@ -159,10 +158,17 @@ display(budget_cmp)
 
 # %% [markdown]
 # ## Budget calibration: what one control step costs here
-# `protocol.calibrate_tuned` times the NN sampler (paper hyperparameters, the committed default) and
-# the tuned MPPI at three K on the first control steps of each experiment, in one script, one
-# after the other (the 1-minute load average of the machine is stored beside each row: the machine
-# is shared). Equal-time's K is the largest whose fitted cost (a + b K) is at most the NN's τ̄_a.
+# `protocol.calibrate_tuned` takes the NN sampler's τ̄_a from its committed runs (all ten seeds,
+# whole missions, weighted by their steps; recorded on this CPU; the NN row of the table below
+# gives the plain mean over seeds). It times the tuned MPPI on the first 30 control steps of each
+# experiment at three K for a fit a + b K (the equal-steps estimate and a first guess), then over
+# whole missions (seed 0) from that guess, scaling or interpolating K between the whole-mission
+# measurements. Whole missions, because MPPI's step is not linear in K and costs more near
+# obstacles (more samples pass its nearest-point filter): the first calibration (the fit alone,
+# against the NN's seed 0) gave experiment 5 with three waypoints K = 17184, whose closed loops
+# then cost 0.73 s per step against the 0.29 s aimed at. Equal-time's K is the largest K measured
+# over a whole mission whose step costs at most the NN's τ̄_a. The 1-minute load average is
+# stored beside each row (the machine is shared).
 
 # %%
 if QUICK:
@@ -173,10 +179,11 @@ calib = pd.read_csv(TUNE_DIR / "calibration.csv")
 display(calib.round(4))
 display(budgets.round(4))
 assert (calib["tau_a_mean_s"] > 0).all()
-if not QUICK:  # equal-time's K is the rule's on the measurement
+if not QUICK:  # equal-time's K: the largest measured K whose step costs at most the NN's tau_a
     for r in budgets.itertuples():
-        assert r.fit_a_s + r.fit_b_s * r.equal_time_K <= r.nn_tau_a_s or r.equal_time_K == 32
-        assert r.fit_a_s + r.fit_b_s * (r.equal_time_K + 32) > r.nn_tau_a_s
+        m = calib[(calib["experiment"] == r.experiment) & (calib["source"] == "whole mission")]
+        within = m.loc[m["tau_a_mean_s"] <= r.nn_tau_a_s, "K"]
+        assert r.equal_time_K == (within.max() if len(within) else 32), r.experiment
     assert budgets["equal_steps_work"].nunique() == 1
 
 # %% [markdown]
@@ -189,7 +196,7 @@ NN_LABEL = "NN sampler"
 def nn_results(name: str, seeds: list[int], cap_s: float) -> tuple[pd.DataFrame, pd.DataFrame, str]:
     """The NN sampler's committed results, or fresh n = 512 runs when there are none; a mission
     counts as solved only within MPPI's time limit ``cap_s`` (the same for both planners)."""
-    d = STAGE3_RUNS / name  # the default MPPI's equal-time budgets were calibrated against
+    d = REPO / "data" / name
     if not QUICK and (d / "summary.csv").exists() and (d / "trajectories.csv").exists():
         run = json.loads((d / "run.json").read_text()) if (d / "run.json").exists() else {}
         n = (run.get("settings", {}).get("config") or {}).get("n", "?")
@@ -354,10 +361,18 @@ print("\n".join(lines))
 # %% [markdown]
 # **What the committed numbers show** (asserted below in full mode): every run of both planners
 # completed its mission without collision (10 of 10 seeds per cell). The tuned MPPI wins
-# experiment 2 at both budgets: the same success, a shorter time to complete. The NN sampler
-# wins experiments 1, 4 and 5 (both missions) at both budgets: the same success, a shorter time
-# to complete. MPPI drove the shorter paths on experiments 1 and 4; the NN sampler's controls are
-# the smoother (Σ|Δa| per metre) in every cell.
+# experiments 1 and 2 at both budgets: the same success, a shorter time to complete (experiment
+# 1: 10.4 s and 11.4 s against the NN sampler's 12.2 s). The NN sampler wins experiments 4 and 5
+# (both missions) at both budgets: the same success, a shorter time to complete (experiment 5
+# with three waypoints: 8.9 s against 12.5 s and 14.7 s). MPPI drove the shorter paths on
+# experiment 4 (83 m against 94 m); the NN sampler's controls are the smoother (Σ|Δa| per metre)
+# everywhere except on experiment 2, where today's default's speed is close to bang-bang, as the
+# paper's is (0.21 per metre against MPPI's 0.08 and 0.11).
+#
+# With the stage-3 default as the NN side (the comparison as committed at aab887a, its NN runs
+# in `data/default-stage3/`), the NN sampler had also won experiment 1 (9.9 s) and been the
+# smoother on experiment 2 as well: today's default ranks arrivals within a 2 s bin by path
+# length, so it no longer races to the goal.
 
 # %%
 if not QUICK:
@@ -365,22 +380,27 @@ if not QUICK:
             "MPPI" if "MPPI wins" in ln else ("NN" if "NN sampler wins" in ln else "tie")
             for ln in lines}
     assert (table["success_rate"] == 1.0).all() and (table["collisions"] == 0).all()
-    assert all(w == ("MPPI" if n == "exp2-nn522" else "NN") for (n, _), w in wins.items()), wins
+    assert all(w == ("MPPI" if n in ("exp1", "exp2-nn522") else "NN")
+               for (n, _), w in wins.items()), wins
     for name, g in table.groupby("experiment"):
         nn, ms = g.iloc[0], g.iloc[1:]
-        assert (ms["smoothness_per_m"] > nn.smoothness_per_m).all()
-        if name in ("exp1", "exp4"):
+        if name == "exp2-nn522":
+            assert (ms["smoothness_per_m"] < nn.smoothness_per_m).all()
+        else:
+            assert (ms["smoothness_per_m"] > nn.smoothness_per_m).all()
+        if name == "exp4":
             assert (ms["path_len_m"] < nn.path_len_m).all()
 
 # %% [markdown]
 # Caveats, stated: every MPPI control step runs on one CPU thread of a shared 2-core machine
 # (the NN sampler on two Taichi threads); equal-time's K rests on the calibration above (the NN's
-# τ̄_a over one whole mission, seed 0; MPPI's over 30 steps at three K), measured while other jobs
-# ran (the load is stored beside each row); the τ̄_a column is what each run measured while it
-# ran, not a like-for-like timing. MPPI was tuned per experiment on seeds 100–101 for the earliest
-# arrival; the NN sampler's defaults were chosen by the fidelity study on experiments 1 and 2
-# against the paper's numbers, and it is not a minimum-time planner (arrivals ranked in 2 s bins),
-# so a shorter time to complete is what MPPI was tuned for and the NN sampler was not.
+# τ̄_a from its committed runs, MPPI's over one whole mission at each K, on the same CPU model but
+# not at the same time: this machine's speed drifts by ±30 %; the load is stored beside each
+# row); the τ̄_a column is what each run measured while it ran, not a like-for-like timing. MPPI
+# was tuned per experiment on seeds 100–101 for the earliest arrival; the NN sampler's defaults
+# were chosen by the fidelity study on experiments 1 and 2 against the paper's numbers, and it is
+# not a minimum-time planner (arrivals ranked in 2 s bins, then by path length), so a shorter
+# time to complete is what MPPI was tuned for and the NN sampler was not.
 
 # %%
 if QUICK:  # real properties at tiny K

@@ -32,7 +32,9 @@ def main(argv: list[str]) -> int:
     for p in nbs:
         subprocess.run([sys.executable, "-m", "jupytext", "--quiet", "--to", "ipynb", "--output",
                         str(work / (p.stem + ".ipynb")), str(p)], check=True)
-    cmd = [sys.executable, "-m", "pytest", "-q", "--nbval-lax", "--nbval-current-env",
+    workers = os.environ.get("TEST_WORKERS", "auto")  # whole notebooks per worker (loadscope)
+    cmd = [sys.executable, "-m", "pytest", "-q", "-n", workers, "--dist", "loadscope",
+           "--durations=10", "--nbval-lax", "--nbval-current-env",
            "--nbval-sanitize-with", str(REPO / "tests" / "nbval_sanitize.cfg"),
            "-p", "no:cacheprovider", "--rootdir", str(work), str(work)]
     return subprocess.run(cmd, env=env, cwd=work).returncode

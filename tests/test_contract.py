@@ -78,7 +78,7 @@ def test_a_planner_predicts_with_the_problems_tolerances():
     ("exp3-explicit", 8),  # moving points and road bounds
     ("commonroad-ZAM_Tutorial-1_1_T-1", 8),  # a CommonRoad scene
     ("exp2-nn5102", 8),  # a network the experiment prescribes (scenarios.nn_config)
-    ("mppi/equal-time/exp5-3wp", 6),  # the tuned MPPI peer (KMPPI), recorded on an Intel Xeon
+    ("mppi/equal-time/exp5-3wp", 6),  # the tuned MPPI peer (KMPPI)
 ])
 def test_committed_runs_replay_bit_for_bit(ti_cpu, run, steps):
     d = REPO / "data" / run

@@ -462,8 +462,13 @@ def test_committed_tuning_and_budgets_define_every_protocol_run():
             cfg = mppi.tuned_config(name, mppi.tuned_budget_K(name, b), b)
             assert cfg.variant in mppi.VARIANTS and cfg.K >= 32
     bud = pd.read_csv(d / "budgets.csv")
-    fit = bud["fit_a_s"] + bud["fit_b_s"] * bud["equal_time_K"]
-    assert ((fit <= bud["nn_tau_a_s"]) | (bud["equal_time_K"] == 32)).all()
+    cal = pd.read_csv(d / "calibration.csv")
+    for r in bud.itertuples():  # equal-time's K: the largest measured K within the NN's tau_a
+        m = cal[(cal["experiment"] == r.experiment) & (cal["source"] == "whole mission")]
+        within = m.loc[m["tau_a_mean_s"] <= r.nn_tau_a_s, "K"]
+        assert r.equal_time_K == (within.max() if len(within) else 32), r.experiment
+        assert math.isclose(r.equal_time_tau_a_s, m.loc[m["K"] == r.equal_time_K,
+                                                        "tau_a_mean_s"].iloc[0])
     assert bud["equal_steps_work"].nunique() == 1
     np.testing.assert_allclose(bud["equal_steps_K"] * bud["horizon"], bud["equal_steps_work"],
                                rtol=0.1)
@@ -494,9 +499,11 @@ def test_cli_run_uses_the_tuned_config_of_the_committed_protocol_run(tmp_path, n
     shutil.copy(src / "run.json", dst / "run.json")
     for js in (src / "seeds").glob("seed_*.json"):
         shutil.copy(js, dst / "seeds" / js.name)
+    before = (dst / "run.json").read_bytes()
     plan = store.prepare_run(name, seeds=meta["settings"]["seeds"], planner="mppi",
                              budget=budget, out=tmp_path)
     assert plan.cfg == cfg and plan.todo == []  # the same settings: nothing left to run
+    assert (dst / "run.json").read_bytes() == before  # its provenance (machine, commit) kept
 
 
 def test_cli_run_without_tuning_uses_the_untuned_defaults_and_says_so(tmp_path):
@@ -511,3 +518,41 @@ def test_cli_run_without_tuning_uses_the_untuned_defaults_and_says_so(tmp_path):
 
     plan = store.prepare_run("exp1", seeds=1, planner="mppi", overrides={"K": 512}, out=tmp_path)
     assert plan.cfg == mppi.tuned_config("exp1", 512, "K512")  # --set K: the tuned settings
+
+
+def test_calibration_refines_equal_time_K_on_a_cost_that_is_not_linear(tmp_path, monkeypatch):
+    """A step cost linear at small K and steeper at large K (as large torch batches are): the
+    fit alone would overshoot the NN's tau_a; the search measures whole missions from the fit's
+    K and settles on the largest measured K within it, close to the true crossing."""
+    import shutil
+
+    import pandas as pd
+
+    from nnsample.baselines.mppi import protocol
+    from nnsample.paths import REPO
+
+    src = REPO / "data" / "mppi" / "tuning"
+    if not (src / "tuned.csv").exists():
+        pytest.skip("no committed tuning")
+    shutil.copytree(src, tmp_path / "tuning")
+
+    def cost(K: int) -> float:  # 0.01 s + 10 us per sample, doubling per sample above 4096
+        return 0.01 + 1e-5 * K + (1e-5 * (K - 4096) if K > 4096 else 0.0)
+
+    timed = []
+    monkeypatch.setattr(protocol, "step_cost", lambda name, cfg, steps: timed.append(cfg.K)
+                        or (cost(cfg.K), 50))
+    monkeypatch.setattr(protocol, "nn_committed_step_cost", lambda name: (0.2, 100, "test"))
+    bud = protocol.calibrate_tuned(tmp_path, ["exp2-nn522"])
+    K = int(bud["equal_time_K"].iloc[0])
+    true = (0.2 - 0.01 + 1e-5 * 4096) / 2e-5  # the crossing of the steeper branch: 11548
+    assert cost(K) <= 0.2 and K > 0.9 * true and K % 32 == 0
+    linear = (0.2 - 0.01) / 1e-5  # what the linear fit on 256..4096 proposes: 19000
+    assert timed[:3] == list(protocol.CALIBRATION_KS) and linear > 1.5 * true
+    cal = pd.read_csv(tmp_path / "tuning" / "calibration.csv")
+    assert set(cal["source"]) == {"fit", "whole mission",
+                                  "committed runs data/exp2-nn522 (test), all seeds"}
+    whole = cal[cal["source"] == "whole mission"]
+    assert len(whole) <= protocol.CALIBRATION_REFINE and K == whole.loc[
+        whole["tau_a_mean_s"] <= 0.2, "K"].max()
+    assert bud["nn_tau_a_s"].iloc[0] == 0.2 and bud["equal_time_tau_a_s"].iloc[0] == cost(K)

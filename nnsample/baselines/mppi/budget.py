@@ -78,9 +78,14 @@ def storage_budget(budget: str, scenario: str, quick: bool = False) -> str:
 
 
 # --- the tuned peer: settings from data/mppi/tuning/, budgets measured by calibrate_tuned -------
-#: K values the tuned settings' control step is timed at, and the steps timed per K
+#: K values the tuned settings' control step is timed at for the fit a + b K, and the steps
+#: timed per K
 CALIBRATION_KS = (256, 1024, 4096)
 CALIBRATION_STEPS = 30
+#: whole missions timed at most to find equal-time's K, and the relative distance of the
+#: measured cost from the NN's tau_a at which the search stops
+CALIBRATION_REFINE = 5
+CALIBRATION_TOLERANCE = 0.05
 #: the ladder of equal-steps work (rollout-steps per control step, the same for every experiment)
 #: and the time the equal-steps half of the protocol may take on this machine
 EQUAL_STEPS_LADDER = tuple(102400 * 2 ** j for j in range(6))

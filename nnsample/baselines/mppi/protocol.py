@@ -16,7 +16,9 @@ from ... import runner
 from ...paths import REPO
 from .budget import (
     CALIBRATION_KS,
+    CALIBRATION_REFINE,
     CALIBRATION_STEPS,
+    CALIBRATION_TOLERANCE,
     EQUAL_STEPS_LADDER,
     EXPERIMENTS,
     PROTOCOL_HALF_S,
@@ -102,16 +104,22 @@ def run_protocol(root: Path, experiments=EXPERIMENTS, seeds: int = 10, quick: bo
                                   time_limit_s=2.0 if quick else time_limit_s)
 
 
-def step_cost(experiment: str, cfg, steps: int = CALIBRATION_STEPS, seed: int = 0) -> float:
-    """Mean wall time of one control step of ``cfg`` on ``experiment``'s first ``steps`` steps
-    (the first step discarded)."""
+def step_cost(experiment: str, cfg, steps: int | None = None, seed: int = 0
+              ) -> tuple[float, int]:
+    """Mean wall time of one control step of ``cfg`` on ``experiment`` (seed ``seed``): over the
+    whole mission, or its first ``steps`` steps; the first step discarded: ``(tau_a, steps
+    timed)``.  The whole mission, because MPPI's step costs more near obstacles (more samples
+    pass the nearest-point filter to the exact check): experiment 5's first 30 steps cost
+    2-4 times less than its middle ones."""
     from ... import scenarios
     from ...closed_loop import simulate
     from .planner import MPPIPlanner
 
-    sc = scenarios.get(experiment).with_(time_limit_s=(steps + 1) * sc_ts(experiment))
+    sc = scenarios.get(experiment)
+    if steps is not None:
+        sc = sc.with_(time_limit_s=(steps + 1) * sc_ts(experiment))
     tau = simulate(sc, MPPIPlanner(cfg), seed=seed).steps["tau_a_s"].dropna().to_numpy()[1:]
-    return float(np.mean(tau))
+    return float(np.mean(tau)), len(tau)
 
 
 def sc_ts(experiment: str) -> float:
@@ -141,16 +149,45 @@ def nn_step_cost(experiment: str, steps: int | None = None, seed: int = 0,
     return float(np.mean(tau)), len(tau)
 
 
+def nn_committed_step_cost(experiment: str) -> tuple[float, int, str] | None:
+    """The NN sampler's tau_a as its committed runs measured it (``data/<experiment>/``: every
+    seed's control steps, step-weighted): ``(tau_a, steps, commit)``, or None where there are no
+    committed runs or they were recorded on another CPU than this one."""
+    import json
+
+    from ...replay import recorded_on
+    from ...runtime import cpu_model
+
+    d = REPO / "data" / experiment
+    if not ((d / "summary.csv").exists() and (d / "run.json").exists()):
+        return None
+    meta = json.loads((d / "run.json").read_text())
+    if recorded_on(meta) != cpu_model():
+        return None
+    s = pd.read_csv(d / "summary.csv")
+    w = s["steps"].to_numpy(float)
+    return float((s["tau_a_mean_s"] * w).sum() / w.sum()), int(w.sum()), \
+        str(meta.get("git_commit", "?"))
+
+
+def _multiple_of_32(k: float) -> int:
+    return int(max(32, k // 32 * 32))
+
+
 def calibrate_tuned(root: Path, experiments=EXPERIMENTS, quick: bool = False):
-    """Measure, per experiment, the NN sampler's tau_a (a whole mission, seed 0) and the tuned
-    MPPI's step cost at :data:`CALIBRATION_KS` (fitted as ``a + b K``), then the budgets:
-    equal-time's K is the largest multiple of 32 whose fitted cost is at most the NN's tau_a;
-    equal-steps is one work ``K H`` for every experiment, the largest of
+    """Per experiment, the NN sampler's tau_a and the tuned MPPI's step cost, then the budgets.
+
+    The NN's tau_a is its committed runs' (all seeds, whole missions, step-weighted), where they
+    were recorded on this CPU; else one whole mission, seed 0, measured here.  MPPI's step cost
+    is timed on the first :data:`CALIBRATION_STEPS` steps at :data:`CALIBRATION_KS` (fitted as
+    ``a + b K``: the equal-steps estimate and the first guess), then over whole missions (seed
+    0), at most :data:`CALIBRATION_REFINE` of them, at the guess and at K scaled or interpolated
+    from the whole-mission measurements (the cost is not linear in K and not constant along a
+    mission); equal-time's K is the largest K so measured whose cost is at most the NN's tau_a.
+    Equal-steps is one work ``K H`` for every experiment, the largest of
     :data:`EQUAL_STEPS_LADDER` whose estimated protocol half (10 seeds, the steps per run of the
     picked setting's tuning runs) fits :data:`PROTOCOL_HALF_S`.  Writes
     ``root/tuning/calibration.csv`` and ``budgets.csv``."""
-
-    import pandas as pd
 
     from ... import scenarios
     from ...runtime import current, init
@@ -161,20 +198,48 @@ def calibrate_tuned(root: Path, experiments=EXPERIMENTS, quick: bool = False):
     steps = 3 if quick else CALIBRATION_STEPS
     rows, budgets = [], []
     tr_dir = Path(root) / "tuning"
-    load = os.getloadavg()[0]
     for name in experiments:
-        nn, nn_steps = nn_step_cost(name, steps if quick else None, n=512 if quick else None)
+        committed = None if quick else nn_committed_step_cost(name)
+        if committed is not None:
+            nn, nn_steps, commit = committed
+            source = f"committed runs data/{name} ({commit}), all seeds"
+        else:
+            nn, nn_steps = nn_step_cost(name, steps if quick else None, n=512 if quick else None)
+            source = "measured here, seed 0"
         rows.append(dict(experiment=name, planner="nn", K=np.nan, horizon=200, tau_a_mean_s=nn,
-                         steps=nn_steps, load_1min=load))
-        taus = []
-        for K in Ks:
-            t = step_cost(name, tuned_config(name, K, "calibration", root), steps)
-            taus.append(t)
+                         steps=nn_steps, load_1min=os.getloadavg()[0], source=source))
+
+        def measure(K: int, n_steps: int | None, name: str = name) -> float:
+            t, n = step_cost(name, tuned_config(name, K, "calibration", root), n_steps)
             rows.append(dict(experiment=name, planner="mppi", K=K,
                              horizon=tuned_settings(name, root)["horizon"], tau_a_mean_s=t,
-                             steps=steps, load_1min=os.getloadavg()[0]))
+                             steps=n, load_1min=os.getloadavg()[0],
+                             source="fit" if n_steps is not None else "whole mission"))
+            return t
+
+        taus = [measure(K, steps) for K in Ks]
         b, a = np.polyfit(np.asarray(Ks, float), np.asarray(taus), 1)
-        K_eq = int(max(32, ((nn - a) / b) // 32 * 32)) if b > 0 else int(Ks[-1])
+        K_try = _multiple_of_32((nn - a) / b) if b > 0 else int(Ks[-1])
+        whole: dict[int, float] = {}  # K -> tau_a over a whole mission
+        for _ in range(0 if quick else CALIBRATION_REFINE):
+            if K_try in whole:
+                break
+            whole[K_try] = measure(K_try, None)
+            lo = max((k for k, t in whole.items() if t <= nn), default=None)
+            if lo is not None and abs(whole[lo] - nn) <= CALIBRATION_TOLERANCE * nn:
+                break
+            hi = min((k for k, t in whole.items() if t > nn and (lo is None or k > lo)),
+                     default=None)
+            if lo is None:  # every measured K costs more: scale the smallest down
+                k0 = min(whole)
+                K_try = _multiple_of_32(k0 * nn / whole[k0])
+            elif hi is None:  # every measured K costs less: scale the largest up
+                K_try = _multiple_of_32(lo * nn / whole[lo])
+            else:  # between the two nearest measurements
+                t_lo, t_hi = whole[lo], whole[hi]
+                K_try = _multiple_of_32(lo + (nn - t_lo) * (hi - lo) / (t_hi - t_lo))
+        ok = [k for k, t in whole.items() if t <= nn]
+        K_eq = max(ok) if ok else (32 if not quick else int(Ks[0]))
         s = tuned_settings(name, root)
         from .autotuning import SHARED
 
@@ -189,7 +254,8 @@ def calibrate_tuned(root: Path, experiments=EXPERIMENTS, quick: bool = False):
         est_steps = float(tr.loc[pick, "steps"].mean()) if pick.any() else \
             float(scenarios.get(name).problem.max_steps)
         budgets.append(dict(experiment=name, horizon=s["horizon"], variant=s["variant"],
-                            nn_tau_a_s=nn, fit_a_s=a, fit_b_s=b, equal_time_K=K_eq,
+                            nn_tau_a_s=nn, nn_source=source, fit_a_s=a, fit_b_s=b,
+                            equal_time_K=K_eq, equal_time_tau_a_s=whole.get(K_eq, np.nan),
                             est_steps_per_run=est_steps))
     cal = pd.DataFrame(rows)
     bud = pd.DataFrame(budgets)
