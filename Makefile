@@ -9,8 +9,9 @@ STAMP := $(VENV)/.installed
 LAB_SETTINGS := $(VENV)/share/jupyter/lab/settings/overrides.json
 export TI_SKIP_VERSION_CHECK := ON
 export MPLBACKEND := Agg
-# pytest-xdist workers for `make test` (tests by file, notebooks whole); most of a cold run is
-# Taichi compiling kernels, one core per process, so the two cores here halve it
+# pytest-xdist workers for `make test` (tests by file, notebooks whole). Most of a cold run is
+# Taichi compiling kernels, one core per process: scripts/warm_kernels.py first compiles each
+# variant the tests build once, on every core, into Taichi's offline cache
 export TEST_WORKERS ?= auto
 
 .PHONY: venv test reproduce baselines figures lab lint bench clean-venv
@@ -26,6 +27,7 @@ $(STAMP): pyproject.toml
 
 test: $(STAMP) $(LAB_SETTINGS) browser
 	$(BIN)/ruff check nnsample tests notebooks
+	$(BIN)/python scripts/warm_kernels.py
 	$(BIN)/python -m pytest -q -n $(TEST_WORKERS) --dist loadfile --durations=15 tests
 	$(BIN)/python scripts/run_notebooks.py
 

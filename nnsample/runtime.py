@@ -11,6 +11,7 @@
 from __future__ import annotations
 
 import contextlib
+import json
 import os
 import platform
 from dataclasses import dataclass
@@ -142,6 +143,13 @@ def kernels(layers: tuple[int, ...], lanes: int, hp, record: bool, swept: bool):
 
         ensure_init()
         _kernels[key] = K.build(layers, lanes, hp, record=record, swept=swept)
+        log = os.environ.get("NNSAMPLE_KERNEL_LOG")  # which variants a process builds
+        if log:
+            with open(log, "a") as f:
+                info = _state["info"]
+                f.write(json.dumps(dict(layers=list(layers), lanes=lanes, hp=[list(r) for r in hp],
+                                        record=record, swept=swept, arch=info.arch,
+                                        threads=info.threads)) + "\n")
     return _kernels[key]
 
 
