@@ -105,33 +105,45 @@ if QUICK:  # real properties, even at n = 512
 # %% [markdown]
 # ## 100 seeds: how sure is "3-point turn in 9 of 10"?
 #
-# Ten seeds carry wide uncertainty. Full mode reads `data/seeds100/exp1` (100 seeds at the
-# paper's hyperparameters, `python -m nnsample run exp1 --seeds 100 --out data/seeds100`). They
-# were run with the stage-3 default of notebook 04 (ties to the index, σ up to 1), before stage 6
-# changed it; their seeds 0–9 are that default's runs in `data/default-stage3/exp1`, not the
-# runs above, and rerunning the 100 seeds with today's default is still to do. It gives the 3-point-turn rate with its Wilson 95 % interval
-# and the mean path length with a bootstrap 95 % interval, each beside the paper's 10-seed value.
-# Quick mode computes the same on its two quick seeds (it exercises the code, nothing more).
+# Ten seeds carry wide uncertainty. Full mode reads two 100-seed runs at the paper's
+# hyperparameters (`python -m nnsample run exp1 --seeds 100 --out DIR`): today's default,
+# `data/seeds100/stage6/exp1`, whose seeds 0–9 are the runs above, and the stage-3 default of
+# notebook 04 (ties to the index, σ up to 1), `data/seeds100/exp1`, whose seeds 0–9 are that
+# default's runs in `data/default-stage3/exp1` (notebook 17 reads it with the other stage-3
+# 100-seed runs). Each gives the 3-point-turn rate with its Wilson 95 % interval and the mean
+# path length with a bootstrap 95 % interval, beside the paper's 10-seed value. Quick mode
+# computes the same on its two quick seeds (it exercises the code, nothing more).
 
 # %%
 from nnsample import fidelity, metrics, runner
+from nnsample import statistics as seedstats
+
+
+def hundred_seeds(s100: pd.DataFrame, t100: pd.DataFrame, default: str) -> list[dict]:
+    st100 = fidelity.stats(s100, t100)
+    n100, k100 = st100["seeds"], st100["three_point_turns"]
+    lo, hi = metrics.wilson_interval(k100, n100)
+    plo, phi_ = metrics.bootstrap_interval(s100["path_len_m"].to_numpy())
+    assert n100 == len(s100) and 0 <= lo <= k100 / n100 <= hi <= 1
+    return [dict(default=default, quantity="solved", ours=f"{st100['solved']}/{n100}",
+                 paper="10/10"),
+            dict(default=default, quantity="3-point turns", ours=f"{k100}/{n100} "
+                 f"({k100 / n100:.2f}, 95 % [{lo:.2f}, {hi:.2f}])", paper="9/10 (0.90)",
+                 paper_inside=lo <= 0.9 <= hi),
+            dict(default=default, quantity="P_mean_m",
+                 ours=f"{st100['P_mean_m']:.1f} (95 % [{plo:.1f}, {phi_:.1f}])", paper="26.7",
+                 paper_inside=plo <= 26.7 <= phi_),
+            dict(default=default, quantity="v min / mean / max [km/h]",
+                 ours=f"{st100['v_min_kmh']:.1f} / {st100['v_mean_kmh']:.1f} / "
+                      f"{st100['v_max_kmh']:.1f}", paper="-29 / -1.1 / 26")]
+
 
 if QUICK:
-    s100, t100 = summary, traj
+    rows100 = hundred_seeds(summary, traj, "quick")
 else:
-    s100, t100, _m100 = runner.load(ctx.repo / "data" / "seeds100" / "exp1")
-st100 = fidelity.stats(s100, t100)
-n100, k100 = st100["seeds"], st100["three_point_turns"]
-lo, hi = metrics.wilson_interval(k100, n100)
-plo, phi_ = metrics.bootstrap_interval(s100["path_len_m"].to_numpy())
-rows100 = [dict(quantity="solved", ours=f"{st100['solved']}/{n100}", paper="10/10"),
-           dict(quantity="3-point turns", ours=f"{k100}/{n100} ({k100 / n100:.2f}, 95 % "
-                f"[{lo:.2f}, {hi:.2f}])", paper="9/10 (0.90)",
-                paper_inside=lo <= 0.9 <= hi),
-           dict(quantity="P_mean_m", ours=f"{st100['P_mean_m']:.1f} (95 % [{plo:.1f}, {phi_:.1f}])",
-                paper="26.7", paper_inside=plo <= 26.7 <= phi_),
-           dict(quantity="v min / mean / max [km/h]",
-                ours=f"{st100['v_min_kmh']:.1f} / {st100['v_mean_kmh']:.1f} / "
-                     f"{st100['v_max_kmh']:.1f}", paper="-29 / -1.1 / 26")]
+    s6, t6, _m6 = runner.load(ctx.repo / "data" / "seeds100" / "stage6" / "exp1")
+    assert seedstats.same_first_seeds(t6, traj), "seeds 0-9 are the committed runs above"
+    s3, t3, _m3 = runner.load(ctx.repo / "data" / "seeds100" / "exp1")
+    rows100 = hundred_seeds(s6, t6, "today's (stage 6)") + \
+        hundred_seeds(s3, t3, "stage 3")
 display(pd.DataFrame(rows100))
-assert n100 == len(s100) and 0 <= lo <= k100 / n100 <= hi <= 1

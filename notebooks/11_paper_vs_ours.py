@@ -85,9 +85,10 @@ display(num[~num["holds"]])
 # What does not reproduce, with the evidence above and in `data/fidelity_study.csv`:
 # * **3-point turns** in 6 of 10 seeds (the paper: 9); three of the six start in reverse; of
 #   the other four seeds, three turn with no reversal at all and one reverses three times. The
-#   stage-3 default also had 6 of 10, and over 100 seeds (notebook 05, `data/seeds100/exp1`,
-#   that default's) 30 of 100 (Wilson 95 % interval 0.22–0.40): the paper's 9 of 10 is far
-#   outside. Experiment 1's shortest path is 14.1 m (the paper 21.6 m).
+#   stage-3 default also had 6 of 10. Over 100 seeds (notebook 05) today's default makes 62 of
+#   100 (`data/seeds100/stage6/exp1`, Wilson 95 % interval 0.52–0.71), the stage-3 default 30 of
+#   100 (`data/seeds100/exp1`, 0.22–0.40): the paper's 9 of 10 is outside both. Experiment 1's
+#   shortest path is 14.1 m (the paper 21.6 m).
 # * **Larger networks, smaller $|y|_\max$**: ours is flat (0.30, 0.31, 0.30 m), the paper's
 #   0.51, 0.29, 0.26 m, so NN-[5,2,2]'s 0.30 m is also below its tolerance.
 # * **Experiment 2's and 3(a)'s slow seeds.** No seed of experiment 2 slows below 40 km/h, none
