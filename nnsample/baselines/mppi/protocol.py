@@ -238,8 +238,7 @@ def calibrate_tuned(root: Path, experiments=EXPERIMENTS, quick: bool = False):
             else:  # between the two nearest measurements
                 t_lo, t_hi = whole[lo], whole[hi]
                 K_try = _multiple_of_32(lo + (nn - t_lo) * (hi - lo) / (t_hi - t_lo))
-        ok = [k for k, t in whole.items() if t <= nn]
-        K_eq = max(ok) if ok else (32 if not quick else int(Ks[0]))
+        K_eq = max((k for k, t in whole.items() if t <= nn), default=32)
         s = tuned_settings(name, root)
         from .autotuning import SHARED
 
