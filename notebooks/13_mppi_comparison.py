@@ -166,7 +166,8 @@ display(budget_cmp)
 # measurements. Whole missions, because MPPI's step is not linear in K and costs more near
 # obstacles (more samples pass its nearest-point filter): the first calibration (the fit alone,
 # against the NN's seed 0) gave experiment 5 with three waypoints K = 17184, whose closed loops
-# then cost 0.73 s per step against the 0.29 s aimed at. Equal-time's K is the largest K measured
+# then cost 0.73 s per step against the 0.29 s aimed at (seed 0 of that run, stopped and not
+# kept; `calibration.csv` holds the whole-mission measurements that replaced it). Equal-time's K is the largest K measured
 # over a whole mission whose step costs at most the NN's τ̄_a. The 1-minute load average is
 # stored beside each row (the machine is shared).
 

@@ -109,8 +109,8 @@ def step_cost(experiment: str, cfg, steps: int | None = None, seed: int = 0
     """Mean wall time of one control step of ``cfg`` on ``experiment`` (seed ``seed``): over the
     whole mission, or its first ``steps`` steps; the first step discarded: ``(tau_a, steps
     timed)``.  The whole mission, because MPPI's step costs more near obstacles (more samples
-    pass the nearest-point filter to the exact check): experiment 5's first 30 steps cost
-    2-4 times less than its middle ones."""
+    pass the nearest-point filter to the exact check): in a stopped, uncommitted run of
+    experiment 5 at K = 17184 its steps went from 0.28 s to 1.37 s along seed 0."""
     from ... import scenarios
     from ...closed_loop import simulate
     from .planner import MPPIPlanner
