@@ -132,6 +132,11 @@ def numbers(st: dict[str, dict[str, Any]]) -> pd.DataFrame:
     return pd.DataFrame(rows)
 
 
+#: The numbers the fidelity issue's target counts ("at least 80 % of the paper's printed numbers
+#: (speeds, path lengths, |y|max, the seed-0 times to goal)"): every scored number but the control
+#: shares, which the paper does not print (they come from its Experiment-5 controls figure data).
+TARGET_KINDS = ("speed", "length", "y", "time")
+TARGET_SHARE = 0.8
 THREE_POINT_SHARE = 0.8  # the claim: 3-point turns in at least 8 of 10 seeds
 
 
@@ -208,11 +213,13 @@ def claims(st: dict[str, dict[str, Any]]) -> pd.DataFrame:
 
 
 def score(num: pd.DataFrame, cl: pd.DataFrame) -> pd.DataFrame:
-    """Numbers agreeing and claims holding, per set and in all."""
+    """Numbers agreeing and claims holding, per set, in all, and in all on the numbers of the
+    target (``"target"``: :data:`TARGET_KINDS`, the control shares left out)."""
     rows = []
-    for name in ("calibration", "test", "all"):
-        n = num if name == "all" else num[num["set"] == name]
-        c = cl if name == "all" or not len(cl) else cl[cl["set"] == name]
+    for name in ("calibration", "test", "all", "target"):
+        n = {"all": num, "target": num[num["kind"].isin(TARGET_KINDS)] if len(num) else num}.get(
+            name, num[num["set"] == name] if len(num) else num)
+        c = cl if name in ("all", "target") or not len(cl) else cl[cl["set"] == name]
         rows.append(dict(set=name, numbers_agree=int(n["holds"].sum()), numbers=len(n),
                          claims_hold=int(c["holds"].sum()) if len(c) else 0, claims=len(c)))
     return pd.DataFrame(rows)

@@ -53,7 +53,7 @@ from .waypoints import check_selection
 
 INCUMBENT_MODES = ("compete", "ties_to_new", "replace")
 REACH_RANKS = ("earliest", "any", "binned")
-SIGMA_SCALES = ("none", "inv_sqrt_params")
+SIGMA_SCALES = ("none", "inv_sqrt_params", "inv_params")
 THETA_INITS = ("zero", "random")
 PRIMITIVES = ("off", "library")
 #: Fields added after runs were first stored, with the value a run.json without them implies
@@ -108,7 +108,9 @@ class PlannerConfig:
     # even when it is worse than the incumbent
     incumbent: str = "compete"
     # "none": sigma as drawn; "inv_sqrt_params": sigma * sqrt(18 / |theta|), so that every network's
-    # expected perturbation norm sigma sqrt(|theta|) is NN-[5,2,2]'s (whose draws are unchanged)
+    # expected perturbation norm sigma sqrt(|theta|) is NN-[5,2,2]'s (whose draws are unchanged);
+    # "inv_params": sigma * 18 / |theta|, the larger networks' perturbation norm shrinking as
+    # 1 / sqrt(|theta|) (NN-[5,2,2]'s draws again unchanged)
     sigma_scale: str = "inv_sqrt_params"
     # theta at t = 0: "zero", or "random": N(0, theta_init_sigma^2) per parameter, keyed by the seed
     theta_init: str = "zero"
@@ -228,6 +230,8 @@ class PlannerConfig:
         f = 1.0
         if self.sigma_scale == "inv_sqrt_params":
             f = math.sqrt(SIGMA_REF_PARAMS / self.n_params)
+        elif self.sigma_scale == "inv_params":
+            f = SIGMA_REF_PARAMS / self.n_params
         return self.sigma_min * f, self.sigma_max * f
 
     def initial_theta(self, seed: int) -> np.ndarray:

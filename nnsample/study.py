@@ -87,6 +87,31 @@ READINGS: dict[str, dict[str, Any]] = {
     # stage 5's length ranking (0.01 m) with 1 s bins, and with sigma up to 10
     "vv1-binned10-length": _on_stage3(reach_bin=10, reach_tie="length"),
     "vv1-binned20-length-sigma10": _on_stage3(reach_tie="length", sigma_max=10.0),
+    # stage 7: the stage-6 default (the reading above) with wider arrival bins, 3 s and 4 s
+    # (the paper's slowest experiment-2 seeds arrive a 2 s bin later than ours), and with paths
+    # alike within 2 cm (a lateral swerve of amplitude A over 50 m lengthens the path by about
+    # pi^2 A^2 / 200 m: 1 cm allows A = 0.45 m, 2 cm 0.64 m)
+    "vv1-binned30-length-sigma10": _on_stage3(reach_bin=30, reach_tie="length", sigma_max=10.0),
+    "vv1-binned40-length-sigma10": _on_stage3(reach_bin=40, reach_tie="length", sigma_max=10.0),
+    "vv1-binned20-length0.02-sigma10": _on_stage3(reach_tie="length", length_quantum=0.02,
+                                                   sigma_max=10.0),
+    # and the stage-6 default with stage 4's clipped linear output (the paper's plotted a[1] sits
+    # at exactly +-1 or on a plateau near a_idle)
+    "vv1-binned20-length-sigma10-clip": _on_stage3(reach_tie="length", sigma_max=10.0,
+                                                    output="clip"),
+    # every arrival alike, the shortest path wins (no bins: sparse reward, then length), and the
+    # stage-6 default with sigma up to 100 and 30 ("unconstrained" sampling of theta)
+    "vv1-any-length-sigma10": _on_stage3(reach_rank="any", reach_tie="length", sigma_max=10.0),
+    "vv1-binned20-length-sigma100": _on_stage3(reach_tie="length", sigma_max=100.0),
+    "vv1-binned20-length-sigma30": _on_stage3(reach_tie="length", sigma_max=30.0),
+    # sigma * 18 / |theta| (sigma_scale="inv_params"; run without "+scaled"): the larger networks
+    # perturbed less, with and without the clipped output.  NN-[5,2,2]'s draws are those of
+    # "+scaled", so its scenarios repeat those runs bit for bit
+    "vv1-binned20-length-sigma10-invparams": _on_stage3(reach_tie="length", sigma_max=10.0,
+                                                         sigma_scale="inv_params"),
+    "vv1-binned20-length-sigma10-clip-invparams": _on_stage3(reach_tie="length", sigma_max=10.0,
+                                                              output="clip",
+                                                              sigma_scale="inv_params"),
 }
 STAGE_1B = ("vv0.75", "vv1-binned20", "vv1-sigma10", "vv1-independent", "vv1-binned20-sigma10")
 STAGE_4 = ("vv1-binned20-start-frame+scaled", "vv1-binned20-clip+scaled")
@@ -97,6 +122,10 @@ STAGE_6 = ("vv1-binned20-drift+scaled", "vv1-binned20-drift-sigma0.1+scaled",
            "vv1-binned20-replace-sigma0.1+scaled", "vv1-binned20-sigma0.2+scaled",
            "vv1-binned20-sigma0.3+scaled", "vv1-binned20-sigma0.5+scaled",
            "vv1-binned10-length+scaled", "vv1-binned20-length-sigma10+scaled")
+STAGE_7 = ("vv1-binned40-length-sigma10+scaled", "vv1-binned30-length-sigma10+scaled",
+           "vv1-binned20-length0.02-sigma10+scaled", "vv1-binned20-length-sigma10-clip+scaled",
+           "vv1-any-length-sigma10+scaled", "vv1-binned20-length-sigma30+scaled",
+           "vv1-binned20-length-sigma100+scaled")
 STUDY_COLUMNS = ["stage", "reading", "overrides", "experiment", "seeds", "solved", "collisions",
                  "v_min_kmh", "v_mean_kmh", "v_max_kmh", "P_min_m", "P_mean_m", "P_max_m",
                  "y_abs_max_m", "seed0_time_s", "three_point_turns", "tau_a_mean_s",

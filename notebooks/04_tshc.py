@@ -241,6 +241,42 @@ if not QUICK:  # the default is the winner
 #   small against the seed-to-seed spread (the stage-3 default scored 25 on seeds 0–4 and 23 on
 #   0–9); the out-of-sample test set (notebook 11) went from 19 of 30 numbers and 6 of 10 claims
 #   to 23 of 30 and 10 of 10.
+# * **Stage 7** (a later session, 5 seeds, each on top of the stage-6 default, on the AMD
+#   EPYC; the default's own seeds 0–4 from `data/<scenario>` beside each): what could slow
+#   experiment 2's seeds down, widen its lateral swerve for NN-[5,2,2] alone, or lengthen
+#   experiment 1's turns.
+#   (a) Wider arrival bins, 3 s and 4 s (`reach_bin=30`, `40`): the paper's slowest
+#   experiment-2 seeds arrive a 2 s bin later than ours. With 4 s bins experiment 2 arrives
+#   later (3.5–3.9 s, the paper's 3.2–4.1 s) but no slower (lowest speed 42.6 km/h), and
+#   experiment 1 makes 3-point turns in 2 of 5 seeds: 12 on three rows, the default 13. With 3 s
+#   bins NN-[5,2,2]'s lowest speed is 46.2 km/h (3, the default 3); stopped there.
+#   (b) Paths alike within 2 cm (`length_quantum=0.02`; a swerve of amplitude $A$ over 50 m
+#   lengthens the path by about $\pi^2 A^2 / 200$ m, so 1 cm allows $A \approx 0.45$ m and
+#   2 cm 0.64 m): NN-[5,10,2] swerves 0.60 m while NN-[5,2,2] stays at 0.31 m: 10 on the
+#   three network rows, the default 12.
+#   (c) Stage 4's clipped output on the stage-6 default (`output="clip"`): 23 against 24 at 5
+#   seeds, **24 against 25 at 10 seeds** (stage 7b: 17 of 23 numbers, 7 of 9 claims).
+#   NN-[5,2,2] agrees in all four of its numbers for the first time ($|y|_\max$ 0.39 m,
+#   lowest speed 41.8 km/h), but NN-[5,10,2] and NN-[5,10,10,2] swerve 0.53 and 0.62 m, and
+#   experiment 1 misses its lowest speed and shortest path narrowly (−21.0 km/h, 15.8 m;
+#   3-point turns in 4 of 10).
+#   (d) Every arrival alike, the shortest path winning (`reach_rank="any"`,
+#   `reach_tie="length"`): NN-[5,2,2] slows to 39.8 km/h, but experiment 1 takes 30.2 s and
+#   21.9 s with no 3-point turn, at 2 to 6 times the default's $\bar\tau_a$; stopped after
+#   two seeds of experiment 1.
+#   (e) σ up to 30 and 100 ($\theta$ sampled "unconstrainedly"): NN-[5,2,2] swerves more
+#   (0.53 m and 0.98 m). At 100 experiment 1's paths fall in the paper's range on seeds 0–4
+#   (19.5–29.3 m; the paper 21.6–33.4 m), but with 1 3-point turn in 5: 24, as the default.
+#   At 10 seeds (stage 7b) it scored 22 (15 of 23, 7 of 9) against 25. At 30: 9 on two rows,
+#   the default 9.
+#   (f) σ scaled by $18/|\theta|$ (`sigma_scale="inv_params"`): the larger networks
+#   perturbed less, for the network-size ordering of $|y|_\max$ (stage 7c, 10 seeds, only
+#   NN-[5,10,2] and NN-[5,10,10,2], since NN-[5,2,2]'s draws are unchanged). They swerve
+#   0.44 m and 0.35 m (the default 0.31 and 0.30, the paper 0.29 and 0.26) and slow less
+#   (lowest speeds 47.2 and 45.2 km/h; the default 43.1 and 40.0): 5 of 8 numbers against the
+#   default's 6. With the clipped output: 0.50 and
+#   0.41 m, 4 of 8.
+#   No reading beat the default, which stays.
 #
 # **What no reading reproduced** (the stage-6 default, `data/<scenario>`). 3-point turns come in
 #   6 of 10 seeds of experiment 1 (the paper: 9; the claim asks 8), three of them starting in

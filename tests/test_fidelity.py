@@ -74,6 +74,13 @@ def test_score_counts_what_it_says():
     assert cl["holds"].all() and set(cl["set"]) == {"calibration"}
     sc = fidelity.score(num, cl).set_index("set")
     assert sc.loc["calibration", "numbers_agree"] == 2 and sc.loc["test", "numbers"] == 0
+    assert sc.loc["target", "numbers"] == sc.loc["all", "numbers"] == 4  # no shares in exp2
+    # Experiment 5 adds its seed-0 time and two control shares; the target leaves the shares out
+    num5 = fidelity.numbers({"exp2-nn522": st, "exp5-3wp": st})
+    sc5 = fidelity.score(num5, cl).set_index("set")
+    assert (sc5.loc["all", "numbers"], sc5.loc["target", "numbers"]) == (4 + 9, 4 + 7)
+    assert sc5.loc["all", "numbers_agree"] - sc5.loc["target", "numbers_agree"] == int(
+        num5[num5["kind"] == "share"]["holds"].sum())
 
 
 def test_every_printed_number_is_counted_once():
@@ -95,6 +102,19 @@ def test_reach_quantum_ranks():
     assert ns.PlannerConfig(reach_rank="any", reach_tie="index").batch_bound(REACHED, 0) == 0
     # the default ranks ties by length: a candidate may reach to the end of the incumbent's bin
     assert ns.PlannerConfig().batch_bound(REACHED, 1 << LEN_BITS) == 39
+
+
+def test_sigma_scales_leave_nn522_alone():
+    """Every sigma scaling leaves NN-[5,2,2]'s range as drawn (so its runs repeat bit for bit)
+    and shrinks the larger networks' as documented."""
+    base = ns.PlannerConfig(sigma_scale="none")
+    for scale in ("inv_sqrt_params", "inv_params"):
+        assert base.with_(sigma_scale=scale).sigma_bounds == base.sigma_bounds
+    big = base.with_(layers=(5, 10, 2))  # 82 parameters
+    lo, hi = big.with_(sigma_scale="inv_params").sigma_bounds
+    assert hi == pytest.approx(base.sigma_max * 18 / 82) and lo == pytest.approx(base.sigma_min * 18 / 82)
+    assert big.with_(sigma_scale="inv_sqrt_params").sigma_bounds[1] == pytest.approx(
+        base.sigma_max * (18 / 82) ** 0.5)
 
 
 @pytest.mark.parametrize("kw", [dict(incumbent="ties_to_new"), dict(incumbent="replace"),
