@@ -217,8 +217,12 @@ def score(num: pd.DataFrame, cl: pd.DataFrame) -> pd.DataFrame:
     target (``"target"``: :data:`TARGET_KINDS`, the control shares left out)."""
     rows = []
     for name in ("calibration", "test", "all", "target"):
-        n = {"all": num, "target": num[num["kind"].isin(TARGET_KINDS)] if len(num) else num}.get(
-            name, num[num["set"] == name] if len(num) else num)
+        if name == "all":
+            n = num
+        elif name == "target":
+            n = num[num["kind"].isin(TARGET_KINDS)]
+        else:
+            n = num[num["set"] == name]
         c = cl if name in ("all", "target") or not len(cl) else cl[cl["set"] == name]
         rows.append(dict(set=name, numbers_agree=int(n["holds"].sum()), numbers=len(n),
                          claims_hold=int(c["holds"].sum()) if len(c) else 0, claims=len(c)))

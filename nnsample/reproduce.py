@@ -25,11 +25,15 @@ from pathlib import Path
 
 import pandas as pd
 
-from . import runner, scenarios
+from . import runner
+from .paper import PAPER
 from .paths import REPO
 from .replay import compare_records, read_records
 
 SCRATCH = REPO / "tmp" / "reproduce"
+#: The paper's ten scenarios: what ``make reproduce`` reruns (the registry also holds scenarios of
+#: our own studies, such as notebook 15's Experiment 5 without its auxiliary waypoint)
+PAPER_SCENARIOS = tuple(PAPER)
 
 
 def compare_seed(new_csv: Path, old_csv: Path) -> str:
@@ -47,10 +51,11 @@ def compare_seed(new_csv: Path, old_csv: Path) -> str:
 def paper(seeds: int = 10, notebooks: bool = True, only: list[str] | None = None,
           scratch: Path = SCRATCH, data: Path = REPO / "data", names: list[str] | None = None,
           quick: bool = False) -> int:
-    """Rerun the scenarios (default: the paper's ten), compare with the runs stored under ``data``,
-    adopt the reruns there, run the notebooks.  ``quick`` (small n) is for the tests only."""
+    """Rerun the scenarios (default: the paper's ten, :data:`PAPER_SCENARIOS`), compare with the
+    runs stored under ``data``, adopt the reruns there, run the notebooks.  ``quick`` (small n)
+    is for the tests only."""
     t0 = time.perf_counter()
-    names = names or scenarios.names()
+    names = names or list(PAPER_SCENARIOS)
     scratch.mkdir(parents=True, exist_ok=True)
     rows = []
     for i, name in enumerate(names, 1):

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import pandas as pd
 
-from nnsample import reproduce
+from nnsample import reproduce, scenarios
 
 
 def test_rerun_is_compared_with_the_stored_run_and_adopted(tmp_path):
@@ -33,3 +33,12 @@ def test_compare_seed_names_the_first_differing_step(tmp_path):
     verdict = reproduce.compare_seed(new, old)
     assert verdict.startswith("differs from step 2")
     assert reproduce.compare_seed(new, tmp_path / "absent.csv") == "no committed seed"
+
+
+def test_reproduce_reruns_the_papers_ten_scenarios():
+    """Not every registered scenario: notebook 15's missions without the auxiliary waypoint are
+    ours, not the paper's (they once made ``make reproduce`` run twelve)."""
+    assert reproduce.PAPER_SCENARIOS == (
+        "exp1", "exp2-nn522", "exp2-nn5102", "exp2-nn510102", "exp2-nn522-25m", "exp3-explicit",
+        "exp3-auxiliary", "exp4", "exp5-3wp", "exp5-2wp")
+    assert set(reproduce.PAPER_SCENARIOS) < set(scenarios.names())
