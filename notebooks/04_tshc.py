@@ -67,7 +67,10 @@ print(ctx.banner())
 # both experiment-5 missions, and in experiment 5 the shares of steps with $|a[1]| \ge 0.99$ and
 # $|a[0]| \ge 0.99$. A number *agrees* when $|\text{ours} - \text{paper}| \le
 # \max(0.25\,|\text{paper}|, \text{floor})$, with floors 5 km/h (speeds), 2 m (path lengths),
-# 0.1 m ($|y|_\max$), 1 s (times) and 0.15 (shares).
+# 0.1 m ($|y|_\max$), 1 s (times) and 0.15 (shares). The fidelity issue's target (at least
+# 80 %) names the speeds, path lengths, $|y|_\max$ and seed-0 times: 49 of the 53, without the
+# four shares (`fidelity.TARGET_KINDS`); notebook 11 prints both counts. The study ranks
+# readings on all of them.
 #
 # **Moves and 3-point turns.** A move is a stretch driven in one direction, its length the
 # distance driven ($\sum v_k T_s$); moves shorter than 1 m are dropped and their neighbours join

@@ -79,10 +79,12 @@ print(f"target: {target.numbers_agree} of {target.numbers} printed numbers agree
 # 23 of 30 numbers and 10 of 10 claims, 41 of 53 numbers (77 %) and 17 of 19 claims in all.
 # The target (at least 80 %) names the paper's printed numbers: speeds, path lengths, $|y|_\max$
 # and the seed-0 times to goal. Those are 49 of the 53; the other four are the shares of
-# saturated controls in experiment 5, which the paper does not print (they come from its
-# controls figure data) and which the score declared in notebook 04 added. On the 49, **41
-# agree (84 %)**: the row `target` above. None of the four shares agrees (next paragraph): our
-# controls saturate far less often than the paper's. With the stage-3 default (e379ffd's runs, now `data/default-stage3`): 15 of 23
+# saturated controls in experiment 5, which the paper does not print: they come from its
+# controls figure data (the fidelity issue's table listed the two $|a[1]|$ shares, the score
+# declared in notebook 04 added the two $|a[0]|$ shares). On the 49, **41 agree (84 %)**: the
+# row `target` above (the stage-3 default's runs: 34, 69 %; the pre-study runs: 22, 45 %). None
+# of the four shares agrees (next paragraph): our controls saturate far less often than the
+# paper's. With the stage-3 default (e379ffd's runs, now `data/default-stage3`): 15 of 23
 # and 8 of 9, 19 of 30 and 6 of 10, 34 of 53. Before the study (99ffceb's runs, scored by the same
 # rule): 7 of 23 and 6 of 9, 15 of 30 and 8 of 10, 22 of 53. The test set, never used to choose a
 # reading, gained most: experiment 4 now drives both ways in every seed with the paper's path
