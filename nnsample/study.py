@@ -126,6 +126,7 @@ STAGE_7 = ("vv1-binned40-length-sigma10+scaled", "vv1-binned30-length-sigma10+sc
            "vv1-binned20-length0.02-sigma10+scaled", "vv1-binned20-length-sigma10-clip+scaled",
            "vv1-any-length-sigma10+scaled", "vv1-binned20-length-sigma30+scaled",
            "vv1-binned20-length-sigma100+scaled")
+STAGE_7C = ("vv1-binned20-length-sigma10-invparams", "vv1-binned20-length-sigma10-clip-invparams")
 STUDY_COLUMNS = ["stage", "reading", "overrides", "experiment", "seeds", "solved", "collisions",
                  "v_min_kmh", "v_mean_kmh", "v_max_kmh", "P_min_m", "P_mean_m", "P_max_m",
                  "y_abs_max_m", "seed0_time_s", "three_point_turns", "tau_a_mean_s",
