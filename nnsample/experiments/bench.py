@@ -1,4 +1,5 @@
-"""``python -m nnsample bench {kernel,numpy,closed-loop,scaling,all}``: speed, never a test.
+"""``python -m nnsample bench {kernel,numpy,closed-loop,scaling,profile,all}``: speed, never a
+test.
 
 Every command prints CSV rows and appends them to ``--out`` (a CSV file; for ``all`` a folder)
 with the arch, device name, threads, git commit and all settings.  Absolute figures drift with a
@@ -384,6 +385,32 @@ def scaling(args, info) -> list[dict]:
     return rows
 
 
+def profile(args, info) -> list[dict]:
+    """The per-step profile (:mod:`nnsample.experiments.profile`) of closed loops of an
+    experiment at the paper's hyperparameters (its own NN settings, as ``run`` runs it): one row
+    per control step, ``--per-step``, or one summary row per seed."""
+    from nnsample.experiments import profile as prof
+    from nnsample.nn.config import PlannerConfig
+    from nnsample.world import scenarios
+
+    name = args.experiment
+    sc = scenarios.get(name)
+    if getattr(args, "max_steps", None):
+        sc = sc.with_(time_limit_s=args.max_steps * sc.problem.ts)
+    cfg = scenarios.nn_config(name, PlannerConfig(lanes=args.lanes))
+    rows = []
+    for seed in range(args.seeds):
+        steps, _ = prof.profile(sc, cfg, seed)
+        meta = _meta(info, bench="profile", experiment=name, seed=seed, n=cfg.n,
+                     horizon=cfg.horizon, restarts=cfg.n_restarts,
+                     nn="-".join(map(str, cfg.layers)), lanes=cfg.lane_count)
+        if getattr(args, "per_step", False):
+            rows += [dict(meta, **r) for r in steps.to_dict("records")]
+        else:
+            rows.append(dict(meta, **prof.summary(steps)))
+    return rows
+
+
 def main(args) -> int:
     info = _init(args)
     cmd = args.bench_cmd
@@ -412,7 +439,7 @@ def main(args) -> int:
         _emit(scaling(ns, info), out / "scaling.csv")
         return 0
     fn = {"kernel": kernel, "numpy": numpy_bench, "closed-loop": closed_loop,
-          "scaling": scaling}[cmd]
+          "scaling": scaling, "profile": profile}[cmd]
     if getattr(args, "out", None) is not None:
         from nnsample.experiments.store import check_out_dir
 

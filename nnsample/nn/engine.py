@@ -71,6 +71,11 @@ def set_moving_prm(prm: np.ndarray, mg, moff: int, ioff: int) -> None:
     prm[K.P_MOFF], prm[K.P_IOFF] = moff, ioff
 
 
+#: a warm-up longer than this (s) is announced on stderr (a compile takes about 10 s on 2 cores,
+#: a load from Taichi's offline cache about 2 s: its LLVM IR is still compiled to machine code)
+NOTICE_AFTER_S = 1.0
+
+
 class RolloutEngine:
     """Kernels and buffers for ``n`` candidate slots (``cand_slots`` columns of candidates, at
     least ``n``) of ``config``'s network; ``record`` keeps every rollout's states and controls.
@@ -175,9 +180,37 @@ class RolloutEngine:
         """Draw ``n`` candidates around the incumbent with ``key`` (tests and tools)."""
         self.k.generate(self.cand, self.theta_inc, prm, np.uint32(key), n, commit_idx)
 
-    def warmup(self) -> None:
-        """Compile (or load from Taichi's offline cache) every kernel a plan launches."""
-        prm = self.params(np.zeros(4), 0.0, np.array([1.0, 0.0, 0.0, 0.0]))
-        self.roll(prm, 0, 0, 1, 1, self.key_max, gen_n=1, horizon=1)
-        self.commit(0)
-        self.k.setup_obstacles(np.zeros((1, 4), np.float32), self.obsv, 0, prm, self.aux)
+    def variant(self) -> str:
+        """The compiled variant in words: network, lanes, collision check, recording, arch."""
+        cfg = self.config
+        rec = ", recording" if self.traj.shape[0] > 1 else ""
+        return (f"NN-[{','.join(map(str, cfg.layers))}], {cfg.lane_count} lanes, "
+                f"{cfg.collision} collision check{rec}, {self.runtime.arch}")
+
+    def warmup(self, notice_after_s: float = NOTICE_AFTER_S) -> float:
+        """Compile (or load from Taichi's offline cache) every kernel a plan launches; returns the
+        seconds it took.  When that takes longer than ``notice_after_s``, one line on stderr says
+        which variant is being prepared, and that the first use compiles it."""
+        import sys
+        import threading
+        import time
+
+        def notice():
+            print(f"nnsample: preparing the rollout kernels ({self.variant()}): the first use "
+                  f"compiles them, later runs load them from Taichi's cache", file=sys.stderr,
+                  flush=True)
+
+        timer = threading.Timer(notice_after_s, notice) if notice_after_s < 1e6 else None
+        t0 = time.perf_counter()
+        if timer is not None:
+            timer.daemon = True
+            timer.start()
+        try:
+            prm = self.params(np.zeros(4), 0.0, np.array([1.0, 0.0, 0.0, 0.0]))
+            self.roll(prm, 0, 0, 1, 1, self.key_max, gen_n=1, horizon=1)
+            self.commit(0)
+            self.k.setup_obstacles(np.zeros((1, 4), np.float32), self.obsv, 0, prm, self.aux)
+        finally:
+            if timer is not None:
+                timer.cancel()
+        return time.perf_counter() - t0
