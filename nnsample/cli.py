@@ -98,6 +98,16 @@ def _bench_parser(sub) -> None:
     pr.add_argument("--threads", type=_pos)
     pr.add_argument("--out", type=Path)
     pr.add_argument("--per-step", action="store_true", help="one row per control step")
+    co = bs.add_parser("compile", help="cold compile seconds of a kernel variant under Taichi's "
+                       "defaults and each compile option, and whether its results stay identical")
+    co.add_argument("--nn", choices=list(NETS), default="522")
+    co.add_argument("--lanes", type=_pos, default=None)
+    co.add_argument("--collision", choices=["swept", "samples"], default="swept")
+    co.add_argument("--strict", action="store_true",
+                    help="the options without fast math (compared with fast_math=0 alone)")
+    co.add_argument("--arch", choices=["cpu"])
+    co.add_argument("--threads", type=_pos)
+    co.add_argument("--out", type=Path)
     s = bs.add_parser("scaling", help="tau_a against n, H, obstacle points and network size")
     common(s)
     s.add_argument("--steps", type=_pos, default=15, help="closed-loop steps per point")

@@ -131,6 +131,88 @@ if closed is not None and len(ee) and len(ne):
           "of the full search; tau_a", (m["tau_a_mean_s"] / m["tau_a_mean_s_full"]).round(3).tolist())
 
 # %% [markdown]
+# ## Where a control step's time goes: the profile
+#
+# `python -m nnsample bench profile --experiment NAME --max-steps 20` runs the first 20 control
+# steps of an experiment at the paper's hyperparameters (its own network) and times every launch
+# of the rollout kernel (`nnsample.experiments.profile`). Per step it splits $\tau_a$ into
+#
+# * **drawing** the $n$ candidates of each restart (timed apart, on a second engine of the same
+#   kernels), and the **rollouts** (the rest of the kernel's time);
+# * the **host**: Python, the obstacle upload, the warm start and the applied control.
+#
+# It also measures the **lane occupancy**: a group of $L$ candidates (the SIMD lanes of one
+# thread) runs until its last lane stops, so the share of lane-steps doing live work is
+# $\sum \text{steps} / \sum_\text{groups} L \max \text{steps}$. And it says **how each rollout
+# ends**: at the goal, in a collision (an obstacle point or the virtual velocity constraint), pruned
+# by the reachability tent before the batch's bound, cut at the bound (the end of the incumbent's
+# arrival bin), or at the horizon. The committed profile (`data/bench/profile.csv`) was measured
+# with the C reference's rate in the same run (`data/bench/profile_kernel.csv`, before and after),
+# because this shared machine's speed drifts by up to 2× within an hour.
+
+# %%
+if QUICK:
+    from nnsample.experiments import profile as prof
+
+    rows = []
+    for name in ("exp2-nn522", "exp5-3wp"):
+        sc_p = ns.scenarios.get(name).with_(time_limit_s=0.5)
+        cfg_p = ns.scenarios.nn_config(name, ns.PlannerConfig(n=2048, horizon=100, n_restarts=3))
+        steps_p, launches_p = prof.profile(sc_p, cfg_p, seed=0)
+        # every candidate of every launch ends one way; the occupancy is a share
+        ends = launches_p[[f"n_{k}" for k in prof.ENDS]].sum(axis=1)
+        assert (ends == launches_p["count"]).all()
+        assert ((steps_p.lane_occupancy > 0) & (steps_p.lane_occupancy <= 1)).all()
+        rows.append(dict(experiment=name, **prof.summary(steps_p)))
+    profile_df = pd.DataFrame(rows)
+    prof_kernel = None
+else:
+    profile_df, prof_kernel = _read("profile.csv"), _read("profile_kernel.csv")
+if profile_df is not None:
+    show = [c for c in ["experiment", "commit", "device", "nn", "lanes", "steps", "tau_a_mean_s",
+                        "generate_share", "rollout_share", "host_share", "lane_occupancy",
+                        "rollout_steps_per_s", "share_reached", "share_collided", "share_tent",
+                        "share_bound", "share_horizon"] if c in profile_df]
+    display(profile_df[show].round(3))
+    assert (profile_df["kernel_share"] + profile_df["host_share"] - 1).abs().max() < 1e-9
+if prof_kernel is not None:
+    display(prof_kernel[["commit", "device", "rollout_steps_per_s", "c_reference_steps_per_s",
+                         "ratio_to_c"]])
+
+# %% [markdown]
+# ## The roofline
+#
+# The kernel's float operations per rollout-step and lane, counted stage by stage from its source
+# (`nnsample.experiments.roofline`; an FMA counts 2), against the CPU's peak: vector width × FMA
+# units × 2 × clock × cores. The FMA units cannot be read from the CPU's flags; 2 is assumed, and
+# an AMD Zen 4 (whose flags this machine's match) executes a 512-bit FMA as two 256-bit halves,
+# which halves the peak. The bytes are those read from memory other than registers per
+# rollout-step: none for NN-[5,2,2], whose 18 weights stay in registers; the weights (from L1)
+# for the larger networks; 16 bytes per obstacle point checked.
+
+# %%
+from nnsample.experiments import roofline
+
+peak = roofline.cpu_peak()
+print("peak:", peak.describe())
+roof = pd.DataFrame([dict(nn="-".join(map(str, layers)), points=pts, **roofline.ops_per_step(layers, pts))
+                     for layers in [(5, 2, 2), (5, 10, 2), (5, 10, 10, 2)] for pts in (0, 10)])
+display(roof)
+if kernel is not None:
+    k0 = kernel[(kernel["obstacles"] == 0) & (kernel["nn"].astype(str) == "522")]
+    k0 = k0[k0["commit"] == k0["commit"].iloc[-1]] if len(k0) else k0  # the latest run
+    if len(k0):
+        best = k0.sort_values("rollout_steps_per_s").iloc[-1]
+        share = roofline.share_of_peak(best["rollout_steps_per_s"], (5, 2, 2), peak)
+        print(f"kernel, NN-[5,2,2] without points, {int(best['lanes'])} lanes: "
+              f"{best['rollout_steps_per_s']:.3g} rollout-steps/s = {100 * share:.1f} % of the peak")
+        assert 0 < share < 1
+        if pd.notna(best.get("c_reference_steps_per_s")):
+            # the reference's step is not ours (libm tanh/atan/sin/cos, no features, no tent), so
+            # only its rate is comparable, not a share of the peak at our operation count
+            print(f"C reference in the same run: {best['c_reference_steps_per_s']:.3g} rollout-steps/s")
+
+# %% [markdown]
 # ## Our $\bar\tau_a$ beside the paper's, per experiment
 #
 # From the committed experiment runs (`data/<scenario>/summary.csv`, paper hyperparameters,

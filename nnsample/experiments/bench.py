@@ -1,5 +1,5 @@
-"""``python -m nnsample bench {kernel,numpy,closed-loop,scaling,profile,all}``: speed, never a
-test.
+"""``python -m nnsample bench {kernel,numpy,closed-loop,scaling,profile,compile,all}``: speed,
+never a test.
 
 Every command prints CSV rows and appends them to ``--out`` (a CSV file; for ``all`` a folder)
 with the arch, device name, threads, git commit and all settings.  Absolute figures drift with a
@@ -411,6 +411,18 @@ def profile(args, info) -> list[dict]:
     return rows
 
 
+def compile_bench(args, info) -> list[dict]:
+    """Cold compile seconds of one kernel variant under Taichi's defaults and each option of
+    :data:`nnsample.experiments.compile_time.OPTIONS`, and whether its results stay identical."""
+    from nnsample.experiments import compile_time
+
+    fields = dict(layers=NETS[args.nn], collision=args.collision)
+    if args.lanes:
+        fields["lanes"] = args.lanes
+    opts = compile_time.STRICT_OPTIONS if args.strict else compile_time.OPTIONS
+    return [_meta(info, bench="compile", **r) for r in compile_time.measure(fields, opts)]
+
+
 def main(args) -> int:
     info = _init(args)
     cmd = args.bench_cmd
@@ -439,7 +451,7 @@ def main(args) -> int:
         _emit(scaling(ns, info), out / "scaling.csv")
         return 0
     fn = {"kernel": kernel, "numpy": numpy_bench, "closed-loop": closed_loop,
-          "scaling": scaling, "profile": profile}[cmd]
+          "scaling": scaling, "profile": profile, "compile": compile_bench}[cmd]
     if getattr(args, "out", None) is not None:
         from nnsample.experiments.store import check_out_dir
 
