@@ -213,6 +213,29 @@ if kernel is not None:
             print(f"C reference in the same run: {best['c_reference_steps_per_s']:.3g} rollout-steps/s")
 
 # %% [markdown]
+# ## The first plan waits for the compiler
+#
+# A first use compiles the rollout kernels (later runs load them from Taichi's offline cache, in
+# about 2 s). `python -m nnsample bench compile [--strict]` compiles the default variant in fresh
+# processes, each with an empty cache of its own, under Taichi's defaults and with its
+# optimisation passes off, and compares the kernel's results on 4096 fixed random candidates, with
+# and without obstacle points, element by element. 90 % of the default compile is one Taichi pass
+# (store-to-load forwarding); without the passes the kernel compiles in a tenth of the time, but
+# under Taichi's default fast math its float32 rounding changes (LLVM forms other fused
+# multiply-adds), and the committed runs no longer replay. Without fast math (`--strict`) the
+# passes change nothing, to the last bit. Not in quick mode: the bench compiles the default
+# kernel several times (minutes).
+
+# %%
+comp = None if QUICK else _read("compile.csv")
+if comp is not None:
+    display(comp[["commit", "device", "option", "reference", "cold_compile_s", "identical",
+                  "differ_free_length", "differ_points_length"]])
+    strict = comp[comp["reference"] == "fast_math=0"]
+    # without fast math the optimisation passes leave every result bit-identical
+    assert strict["identical"].astype(str).eq("True").all()
+
+# %% [markdown]
 # ## Our $\bar\tau_a$ beside the paper's, per experiment
 #
 # From the committed experiment runs (`data/<scenario>/summary.csv`, paper hyperparameters,
