@@ -13,7 +13,7 @@
 #
 # Straight driving at 50 km/h from $[0, 0, 0, 50/3.6]$ to $[50, 0, 0, 50/3.6]$, no obstacles,
 # with NN-[5,2,2] (18 parameters), NN-[5,10,2] (82) and NN-[5,10,10,2] (192), and NN-[5,2,2]
-# with the goal at 25 m (the † row). The paper's Table II: larger networks wiggle less
+# with the goal at 25 m (the † row). The paper's Table III: larger networks wiggle less
 # (smaller $|y|^\max$) and cost more ($\bar\tau_a$ grows).
 #
 # Choices where the paper is silent: tanh on every layer; a run ends unsolved after 20 s;
@@ -61,7 +61,7 @@ for name, run in runs.items():
     print(f"{name}: {problems(run[0])}")
 
 # %% [markdown]
-# ## Table II regenerated
+# ## Table III regenerated
 
 # %%
 from nnsample.nn.network import n_params
@@ -80,18 +80,18 @@ for name, (summary, traj, meta) in runs.items():
                  "τ̄a ours [s]": agg["tau_a_mean_s"], "τ̄a paper [s]": p["tau_a_mean_s"],
                  "τ̄a ratio": agg["tau_a_mean_s"] / p["tau_a_mean_s"],
                  "solved": f"{agg['solved']}/{agg['seeds']}"})
-table2 = pd.DataFrame(rows)
-ctx.save_table(table2, "table2.csv")
+table3 = pd.DataFrame(rows)
+ctx.save_table(table3, "table3.csv")
 print(f"ours: {machine(runs[NAMES[0]][2])}; paper: {paper.MACHINE}")
-display(table2)
+display(table3)
 
 # %% [markdown]
 # The trade-off, checked (computed on our runs; quick mode uses only 2 seeds at n = 512, so the
 # check is reported, not asserted):
 
 # %%
-ymax = [float(table2.loc[i, "|y|max ours"]) for i in range(3)]
-tau = [float(table2.loc[i, "τ̄a ours [s]"]) for i in range(3)]
+ymax = [float(table3.loc[i, "|y|max ours"]) for i in range(3)]
+tau = [float(table3.loc[i, "τ̄a ours [s]"]) for i in range(3)]
 less_wiggling = ymax[0] > ymax[1] > ymax[2]
 costlier = tau[0] < tau[1] < tau[2]
 print(f"|y|max for [5,2,2], [5,10,2], [5,10,10,2]: {np.round(ymax, 3)} -> larger NN, smaller "

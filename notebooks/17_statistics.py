@@ -15,7 +15,7 @@
 # minimum over all seeds' speeds, $\bar v$ the mean over all their speed records, $\bar P$ the
 # mean of the seeds' path lengths, $|y|_\max$ the maximum over the seeds, and counts such as
 # "solved for all 10" or "a 3-point turn in 9 of 10". With 10 seeds, each of these carries wide
-# uncertainty. Here experiment 1, the four rows of Table II, experiment 3 (a, b) and
+# uncertainty. Here experiment 1, the four rows of Table III, experiment 3 (a, b) and
 # experiment 5 (3 waypoints) are run with 100 seeds at the paper's hyperparameters
 # (`python -m nnsample run NAME --seeds 100 --out data/seeds100`), and for every number the paper
 # prints:

@@ -52,7 +52,7 @@ print(ctx.banner())
 # (`nnsample.studies.fidelity`; committed in 3725bde before any study run.)
 #
 # **Numbers.** 53 numbers: the speeds the paper prints (min / mean / max over all seeds'
-# closed-loop speeds), its path lengths (min / mean / max over seeds) and Table II's $|y|_\max$,
+# closed-loop speeds), its path lengths (min / mean / max over seeds) and Table III's $|y|_\max$,
 # plus what its figure data give for the seed it shows: the time to goal of experiment 1 and of
 # both experiment-5 missions, and in experiment 5 the shares of steps with $|a[1]| \ge 0.99$ and
 # $|a[0]| \ge 0.99$. A number *agrees* when $|\text{ours} - \text{paper}| \le
@@ -78,7 +78,7 @@ print(ctx.banner())
 # shares of $|a[0]| \ge 0.99$ and of steps at the rate limit at least half the paper's seed-0
 # shares: 0.37 / 0.59 with three waypoints, 0.34 / 0.65 with two).
 #
-# **Sets.** Experiments 1 and 2 (all four Table II rows) calibrate: the readings are compared on
+# **Sets.** Experiments 1 and 2 (all four Table III rows) calibrate: the readings are compared on
 # them. Experiments 3, 4 and 5 are the test set, run only with the chosen reading and reported as
 # out of sample (notebook 11). The study's objective is numbers agreeing plus claims holding on
 # the calibration set, every mission solved.

@@ -4,7 +4,7 @@ its claims hold.  Declared before the study of notebook 18 was run; notebook 11 
 **Numbers.** A number agrees when ``|ours - paper| <= max(0.25 |paper|, floor)``, with the
 floors of :data:`FLOORS` (5 km/h for speeds, 2 m for path lengths, 0.1 m for |y|max, 1 s for
 times, 0.15 for shares).  The numbers are the paper's printed speeds (min / mean / max over all
-seeds' closed-loop speeds), path lengths (min / mean / max over seeds) and |y|max of Table II,
+seeds' closed-loop speeds), path lengths (min / mean / max over seeds) and |y|max of Table III,
 plus what its figure data give for the seed it shows: the time to goal of Experiment 1 and of
 both Experiment 5 missions, and in Experiment 5 the shares of steps with a saturated control
 (|a[1]| >= 0.99, |a[0]| >= 0.99).  Ours is the same statistic over our seeds; the seed-0 time is
@@ -14,7 +14,7 @@ than any other).
 **Claims** (:func:`claims`): each either holds on our runs or not; the rules are in the code
 and in notebook 18.
 
-**Sets.** Experiments 1 and 2 (all four Table II rows) are the calibration set, on which the
+**Sets.** Experiments 1 and 2 (all four Table III rows) are the calibration set, on which the
 readings of the study are compared; experiments 3, 4 and 5 are the test set, run only with the
 chosen reading and reported as out of sample.
 """

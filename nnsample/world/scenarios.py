@@ -163,7 +163,7 @@ def exp2_nn510102() -> Scenario:
 
 @register("exp2-nn522-25m", nn=dict(layers=(5, 2, 2)))
 def exp2_nn522_25m() -> Scenario:
-    """Experiment 2, the dagger row of Table II: NN-[5,2,2] with the goal at x = 25 m."""
+    """Experiment 2, the dagger row of Table III: NN-[5,2,2] with the goal at x = 25 m."""
     return _exp2("exp2-nn522-25m", goal_x=25.0)
 
 
