@@ -51,9 +51,17 @@ OUT = os.environ.get("NNSAMPLE_OUT")
 # The draws come from `numpy.random.default_rng([0, k])`, k the scenario's index in
 # `nnsample.studies.statistics.SCENARIOS`, so the table is the same on every run.
 #
-# These 100-seed runs were made with the stage-3 default of notebook 18's study (ties to the
-# index, σ up to 1); their seeds 0–9 are that default's runs, kept in `data/default-stage3/`.
-# Stage 6 changed the default; rerunning them with it is still to do.
+# **Which default.** These 100-seed runs were made with the **stage-3 default** of notebook 18's
+# study (ties within an arrival bin to the index, σ up to 1), not today's (stage 6: ties to the
+# shorter path, σ up to 10), at commits e4b3eb8 (experiment 1) and 0d66524 (the others); their
+# seeds 0–9 are that default's runs, kept in `data/default-stage3/`. So every number, figure and
+# verdict below is the stage-3 default's, not today's planner's: for experiment 1, for instance,
+# the stage-3 default made a 3-point turn in 30 of 100 seeds with a mean path of 35.9 m, today's
+# default 62 of 100 (`data/seeds100/stage6/exp1`, notebook 05) with 20.8 m (computed below). Rerunning all of
+# `data/seeds100/` with today's default is still to do. The table of runs below says, for each
+# scenario, which default its `run.json` holds (`nnsample.studies.statistics.which_default`:
+# its planner settings compared with those of `data/<scenario>/` and `data/default-stage3/<scenario>/`),
+# and each figure's title repeats it.
 
 # %%
 import numpy as np
@@ -95,11 +103,18 @@ for name in seedstats.SCENARIOS:
     same = (seedstats.same_first_seeds(t, store.load_run(ref).trajectories)
             if (ref / "summary.csv").exists() else None)
     clean = int((s["success"].astype(bool) & (s["collisions"] == 0)).sum())
-    lines.append(dict(scenario=name, seeds=len(s), commit=meta.get("git_commit"),
+    lines.append(dict(scenario=name, seeds=len(s), default=seedstats.which_default(meta, name),
+                      commit=meta.get("git_commit"),
                       machine=notebook.machine(meta), solved_clean=clean,
                       seeds_0_9_as_committed=same))
 assert "exp1" in runs, f"no 100-seed run of exp1 under {SEEDS100}"
 display(pd.DataFrame(lines))
+today = seedstats.load(SEEDS100 / "stage6" / "exp1")  # experiment 1 with today's default
+for label, r in (("data/seeds100/exp1", runs["exp1"]), ("data/seeds100/stage6/exp1", today)):
+    if r is not None:
+        st = fidelity.stats(r[0], r[1])
+        print(f"{label}: {seedstats.which_default(r[2], 'exp1')}, {len(r[0])} seeds: "
+              f"3-point turns {st['three_point_turns']}, mean path {st['P_mean_m']:.1f} m")
 
 # %% [markdown]
 # ## Each printed number beside the distribution of its 10-seed statistic
@@ -134,7 +149,8 @@ with pd.option_context("display.max_columns", 30, "display.width", 250):
 # %% [markdown]
 # ## Per-seed distributions
 #
-# One figure per scenario (`figures/statistics_<scenario>.png`), one panel per printed number:
+# One figure per scenario (`figures/statistics_<scenario>.png`; its title names the scenario and
+# the default, folder and commit our runs were made with), one panel per printed number:
 # our per-seed values of what it reduces (grey, one dot per seed), the 95 % interval of the
 # paper's statistic over 10 of our seeds (blue bar) with our 100-seed value (diamond), and the
 # paper's value (dashed). For a minimum or maximum, the 100-seed value lies at the end of the
@@ -144,8 +160,9 @@ with pd.option_context("display.max_columns", 30, "display.width", 250):
 for name, ps in per_seed.items():
     rows = table[(table["scenario"] == name) & table["rate"].isna()]
     columns = {q: seedstats.QUANTITIES[q].column for q in rows["quantity"]}
-    fig = plotting.seed_statistics_figure(rows, ps, columns,
-                                          title=f"{name}: {len(ps)} seeds beside the paper's 10")
+    made = seedstats.provenance(runs[name][2], name)
+    fig = plotting.seed_statistics_figure(
+        rows, ps, columns, title=f"{name}: our {len(ps)} seeds beside the paper's 10; ours: {made}")
     plotting.savefig(fig, f"statistics_{name}", FIG_DIR)
     display(fig)
 
@@ -154,11 +171,15 @@ for name, ps in per_seed.items():
 #
 # `figures/statistics_rates.png`: the share of seeds that solved the mission (every scenario)
 # and of 3-point turns (experiment 1), ours over 100 seeds (blue) and the paper's over 10 (grey),
-# each with its Wilson 95 % interval.
+# each with its Wilson 95 % interval; its title names the default and commits of our runs (the
+# stage-3 default: today's makes 62 of 100 3-point turns in experiment 1, not 30).
 
 # %%
 rates = table[table["rate"].notna()].reset_index(drop=True)
-fig = plotting.rates_figure(rates)
+defaults = sorted({seedstats.which_default(runs[n][2], n) for n in runs})
+commits = sorted({str(runs[n][2].get("git_commit")) for n in runs})
+fig = plotting.rates_figure(rates, title=f"seed counts, ours: {' / '.join(defaults)} "
+                                         f"(data/seeds100, commits {', '.join(commits)})")
 plotting.savefig(fig, "statistics_rates", FIG_DIR)
 display(fig)
 

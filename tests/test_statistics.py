@@ -110,6 +110,20 @@ def test_same_first_seeds(exp1):
     assert not seedstats.same_first_seeds(traj[traj["seed"] < 3], traj)
 
 
+def test_which_default_names_the_committed_runs_default():
+    for name in ("exp1", "exp2-nn522"):
+        today = json.loads((REPO / "data" / name / "run.json").read_text())
+        stage3 = json.loads((REPO / "data" / "default-stage3" / name / "run.json").read_text())
+        assert seedstats.which_default(today, name) == "today's default (stage 6)"
+        assert seedstats.which_default(stage3, name) == "stage-3 default"
+        other = json.loads(json.dumps(today))
+        other["settings"]["config"]["n"] = 7
+        assert seedstats.which_default(other, name) == "another configuration"
+    meta = json.loads((REPO / "data" / "seeds100" / "exp1" / "run.json").read_text())
+    assert seedstats.provenance(meta, "exp1") == (
+        f"stage-3 default (data/seeds100/exp1, commit {meta['git_commit']})")
+
+
 def test_statistics_figures_are_byte_stable(tmp_path, exp1):
     summary, traj = exp1
     t, ps, _b = seedstats.scenario_table("exp1", summary, traj, n_boot=100)
@@ -119,6 +133,6 @@ def test_statistics_figures_are_byte_stable(tmp_path, exp1):
     for k in range(2):
         fig = plotting.seed_statistics_figure(rows, ps, cols, title="exp1")
         p = plotting.savefig(fig, "s", tmp_path / str(k))
-        fig = plotting.rates_figure(t[t["rate"].notna()])
+        fig = plotting.rates_figure(t[t["rate"].notna()], title="stage-3 default")
         out.append([x.read_bytes() for x in p + plotting.savefig(fig, "r", tmp_path / str(k))])
     assert out[0] == out[1]

@@ -100,9 +100,10 @@ def seed_statistics_figure(rows: pd.DataFrame, per_seed: pd.DataFrame, columns: 
     return fig
 
 
-def rates_figure(rates: pd.DataFrame) -> Figure:
+def rates_figure(rates: pd.DataFrame, title: str = "") -> Figure:
     """Success rates (``rates``: the seed-count rows of :func:`nnsample.studies.statistics.table`): ours
-    over all seeds and the paper's over its 10, each with its Wilson 95 % interval."""
+    over all seeds and the paper's over its 10, each with its Wilson 95 % interval; ``title``
+    above (e.g. which planner default made our runs)."""
     fig, ax = plt_figure(figsize=(6.5, 0.42 * max(len(rates), 1) + 1.0))
     y = np.arange(len(rates))[::-1].astype(float)
     for yy, r in zip(y, rates.itertuples(), strict=True):
@@ -120,4 +121,6 @@ def rates_figure(rates: pd.DataFrame) -> Figure:
     ax.set_xlabel("share of seeds (Wilson 95 % interval)")
     ax.grid(axis="x", alpha=0.3)
     ax.legend(fontsize=7, loc="lower left")
+    if title:
+        ax.set_title(title, fontsize=8)
     return fig

@@ -21,6 +21,7 @@ seeded :class:`numpy.random.Generator`, the same draws for every quantity of a s
 
 from __future__ import annotations
 
+import json
 import math
 from dataclasses import dataclass
 from pathlib import Path
@@ -29,6 +30,7 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
+from nnsample.common.paths import REPO, STAGE3_RUNS
 from nnsample.experiments import store
 from nnsample.planning import metrics
 from nnsample.studies import fidelity
@@ -239,6 +241,29 @@ def table(parts: list[pd.DataFrame]) -> pd.DataFrame:
     """The rows of :func:`scenario_table` of several scenarios, in :data:`TABLE_COLUMNS`."""
     t = pd.concat(parts, ignore_index=True) if parts else pd.DataFrame()
     return t.reindex(columns=list(TABLE_COLUMNS))
+
+
+def which_default(meta: dict[str, Any], name: str, repo: Path | None = None) -> str:
+    """Which planner default a run was made with, in words, from its ``run.json`` (``meta``):
+    ``"today's default (stage 6)"`` when its planner settings are those of the committed run
+    ``data/<name>/``, ``"stage-3 default"`` when they are those of ``data/default-stage3/<name>/``
+    (:data:`nnsample.common.paths.STAGE3_RUNS`), else ``"another configuration"``."""
+    root = Path(repo) if repo is not None else REPO
+    config = meta["settings"]["config"]
+    for label, ref in (("today's default (stage 6)", root / "data" / name),
+                       ("stage-3 default", root / STAGE3_RUNS.relative_to(REPO) / name)):
+        p = ref / "run.json"
+        if p.exists() and json.loads(p.read_text())["settings"]["config"] == config:
+            return label
+    return "another configuration"
+
+
+def provenance(meta: dict[str, Any], name: str, folder: str = "data/seeds100",
+               repo: Path | None = None) -> str:
+    """``"stage-3 default (data/seeds100/exp1, commit e4b3eb8)"``: :func:`which_default`, where
+    the run is and the commit it was made at (for a figure's title)."""
+    return (f"{which_default(meta, name, repo)} ({folder}/{name}, "
+            f"commit {meta.get('git_commit', '?')})")
 
 
 def same_first_seeds(traj: pd.DataFrame, reference: pd.DataFrame, k: int = PAPER_SEEDS) -> bool:
