@@ -78,12 +78,16 @@ assert abs(paper.x_m[2] - 0.1 * z1[3]) < 0.002
 # %% [markdown]
 # ## The steering-rate limit, in the paper's own controls (experiment 5)
 # $|a_t[0] - a_{t-1}[0]| \le \dot\delta_\max T_s / \delta_\max = 0.05$; $a[1]$ has none.
+#
+# `figures/paper_exp5_controls.png` shows **the paper's** controls only (no run of ours): those
+# of its seed 0 in experiment 5 with 3 waypoints, NN-[5,2,2] (`data/paper/exp5_3wp_controls_seed0.csv`).
 
 # %%
-ctrl = pd.read_csv(PAPER_DATA / "exp5_3wp_controls_seed0.csv").rename(columns={"t_s": "t"})
+ctrl = pd.read_csv(PAPER_DATA / "exp5_3wp_controls_seed0.csv")
 print(f"max |Δa[0]| = {ctrl.a0.diff().abs().max():.4f}, max |Δa[1]| = "
       f"{ctrl.a1.diff().abs().max():.2f}")
 assert ctrl.a0.diff().abs().max() <= 0.05 + 1e-5 and ctrl.a1.diff().abs().max() > 1.0
-fig = plotting.controls_panel(ctrl)
+fig = plotting.controls_panel(None, ctrl, paper_label="paper, seed 0",
+                              title="Experiment 5 (3 waypoints), NN-[5,2,2]: the paper's controls")
 plotting.savefig(fig, "paper_exp5_controls", FIG_DIR)
 display(fig)

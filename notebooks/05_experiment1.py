@@ -17,8 +17,8 @@
 # $P^\min/\bar P/P^\max = 21.6/26.7/33.4$ m (FACTS.md).
 #
 # Choices where the paper is silent (see `nnsample.world.scenarios.exp1`, `nnsample.planning.metrics`):
-# a run ends unsolved after 60 s; a *3-point turn* is a run with exactly two sign changes of the
-# speed (|v| < 0.01 m/s ignored); $\theta = 0$ at $t = 0$; the warm start is the last
+# a run ends unsolved after 60 s; a *3-point turn* is a run with exactly two direction reversals
+# between moves of at least 1 m (`nnsample.planning.metrics.moves`: shorter creeps merged away); $\theta = 0$ at $t = 0$; the warm start is the last
 # $\theta^\star$ that reached the goal in prediction; restarts chain.
 
 # %% tags=["parameters"]
@@ -39,6 +39,7 @@ import pandas as pd
 from IPython.display import display
 
 from nnsample import notebook, plotting
+from nnsample.planning import metrics
 from nnsample.studies import paper
 from nnsample.world import scenarios
 
@@ -57,18 +58,42 @@ display(summary[["seed", "success", "sim_time_s", "reversals", "three_point_turn
                  "collisions", "tau_a_mean_s", "tau_a_median_s"]])
 
 # %% [markdown]
-# The paper's layout: mission (left), the planar grid of all seeds with the chassis every 0.5 s,
-# darker later (centre), and the states of the top-left seed beside the paper's own seed-0 curve
-# (right, dashed; `data/paper/exp1_states_seed0.csv`). The seeds' paths differ in size by a
-# factor of three, so each grid panel has its own limits (equal aspect, the same height/width
-# ratio; read the scale off its ticks). The paper's CSV wraps φ to [0°, 360°); ours is
-# continuous (a goal heading of π is reached at any π + 2kπ), so the paper's φ is unwrapped
-# before it is drawn (`plotting.unwrap_deg`): both curves are continuous.
+# `figures/exp1.png`, the paper's layout: mission (left); the planar grid of all our seeds with the
+# chassis every 0.5 s, darker later (centre), each panel titled with its seed's manoeuvre
+# (`nnsample.planning.metrics.manoeuvre`: the directions of its moves, + forward, − reverse;
+# the 3-point turns, the classifier of `summary.csv`'s `three_point_turn`, in bold green); and
+# the states of one of our seeds beside the paper's own seed-0 curve (right, dashed;
+# `data/paper/exp1_states_seed0.csv`). The paper's seed 0 is a 3-point turn that starts forward
+# (+10.3, −7.9, +3.7 m), so the states panel shows the lowest of our seeds whose moves go the
+# same directions in the same order (`metrics.matching_seed`; the lowest seed if none does). The
+# seeds' paths differ in size by a factor of three, so each grid panel has its own limits (equal
+# aspect, the same height/width ratio; read the scale off its ticks).
+#
+# **φ.** The paper's figure data wrap φ to [0°, 360°) (FACTS: `exp1_states_seed0.csv` jumps
+# from 0 to 359.9° at 0.2 s), while our records are continuous (a goal heading of π is reached at
+# any π + 2kπ: turning right ends at −180°, turning left at +180°). So that the same heading reads
+# the same, both curves are drawn wrapped to one range, [−90°, 270°) (`plotting.wrap_deg`; the
+# start heading 0° and the goal heading 180° both lie well inside it, and a line breaks where a
+# heading crosses the cut).
 
 # %%
 paper_states = pd.read_csv(PAPER_DATA / "exp1_states_seed0.csv")
-fig = plotting.experiment_figure(traj, scenario, side="states", paper_side_df=paper_states,
-                                 summary_df=summary, grid_limits="own")
+v_paper = paper_states["v_kmh"].to_numpy() / 3.6
+MANOEUVRES = {int(s): metrics.manoeuvre(g["v"].to_numpy()) for s, g in traj.groupby("seed")}
+SHOWN = metrics.matching_seed(traj, v_paper)
+print(f"paper, seed 0: {metrics.manoeuvre(v_paper)}; ours, seed {SHOWN} (shown): "
+      f"{MANOEUVRES[SHOWN]}")
+display(pd.Series(MANOEUVRES, name="manoeuvre").rename_axis("seed").to_frame())
+assert sum(m.startswith("3-point") for m in MANOEUVRES.values()) == int(
+    summary["three_point_turn"].sum())  # the grid's marks are summary.csv's classifier
+fig = plotting.experiment_figure(
+    traj, scenario, side="states", paper_side_df=paper_states, summary_df=summary,
+    grid_limits="own", side_seed=SHOWN, grid_marks=MANOEUVRES, phi_wrap=-90.0,
+    title=f"Experiment 1, NN-[5,2,2]: our {len(MANOEUVRES)} seeds "
+          f"({sum(m.startswith('3-point') for m in MANOEUVRES.values())} 3-point turns)",
+    side_title=f"ours, seed {SHOWN}: {MANOEUVRES[SHOWN]}\npaper, seed 0: "
+               f"{metrics.manoeuvre(v_paper)}\nφ of both wrapped to [−90°, 270°)\n"
+               "(the paper's figure data: [0°, 360°))")
 plotting.savefig(fig, "exp1", FIG_DIR)
 display(fig)
 

@@ -100,18 +100,56 @@ print(f"tau_a: {np.round(tau, 4)} s -> larger NN, larger tau_a: {costlier} "
       f"(paper: 0.036 < 0.047 < 0.130)")
 
 # %% [markdown]
+# ## The trend of Table III: $|y|^\max$ per network, ours beside the paper's
+#
+# `figures/exp2_ymax_trend.png`: for each of the four rows of Table III (NN-[5,2,2], NN-[5,10,2],
+# NN-[5,10,10,2] with the goal at 50 m, NN-[5,2,2] with it at 25 m), our $|y|^\max$ over all
+# seeds (blue diamond; the bar spans the seeds' own maxima) beside the paper's (black), all on one
+# y scale. The paper's point is the ordering 0.51 > 0.29 > 0.26 m of the 50 m rows.
+
+# %%
+LABELS = {"exp2-nn522": "NN-[5,2,2]", "exp2-nn5102": "NN-[5,10,2]",
+          "exp2-nn510102": "NN-[5,10,10,2]", "exp2-nn522-25m": "NN-[5,2,2]\ngoal at 25 m"}
+trend = pd.DataFrame([dict(label=LABELS[name], ours=float(table3.loc[i, "|y|max ours"]),
+                           paper=float(table3.loc[i, "|y|max paper"]),
+                           ours_lo=float(runs[name][0]["y_abs_max_m"].min()),
+                           ours_hi=float(runs[name][0]["y_abs_max_m"].max()))
+                      for i, name in enumerate(NAMES)])
+display(trend)
+assert np.allclose(trend["ours"], trend["ours_hi"])  # the max over all seeds is a seed's max
+n_seeds = sorted({len(runs[name][0]) for name in NAMES})
+fig = plotting.trend_figure(
+    trend, quantity="|y|max [m]",
+    title=f"Experiment 2 (Table III): |y|max per network; ours {'/'.join(map(str, n_seeds))} "
+          f"seeds, paper 10")
+plotting.savefig(fig, "exp2_ymax_trend", FIG_DIR)
+display(fig)
+
+# %% [markdown]
 # ## Figures: all seeds of NN-[5,2,2] beside the paper's, and the planar grids
+#
+# `figures/exp2_nn522_overlay.png`: all our seeds of NN-[5,2,2] (left) beside the paper's ten
+# (right, `data/paper/exp2_nn522_xy.csv`), on the paper's axes (x −2.45 … 51.46 m, y −1 … 1 m).
+# `figures/exp2_<network>_grid.png`: one panel per seed of our runs of each network, the chassis
+# every 0.5 s. The grids are stretched in y (not equal aspect: y spans the seeds' lateral extent
+# plus the chassis, y = 0 dotted), so that lateral deviations of a few decimetres show; the
+# chassis is drawn stretched with them.
 
 # %%
 summary, traj, meta = runs["exp2-nn522"]
 paper_xy = pd.read_csv(PAPER_DATA / "exp2_nn522_xy.csv")
-fig = plotting.overlay(traj, paper_xy, scenarios.get("exp2-nn522"), title="NN-[5,2,2]")
+fig = plotting.overlay(traj, paper_xy, scenarios.get("exp2-nn522"),
+                       title="experiment 2, NN-[5,2,2]", xlim=(-2.45, 51.46), ylim=(-1.0, 1.0))
 plotting.savefig(fig, "exp2_nn522_overlay", FIG_DIR)
 display(fig)
 
 # %%
 for name, (summary, traj, _meta) in runs.items():
-    fig = plotting.planar_grid(traj, scenarios.get(name), ncols=2, summary_df=summary)
+    goal_x = scenarios.get(name).mission.waypoints[0, 0]
+    fig = plotting.planar_grid(traj, scenarios.get(name), ncols=2, summary_df=summary,
+                               aspect="stretched",
+                               title=f"Experiment 2, {LABELS[name].replace(chr(10), ', ')}: our "
+                                     f"{len(summary)} seeds, goal at x = {goal_x:g} m (y stretched)")
     plotting.savefig(fig, f"{name.replace('-', '_')}_grid", FIG_DIR)
 display(fig)
 

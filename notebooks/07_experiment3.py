@@ -75,18 +75,29 @@ for name, run in runs.items():
 # %% [markdown]
 # ## The paper's figures: planar grids (the oncoming car in red at the same instants as the EV),
 # and all seeds overlaid beside the paper's trajectories
+#
+# `figures/exp3_<reading>_grid.png`: one panel per seed of our run of (a) or (b), NN-[5,2,2], the
+# EV's chassis (blue) and the oncoming car (red) every 0.5 s.
 
 # %%
+TITLES = {"exp3-explicit": "Experiment 3(a), explicit obstacle points, NN-[5,2,2]",
+          "exp3-auxiliary": "Experiment 3(b), auxiliary setpoint, NN-[5,2,2]"}
 for name, (summary, traj, _meta) in runs.items():
-    fig = plotting.planar_grid(traj, scenarios.get(name), ncols=2, summary_df=summary)
+    fig = plotting.planar_grid(traj, scenarios.get(name), ncols=2, summary_df=summary,
+                               title=f"{TITLES[name]}: our {len(summary)} seeds")
     plotting.savefig(fig, f"{name.replace('-', '_')}_grid", FIG_DIR)
     display(fig)
+
+# `figures/exp3_<reading>_overlay.png`: all our seeds (left) beside the paper's ten (right,
+# `data/paper/exp3_*_xy.csv`), on the paper's axes (x −3 … 53 m, y −2.1 … 5.6 m). Our auxiliary
+# setpoint (orange cross) is drawn on our panel only: the paper never gives its own.
 
 # %%
 paper_xy = {"exp3-explicit": pd.read_csv(PAPER_DATA / "exp3_explicit_xy.csv"),
             "exp3-auxiliary": pd.read_csv(PAPER_DATA / "exp3_auxiliary_xy.csv")}
 for name, (_summary, traj, _meta) in runs.items():
-    fig = plotting.overlay(traj, paper_xy[name], scenarios.get(name), title=name)
+    fig = plotting.overlay(traj, paper_xy[name], scenarios.get(name), title=TITLES[name],
+                           xlim=(-3.0, 53.0), ylim=(-2.1, 5.6))
     plotting.savefig(fig, f"{name.replace('-', '_')}_overlay", FIG_DIR)
     display(fig)
 

@@ -53,8 +53,16 @@ print(problems(summary))
 display(summary[["seed", "success", "waypoints_reached", "sim_time_s", "reversals",
                  "path_len_m", "collisions", "tau_a_mean_s"]])
 
+# `figures/exp4.png`: mission, the planar grid of our seeds and the states of our lowest seed. The
+# paper's states figure of experiment 4 is an `\input` file (`Ex5_statesSingle0.tex`) that its
+# LaTeX source does not contain, so there is no curve of the paper's to compare with; the states
+# panel's legend says so.
+
 # %%
-fig = plotting.experiment_figure(traj, scenario, side="states", summary_df=summary)
+fig = plotting.experiment_figure(traj, scenario, side="states", summary_df=summary,
+                                 title=f"Experiment 4, NN-[5,2,2]: our {len(summary)} seeds",
+                                 no_paper_note="paper: no curve to compare with\n"
+                                               "(its states data are not in its source)")
 plotting.savefig(fig, "exp4", FIG_DIR)
 display(fig)
 

@@ -60,8 +60,11 @@ paper_controls = {name: pd.read_csv(PAPER_DATA / f"exp5_{name[5:]}_controls_seed
 tables = []
 for name, (summary, traj, meta) in runs.items():
     print(f"{name}: {problems(summary)}")
-    fig = plotting.experiment_figure(traj, scenarios.get(name), side="controls",
-                                     paper_side_df=paper_controls[name], summary_df=summary)
+    fig = plotting.experiment_figure(
+        traj, scenarios.get(name), side="controls", paper_side_df=paper_controls[name],
+        summary_df=summary, title=f"Experiment 5 ({name[5]} waypoints), NN-[5,2,2]: our "
+                                  f"{len(summary)} seeds; controls of our lowest seed and the "
+                                  "paper's seed 0")
     plotting.savefig(fig, name.replace("-", "_"), FIG_DIR)
     display(fig)
     _agg, t = notebook.compare_run(name, summary, traj, meta)

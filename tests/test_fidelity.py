@@ -22,6 +22,22 @@ def test_paper_seed0_is_a_three_point_turn():
     assert metrics.reversals(d["v_kmh"].to_numpy() / 3.6) == 2
 
 
+def test_manoeuvre_names_and_the_seed_that_matches_the_papers():
+    d = pd.read_csv(REPO / "data" / "paper" / "exp1_states_seed0.csv")
+    v_paper = d["v_kmh"].to_numpy() / 3.6
+    assert metrics.manoeuvre(v_paper) == "3-point turn +\u2212+"
+    assert metrics.manoeuvre(np.full(30, -2.0)) == "reverse only \u2212"
+    assert metrics.manoeuvre(np.zeros(5)) == "no move"
+    fwd, rev = np.full(20, 2.0), np.full(20, -2.0)
+    assert metrics.manoeuvre(np.r_[fwd, rev, 0.0]) == "1 reversal +\u2212"
+    traj = pd.concat([pd.DataFrame(dict(seed=0, v=np.r_[rev, 0.0])),
+                      pd.DataFrame(dict(seed=1, v=np.r_[rev, fwd, rev, 0.0])),
+                      pd.DataFrame(dict(seed=2, v=np.r_[fwd, rev, fwd, 0.0]))])
+    assert metrics.matching_seed(traj, v_paper) == 2  # the same directions in the same order
+    assert metrics.matching_seed(traj[traj["seed"] < 2], v_paper) == 1  # as many reversals
+    assert metrics.matching_seed(traj[traj["seed"] < 1], v_paper) == 0
+
+
 def test_short_moves_are_merged_away():
     v = np.r_[np.full(20, 2.0), np.full(3, -1.0), np.full(20, 2.0), np.full(30, -1.0), 0.0]
     assert metrics.moves(v) == pytest.approx([8.0, -3.0])  # the 0.3 m reverse creep is dropped

@@ -62,6 +62,38 @@ def reversals(v: np.ndarray, ts: float = 0.1) -> int:
     return max(len(moves(v, ts)) - 1, 0)
 
 
+def move_signs(v: np.ndarray, ts: float = 0.1) -> str:
+    """The directions of a run's moves (:func:`moves`) in order: ``"+−+"`` for forward, reverse,
+    forward (a minus sign, U+2212); ``""`` when it never moved 1 m."""
+    return "".join("+" if m > 0 else "\u2212" for m in moves(v, ts))
+
+
+def manoeuvre(v: np.ndarray, ts: float = 0.1) -> str:
+    """A run's manoeuvre in words, from its moves: ``"3-point turn +−+"`` (exactly two
+    reversals, :func:`reversals`), ``"forward only +"``, ``"reverse only −"``, else
+    ``"<k> reversals <signs>"``."""
+    signs = move_signs(v, ts)
+    if not signs:
+        return "no move"
+    if len(signs) == 1:
+        return f"{'forward' if signs == '+' else 'reverse'} only {signs}"
+    k = len(signs) - 1
+    return f"3-point turn {signs}" if k == 2 else f"{k} reversal{'s' * (k > 1)} {signs}"
+
+
+def matching_seed(traj: pd.DataFrame, v_ref: np.ndarray, ts: float = 0.1) -> int:
+    """The lowest seed of ``traj`` whose moves go the directions of the reference speeds
+    ``v_ref`` (m/s; e.g. the paper's seed 0) in the same order (:func:`move_signs`); else the
+    lowest with as many reversals; else the lowest seed."""
+    want = move_signs(v_ref, ts)
+    signs = {int(s): move_signs(g["v"].to_numpy(), ts) for s, g in traj.groupby("seed", sort=True)}
+    for test in (lambda x: x == want, lambda x: len(x) == len(want)):
+        hit = [s for s, x in signs.items() if test(x)]
+        if hit:
+            return min(hit)
+    return min(signs)
+
+
 def wilson_interval(k: int, n: int, z: float = 1.959964) -> tuple[float, float]:
     """The Wilson score interval of a success rate ``k / n`` (95 % by default)."""
     if n <= 0:

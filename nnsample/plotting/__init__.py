@@ -12,7 +12,8 @@ functions live in one module per chapter and are all re-exported here (``plottin
 * :mod:`.tshc` -- notebook 04: :func:`tshc_batch_figure`, :func:`tshc_restarts_figure`;
 * :mod:`.collision` -- notebook 03: :func:`halfplane_panel`, :func:`swept_panel`;
 * :mod:`.experiments` -- notebooks 05-09 (and 01): :func:`planar_grid`, :func:`overlay`,
-  :func:`states_panel`, :func:`controls_panel`, :func:`experiment_figure`, :func:`unwrap_deg`;
+  :func:`states_panel`, :func:`controls_panel`, :func:`experiment_figure`, :func:`trend_figure`,
+  :func:`unwrap_deg`, :func:`wrap_deg`;
 * :mod:`.baselines` -- notebooks 10 and 13: :func:`rrt_paths_figure`,
   :func:`rrt_kinodynamic_figure`, :func:`mppi_tuning_figure`, :func:`trajectories_figure`;
 * :mod:`.comparison` -- notebooks 05-09, 11 and 17: :func:`compare` (ours beside the numbers the
@@ -60,7 +61,9 @@ from nnsample.plotting.experiments import (
     overlay,
     planar_grid,
     states_panel,
+    trend_figure,
     unwrap_deg,
+    wrap_deg,
 )
 from nnsample.plotting.overview import closed_loop_diagram, snapshot_figure
 from nnsample.plotting.performance import scaling_figure, tau_comparison
@@ -84,7 +87,8 @@ __all__ = [
     # notebook 03
     "halfplane_panel", "swept_panel",
     # notebooks 01, 05-09
-    "controls_panel", "experiment_figure", "overlay", "planar_grid", "states_panel", "unwrap_deg",
+    "controls_panel", "experiment_figure", "overlay", "planar_grid", "states_panel", "trend_figure",
+    "unwrap_deg", "wrap_deg",
     # notebooks 10, 13
     "mppi_tuning_figure", "rrt_kinodynamic_figure", "rrt_paths_figure", "trajectories_figure",
     # notebooks 05-09, 11, 17
