@@ -62,13 +62,19 @@ display(fig)
 # **One control step of the closed loop.** Experiment 3(a) (an oncoming car in the EV's lane, road
 # bounds; its 4 car points and 16 road-bound points are all the planner sees), seed 0, run up to
 # the control step at t = 1.0 s. The figure shows what the planner does at that step: from the
-# current pose (filled) it samples candidates θ + σε around its warm start (300 of restart 1's
-# n are drawn, as the planner draws them, and rolled out with the NumPy twin of the kernel), each
-# rolled out over the whole horizon with the network in the loop; the winner θ* of all restarts
-# (bold blue) gives the control applied now, and 0.1 s later everything starts again from the
-# new pose. The candidates with a small σ stay close to the warm start, those with σ of 1 to 10
-# scatter. Full mode: the paper's n = 20480; quick mode: n = 512. It costs 10 planner calls and
-# one small NumPy rollout.
+# current pose (filled) it samples candidates θ + σε around an incumbent, each rolled out over
+# the whole horizon with the network in the loop; the winner θ* of all restarts (bold blue) gives
+# the control applied now, and 0.1 s later everything starts again from the new pose.
+# `figures/overview_closed_loop.png` draws 300 of the n candidates of the **last** restart, the
+# batch θ* is chosen in (drawn as the planner draws them, around that restart's incumbent, the
+# result of the restarts before it; the first of them is that incumbent), rolled out with the
+# NumPy twin of the kernel. (Until issue 30 it drew restart 1's, around the warm start: at this
+# step the warm start, last step's θ*, collides with a road-bound point perceived only now, and
+# none of those 300 reached the goal, while θ* does; the legend's "reach: 0" stood beside a
+# winner that reaches.) The candidates with a small σ stay close to the warm start, those with σ of 1 to 10
+# scatter. Full mode: the paper's n = 20480; quick mode: n = 512. It costs 11 planner calls (10
+# steps, and the last step's first 14 restarts again for the incumbent) and one small NumPy
+# rollout.
 
 # %%
 import nnsample as ns
@@ -90,5 +96,8 @@ print(f"step {snap.step} (t = {snap.step * config.ts:.1f} s): candidates by outc
 # collision-free first), and the closed loop so far is the records of the steps before this one
 assert not ((snap.fan.status != COLLIDED).any() and snap.winner.status[0] == COLLIDED)
 assert len(snap.executed) == snap.step + 1 and snap.step == 10
+assert snap.restart == config.n_restarts  # the fan is of the batch theta* is chosen in
+if snap.winner.status[0] == REACHED:  # the fan's incumbent reaches when theta* does (N_iter_max 1)
+    assert (snap.fan.status == REACHED).any()
 if QUICK:  # true of this seed at n = 512 too
     assert snap.winner.status[0] == REACHED

@@ -54,6 +54,10 @@ display(pd.DataFrame(np.column_stack([A, b]), columns=["A[:,0]", "A[:,1]", "b"])
 
 # %% [markdown]
 # ## A picture, and agreement with shapely on random points
+#
+# `figures/collision_check.png`: eq. (3) for the chassis at x = 1 m, y = −0.5 m, φ = 30°: its
+# half-planes' edges (dashed) and 3 000 random points, those inside all half-planes (collisions)
+# in red; x and y in metres.
 
 # %%
 rng = np.random.default_rng(0)
@@ -107,7 +111,10 @@ assert np.allclose(ext[-1], sc.points_at(20.0)[:, :2])  # agrees with the scenar
 # $q(0) \to q(1)$ ($r_c$ the chassis radius, $D$ the relative displacement); the chord is clipped
 # against the half-planes inflated by $m$ (Cyrus–Beck). The margin is zero when driving straight
 # and a few centimetres in tight turns. Below: a point that eq. (3) misses, and a check of the swept
-# test against densely interpolated shapely geometry.
+# test against densely interpolated shapely geometry. `figures/collision_swept.png`: the chassis
+# at sample h (blue) and h + 1 (green), the poses in between (dotted), and an oncoming point
+# outside the chassis at both samples (red circle, then square) that passes through it in
+# between; x and y in metres.
 
 # %%
 from matplotlib.figure import Figure as _Figure

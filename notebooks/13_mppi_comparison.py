@@ -192,6 +192,9 @@ if not QUICK:  # equal-time's K: the largest measured K whose step costs at most
 # run the tuned settings and the calibrated budget define; `comparison.nn_results` reads the NN
 # sampler's committed run on the seeds MPPI ran, a mission counting as solved only within MPPI's
 # time limit (the same for both planners), or runs it fresh at n = 512 where none is committed.
+# `figures/mppi_<experiment>.png`: every seed's closed-loop path of the NN sampler (blue, solid)
+# and of MPPI at each budget (equal steps: red dashed; equal time: purple dotted,
+# `plotting.MPPI_BUDGET_STYLES`) over the mission.
 
 # %%
 NN_LABEL = comparison.NN_LABEL
@@ -212,7 +215,6 @@ for name in EXPERIMENTS:
     nn_sum, nn_traj, nn_tag = comparison.nn_results(name, seeds, cap, REPO / "data", fresh=QUICK)
     table.append(dict(experiment=name, **comparison.planner_row(f"{NN_LABEL} ({nn_tag})", nn_sum,
                                                                 nn_traj)))
-    colors = {"equal-steps": "tab:red", "equal-time": "tab:orange"}
     drawn = [(f"{NN_LABEL} ({nn_tag})", nn_traj, "tab:blue", "-")]
     for budget, (s, tr, meta) in results.items():
         K = meta["settings"]["K"]
@@ -221,7 +223,7 @@ for name in EXPERIMENTS:
         c = meta["settings"]["config"]
         tag = f"MPPI {budget} ({c['variant'].upper()}, K={K}, H={c['horizon']})"
         table.append(dict(experiment=name, **comparison.planner_row(tag, s, tr)))
-        drawn.append((tag, tr, colors[budget], "--"))
+        drawn.append((tag, tr, *plotting.MPPI_BUDGET_STYLES[budget]))
     fig = plotting.trajectories_figure(sc, drawn, f"{name}: closed-loop trajectories, all seeds")
     plotting.savefig(fig, f"mppi_{name}", FIG_DIR)
     display(fig)

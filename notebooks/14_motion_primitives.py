@@ -115,7 +115,10 @@ display(fig)
 # closest step when not reached: a negative margin is a miss), collision-free and the least
 # clearance by the independent verifier (shapely, `nnsample.world.verify.verify_steps`, against the
 # task's points and road bounds), and the kernel's own float32 verdict. The warm-start rule's
-# pick at the nominal start (`rule_entry`) is beside it.
+# pick at the nominal start (`rule_entry`) is beside it. `figures/primitives_tasks.png`: one
+# panel per task (training and held-out) in the EV-aligned frame (ξ, η in metres): start (green),
+# goal (red), the task's points and road bounds, and the library entry's open-loop path (blue when
+# it reaches the goal, grey otherwise).
 
 # %%
 if QUICK:
@@ -158,7 +161,10 @@ if not QUICK:
         df.attrs["reached"] = bool(cert[(cert["variant"] == "library")
                                         & (cert["task"] == t.name)]["reached"].iloc[0])
         paths[t.name] = df
-    fig = plotting.primitive_tasks_figure(primitives.TASKS + primitives.HELD_OUT, paths)
+    fig = plotting.primitive_tasks_figure(
+        primitives.TASKS + primitives.HELD_OUT, paths,
+        title="Motion-primitive tasks in the EV-aligned frame: the library entry's open-loop "
+              "path (blue: reaches the goal; grey: misses)")
     plotting.savefig(fig, "primitives_tasks", FIG_DIR)
     display(fig)
 
@@ -168,7 +174,9 @@ if not QUICK:
 # Experiments 1-5 at the paper's hyperparameters (n = 20480, 10 seeds), N_restarts in
 # {15, 5, 3, 1}, the paper's warm start (`off`) and the library's (`library`):
 # `python -m nnsample primitives sweep` (per seed resumable). Quick mode: two experiments,
-# N_restarts 1 and 3, n = 512, two seeds.
+# N_restarts 1 and 3, n = 512, two seeds. `figures/primitives_sweep.png`: seeds solved (of 10, a
+# whole number), mean τ_a and rollout-steps per control step against N_restarts, per experiment,
+# with the paper's warm start (dashed) and the library's (solid).
 
 # %%
 if QUICK:

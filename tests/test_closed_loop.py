@@ -84,3 +84,21 @@ def test_custom_mission_from_a_notebook_cell(ti_cpu):
                      time_limit_s=15)
     r = ns.simulate(sc, ns.PlannerConfig(n=256), seed=0)
     assert r.success
+
+
+def test_snapshot_draws_the_fan_of_the_batch_theta_star_is_chosen_in():
+    """The overview figure's fan is the last restart's batch (row 0: its incumbent, the result of
+    the restarts before it), so it is no better than the winner; restart 1's is around the warm
+    start.  NumPy twin, n = 64, three steps."""
+    from nnsample.experiments import closed_loop
+    from nnsample.world import scenarios
+
+    cfg = ns.PlannerConfig(n=64, backend="numpy")
+    sc = scenarios.get("exp3-explicit")
+    last = closed_loop.snapshot(sc, cfg, seed=0, t_s=0.2, n_fan=16)
+    assert last.restart == cfg.n_restarts and len(last.fan.status) == 16
+    assert int(last.winner.status[0]) <= int(last.fan.status[0])  # REACHED < FREE < COLLIDED
+    first = closed_loop.snapshot(sc, cfg, seed=0, t_s=0.2, n_fan=16, restart=1)
+    assert first.restart == 1 and first.step == last.step
+    with pytest.raises(ValueError, match="restart must be in"):
+        closed_loop.snapshot(sc, cfg, seed=0, t_s=0.0, n_fan=4, restart=0)

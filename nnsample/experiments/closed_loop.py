@@ -23,7 +23,7 @@ sampled there (a :class:`Snapshot`, drawn by :func:`nnsample.plotting.snapshot_f
 from __future__ import annotations
 
 import time
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from typing import Any
 
 import numpy as np
@@ -115,7 +115,8 @@ class Snapshot:
     """One control step of a closed loop, as :func:`snapshot` records it and
     :func:`nnsample.plotting.snapshot_figure` draws it: the path driven so far (``executed``: step
     records 0..``step``, the last one the current pose), the planner's inputs at that step, a fan
-    of its candidates rolled out (``fan``), and the winner's prediction."""
+    of the candidates of its restart ``restart`` (1-based) rolled out (``fan``; row 0 is that
+    restart's incumbent), and the winner's prediction."""
 
     scenario: Scenario
     config: Any
@@ -127,17 +128,24 @@ class Snapshot:
     obstacles: np.ndarray
     fan: Any  # nnsample.nn.rollout.RolloutResult, record=True
     winner: Any  # the same for theta* (one row)
+    restart: int = 1  # the restart the fan was drawn in (1-based)
 
 
 def snapshot(scenario: Scenario, config: Any, seed: int = 0, t_s: float = 3.0,
-             n_fan: int = 300) -> Snapshot:
+             n_fan: int = 300, restart: int | None = None) -> Snapshot:
     """Run the NN sampler's closed loop of ``scenario`` (``config``: a
     :class:`~nnsample.nn.config.PlannerConfig`) up to the control step at ``t_s`` (or its last
     step if the mission ends earlier) and record that step: the planner's inputs and theta*, and
-    ``n_fan`` candidates of its first restart (drawn as the planner draws them,
-    :func:`nnsample.nn.rng.candidates`, around the warm start) rolled out with the NumPy twin
-    :func:`nnsample.nn.rollout.rollout_numpy` (``record=True``).  Cheap: ``t_s / T_s`` planner calls
-    and one small NumPy rollout."""
+    ``n_fan`` candidates of the first batch of restart ``restart`` (1-based; by default the last,
+    the batch theta* is chosen in when ``N_iter_max = 1``), drawn as the planner draws them
+    (:func:`nnsample.nn.rng.candidates`: row 0 is the incumbent) around that restart's incumbent,
+    rolled out with the NumPy twin :func:`nnsample.nn.rollout.rollout_numpy` (``record=True``).
+    The incumbent of restart r > 1 is the result of restarts 1..r-1 (``restart_init="chain"``:
+    the same planner with ``N_restarts = r - 1``, same keys) or the warm start
+    (``"independent"``).  The fan of restart 1 alone, around the warm start, can miss what the
+    winner reaches: the warm start is last step's theta*, which may collide with points perceived
+    only now.  Cheap: ``t_s / T_s`` planner calls, one more for the incumbent, and one small
+    NumPy rollout."""
     from nnsample.nn import rng
     from nnsample.nn.planner import NNPlanner
     from nnsample.nn.rollout import rollout_numpy
@@ -161,12 +169,21 @@ def snapshot(scenario: Scenario, config: Any, seed: int = 0, t_s: float = 3.0,
         raise ValueError("snapshot: the planner did not plan with the recording TSHC; set T_s and "
                          "the tolerances on the scenario, not on the config")
     (z, a0_prev, goal, pts, theta_ws, seed_, step), res = tshc.calls[-1]
+    r = config.n_restarts if restart is None else int(restart)
+    if not 1 <= r <= config.n_restarts:
+        raise ValueError(f"snapshot: restart must be in 1..{config.n_restarts}, got {restart!r}")
+    incumbent = np.asarray(theta_ws, np.float32)
+    if r > 1 and config.restart_init == "chain":  # the result of restarts 1..r-1
+        earlier = TSHC(replace(config, n_restarts=r - 1), scenario.vehicle)
+        incumbent = np.asarray(earlier.plan(z, a0_prev, goal, pts, theta_ws, seed_, step).theta,
+                               np.float32)
     common = dict(z0=z, a0_prev=a0_prev, goal=goal, obstacles=pts, vp=scenario.vehicle,
                   record=True, **config.twin_kwargs())
-    cand = rng.candidates(rng.step_key(seed_, step, 0, 0), theta_ws, n_fan, *config.sigma_bounds)
+    cand = rng.candidates(rng.step_key(seed_, step, r - 1, 0), incumbent, n_fan,
+                          *config.sigma_bounds)
     fan = rollout_numpy(cand, **common)
     winner = rollout_numpy(np.asarray(res.theta, np.float32)[None], **common)
     executed = run.steps.iloc[: step + 1].reset_index(drop=True)
     wp = int(executed["waypoint"].iloc[-1])
     return Snapshot(scenario, config, int(seed), int(step), executed, np.asarray(z, float), wp,
-                    np.asarray(pts, float), fan, winner)
+                    np.asarray(pts, float), fan, winner, r)

@@ -30,6 +30,7 @@ from __future__ import annotations
 
 from nnsample.experiments.closed_loop import Snapshot
 from nnsample.plotting.baselines import (
+    MPPI_BUDGET_STYLES,
     mppi_tuning_figure,
     rrt_kinodynamic_figure,
     rrt_paths_figure,
@@ -90,7 +91,8 @@ __all__ = [
     "controls_panel", "experiment_figure", "overlay", "planar_grid", "states_panel", "trend_figure",
     "unwrap_deg", "wrap_deg",
     # notebooks 10, 13
-    "mppi_tuning_figure", "rrt_kinodynamic_figure", "rrt_paths_figure", "trajectories_figure",
+    "MPPI_BUDGET_STYLES", "mppi_tuning_figure", "rrt_kinodynamic_figure", "rrt_paths_figure",
+    "trajectories_figure",
     # notebooks 05-09, 11, 17
     "COUNT_KEYS", "compare", "rates_figure", "seed_statistics_figure",
     # notebook 12

@@ -160,6 +160,11 @@ def mppi_tuning_figure(trace: pd.DataFrame) -> Figure:
     return fig
 
 
+#: colour and line style of each MPPI budget in :func:`trajectories_figure` (notebook 13): red
+#: dashed and purple dotted, told apart by both (red and orange dashed were hard to tell apart)
+MPPI_BUDGET_STYLES = {"equal-steps": ("tab:red", "--"), "equal-time": ("tab:purple", ":")}
+
+
 def trajectories_figure(scenario: Scenario, runs: Sequence[tuple[str, pd.DataFrame, str, str]],
                         title: str) -> Figure:
     """Planners' closed-loop paths over the mission: ``runs`` = (label, trajectories with a

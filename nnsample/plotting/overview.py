@@ -80,8 +80,9 @@ def snapshot_figure(snap: Snapshot, limits: Sequence[float] | None = None,
                     figsize: tuple[float, float] | None = None) -> Figure:
     """The closed-loop idea at one control step: the path driven so far (chassis every 0.5 s,
     darker later), the current pose (filled), a fan of sampled candidates' predictions over the
-    horizon (grey: collision-free, red: collide, green, on top: reach the active waypoint; each
-    drawn up to where its rollout stopped), the winner theta*'s prediction (bold), the mission, the
+    horizon (those of restart ``snap.restart``, around its incumbent; grey: collision-free,
+    red: collide, green, on top: reach the active waypoint; each drawn up to where its rollout
+    stopped), the winner theta*'s prediction (bold), the mission, the
     obstacle points the planner perceives at that step and moving obstacles at that instant."""
     sc, cfg = snap.scenario, snap.config
     t_now = snap.step * cfg.ts
@@ -149,8 +150,9 @@ def snapshot_figure(snap: Snapshot, limits: Sequence[float] | None = None,
     ax.set_xlabel("x [m]")
     ax.set_ylabel("y [m]")
     ax.set_title(f"{sc.name}, seed {snap.seed}: the control step at t = {t_now:.1f} s\n"
-                 f"{len(status)} of the {cfg.n} candidates of restart 1 (of {cfg.n_restarts}), "
-                 f"each rolled out over H = {cfg.horizon} steps; circled: the active waypoint",
+                 f"{len(status)} of the {cfg.n} candidates of restart {snap.restart} (of "
+                 f"{cfg.n_restarts}; the first is its incumbent), each rolled out over "
+                 f"H = {cfg.horizon} steps; circled: the active waypoint",
                  fontsize=8)
     fig.legend(handles=handles, fontsize=7, loc="outside lower center", ncol=2, frameon=False)
     return fig

@@ -12,6 +12,7 @@ from typing import Any
 import numpy as np
 import pandas as pd
 from matplotlib.figure import Figure
+from matplotlib.ticker import MaxNLocator
 
 from nnsample.common.units import to_kmh
 from nnsample.plotting.core import (
@@ -21,16 +22,17 @@ from nnsample.plotting.core import (
 
 
 def primitive_tasks_figure(tasks: Sequence[Any], paths: dict[str, pd.DataFrame] | None = None,
-                           ncols: int = 6) -> Figure:
+                           ncols: int = 6, title: str = "") -> Figure:
     """One small panel per task of :mod:`nnsample.nn.primitives` in its EV-aligned frame: the
     start (green arrow), the goal (red arrow), the task's points, the road bounds, and (``paths``:
     task name -> :func:`nnsample.nn.primitives.open_loop` records) the encoded entry's open-loop
-    path, blue when it reaches the goal, grey otherwise."""
+    path, blue when it reaches the goal, grey otherwise; ξ [m] / η [m] on the outer panels,
+    ``title`` above."""
     n = len(tasks)
     nrows = int(math.ceil(n / ncols))
     fig = Figure(figsize=(2.0 * ncols, 1.75 * nrows + 0.3), layout="constrained")
     axes = np.atleast_1d(fig.subplots(nrows, ncols, squeeze=False).ravel())
-    for ax, task in zip(axes, tasks, strict=False):
+    for i, (ax, task) in enumerate(zip(axes, tasks, strict=False)):
         g = task.goal_array
         pts = np.asarray(task.points).reshape(-1, 4)
         xy = [np.array([[0.0, 0.0], g[:2]])] + ([pts[:, :2]] if len(pts) else [])
@@ -53,8 +55,14 @@ def primitive_tasks_figure(tasks: Sequence[Any], paths: dict[str, pd.DataFrame] 
         ax.set_aspect("equal", adjustable="datalim")
         ax.set_title(f"{task.name}\n{to_kmh(task.v0):.0f} -> {to_kmh(g[3]):.0f} km/h", fontsize=6)
         ax.tick_params(labelsize=5)
+        if i % ncols == 0:
+            ax.set_ylabel("η [m]", fontsize=6, labelpad=1)
+        if i + ncols >= n:
+            ax.set_xlabel("ξ [m]", fontsize=6, labelpad=1)
     for ax in axes[n:]:
         ax.set_visible(False)
+    if title:
+        fig.suptitle(title, fontsize=8)
     return fig
 
 
@@ -104,5 +112,7 @@ def primitive_sweep_figure(table: pd.DataFrame) -> Figure:
         ax.tick_params(labelsize=7)
         if col != "solved":
             ax.set_yscale("log")
+        else:  # a count of seeds: whole numbers only
+            ax.yaxis.set_major_locator(MaxNLocator(integer=True))
     axes[0].legend(fontsize=5, ncol=1)
     return fig
