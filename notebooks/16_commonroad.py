@@ -194,17 +194,44 @@ else:
 
 # %% [markdown]
 # ## The scenes: lanelets, obstacles, and both planners' seeds
-# Lanelets in grey, the goal region in green (FRA_Anglet's goal has none: only a time), obstacles'
-# real shapes at t = 0 (solid) and at the end of the goal's time interval (dotted) along their
-# recorded paths (red), the NN sampler's seeds in blue and MPPI's dashed in orange, each with its
-# final chassis.
+# `figures/commonroad_<scene>.png`: lanelets in grey, the goal region in green (FRA_Anglet's goal
+# has none: only a time), obstacles' real shapes at t = 0 (solid) and at the end of the goal's
+# time interval (dotted) along their recorded paths (red), the NN sampler's seeds in blue and
+# MPPI's dashed in orange, each with its final chassis; the limits hold the start, the goal and
+# the seeds' paths, 4 m around.
+#
+# **The NN sampler's paths in ZAM_Tutorial-1_1 and 1_2 are identical** (every seed, states and
+# controls bit for bit; computed below). The two files share the road, the planning problem
+# (start, goal region, time interval) and the car 42 that changes into the EV's lane behind it;
+# 1_2 adds two obstacles, and our loader reads both (the planner perceives 85 points at the start
+# in 1_2, 67 in 1_1): the parked car 43 in the left lane at (30, 3.5) m, and the car 44 ahead in
+# the EV's lane, which starts 35 m ahead (centre to centre) at 22 m/s, the EV's speed, and so
+# stays about that far ahead until the EV reaches the goal at 3.5 s. Neither comes near the winner's prediction at any step:
+# extra obstacles can only turn candidates into collisions, so where the winner of 1_1 stays
+# collision-free in 1_2 it is still the best candidate, θ* is the same at every step, and so is
+# the path. (MPPI's paths do differ between the two scenes: its control is a weighted mean over
+# all its rollouts, so rollouts that now collide change it.)
+
+# %%
+ZAM = ["ZAM_Tutorial-1_1_T-1", "ZAM_Tutorial-1_2_T-1"]
+STATE_COLS = ["seed", "t", "x", "y", "phi", "v", "a0", "a1"]
+zam_nn = [LOADED[(f, "NN sampler")][1][STATE_COLS].reset_index(drop=True) for f in ZAM]
+SAME_NN = zam_nn[0].equals(zam_nn[1])
+print(f"NN sampler, {ZAM[0]} vs {ZAM[1]}: identical states and controls in every seed: {SAME_NN}")
+for f in ZAM:
+    sc = SCENES[f]
+    print(f"{f}: obstacles {[o.obstacle_id for o in sc.world.obstacles]}, "
+          f"{len(sc.world.perceive(sc.mission.start, 0.0))} points perceived at the start")
+NOTES = {f: (f"NN sampler: the same paths as in {other} (its added obstacles never touch a "
+             "winning prediction)" if SAME_NN else "")
+         for f, other in zip(ZAM, ZAM[::-1], strict=True)}
 
 # %%
 for f in FILES:
     runs = {label: LOADED[(f, label)][1] for (g, label) in LOADED if g == f}
     ok = verdicts[verdicts.scene == f].groupby("planner")["verified_ok"].agg(["sum", "count"])
     title = f"{f}: " + ", ".join(f"{p} {int(r['sum'])}/{int(r['count'])} verified" for p, r in ok.iterrows())
-    fig = plotting.commonroad_figure(SCENES[f], runs, title=title)
+    fig = plotting.commonroad_figure(SCENES[f], runs, title=title, note=NOTES.get(f, ""))
     plotting.savefig(fig, f"commonroad_{f.replace('-', '_')}", FIG_DIR)
     display(fig)
 

@@ -25,15 +25,26 @@ CR_STYLES = {"NN sampler": dict(color="tab:blue", lw=1.0), "MPPI": dict(color="t
 
 
 def commonroad_figure(scenario: Scenario, runs: dict[str, pd.DataFrame], title: str = "",
-                      margin: float = 15.0) -> Figure:
+                      margin: float = 4.0, note: str = "", width: float = 8.0) -> Figure:
     """A CommonRoad scene (a scenario with a ``world``): its lanelets, the goal region, the
     obstacles' real shapes at t = 0 (solid) and at the end of the goal's time interval (dotted)
     with their recorded paths, the start and waypoint arrows, and each planner's seeds
-    (``runs``: label -> trajectories with a ``seed`` column), the chassis at each seed's end."""
+    (``runs``: label -> trajectories with a ``seed`` column), the chassis at each seed's end.
+    The limits hold the start, the goal and every seed's path, ``margin`` m around (equal
+    aspect; the figure's height follows their ratio, so a long straight road is a strip);
+    ``note`` is a line under the title (e.g. that two scenes' paths are identical, and why)."""
     from nnsample.world.commonroad import shapely_of
 
     world = scenario.world
-    fig, ax = plt_figure(figsize=(7.0, 4.6))
+    m = scenario.mission
+    poses = np.vstack([m.start[None, :3], m.waypoints[:, :3]])
+    tips = poses[:, :2] + 3.5 * np.column_stack([np.cos(poses[:, 2]), np.sin(poses[:, 2])])
+    xy = [poses[:, :2], tips] + [traj[["x", "y"]].to_numpy() for traj in runs.values()]
+    x0, x1, y0, y1 = extent(xy, pad=margin)
+    # the axes' height at equal aspect (about 0.9 in of the width go to the y label and ticks),
+    # plus the title, the x label and ticks
+    height = min(max((width - 0.9) * (y1 - y0) / (x1 - x0) + 1.0 + 0.2 * bool(note), 2.0), 8.0)
+    fig, ax = plt_figure(figsize=(width, height))
     for lan in world.cr.lanelet_network.lanelets:
         v = lan.polygon.vertices
         ax.add_patch(Polygon(v, closed=True, fc="0.93", ec="0.75", lw=0.4, zorder=0))
@@ -57,19 +68,15 @@ def commonroad_figure(scenario: Scenario, runs: dict[str, pd.DataFrame], title: 
                                      fc="darkred" if not o.dynamic else "none", ec="darkred",
                                      ls=ls, lw=0.8, zorder=3))
         ax.annotate(str(o.obstacle_id), o.xy[0], fontsize=6, color="darkred", zorder=6)
-    xy = [scenario.mission.start[None, :2], scenario.mission.waypoints[:, :2]]
     for label, traj in runs.items():
         style = CR_STYLES.get(label, dict(lw=1.0))
         for _seed, df in traj.groupby("seed"):
             ax.plot(df["x"], df["y"], zorder=4, **style)
             last = df.iloc[-1]
             draw_chassis(ax, (last["x"], last["y"], last["phi"]), scenario, style["color"], lw=0.6)
-            xy.append(df[["x", "y"]].to_numpy())
-    m = scenario.mission
     draw_arrow(ax, m.start[0], m.start[1], m.start[2], "green", label="start")
     wp = m.waypoints[0]
     draw_arrow(ax, wp[0], wp[1], wp[2], "red", label="goal")
-    x0, x1, y0, y1 = extent(xy, pad=margin)
     ax.set_xlim(x0, x1)
     ax.set_ylim(y0, y1)
     ax.set_aspect("equal", adjustable="box")
@@ -80,7 +87,7 @@ def commonroad_figure(scenario: Scenario, runs: dict[str, pd.DataFrame], title: 
     handles += [Line2D([], [], color="darkred", lw=0.8, label="obstacle at t = 0"),
                 Line2D([], [], color="darkred", lw=0.8, ls=":", label=f"at t = {t_end:g} s")]
     ax.legend(handles=handles, fontsize=6, loc="best")
-    ax.set_title(title or scenario.name, fontsize=9)
+    ax.set_title((title or scenario.name) + (f"\n{note}" if note else ""), fontsize=8)
     return fig
 
 
