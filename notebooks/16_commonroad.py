@@ -222,8 +222,8 @@ for f in ZAM:
     sc = SCENES[f]
     print(f"{f}: obstacles {[o.obstacle_id for o in sc.world.obstacles]}, "
           f"{len(sc.world.perceive(sc.mission.start, 0.0))} points perceived at the start")
-NOTES = {f: (f"NN sampler: the same paths as in {other} (its added obstacles never touch a "
-             "winning prediction)" if SAME_NN else "")
+NOTES = {f: (f"NN sampler: the same paths as in {other} ({ZAM[1]}'s added obstacles never "
+             "touch a winning prediction)" if SAME_NN else "")
          for f, other in zip(ZAM, ZAM[::-1], strict=True)}
 
 # %%
