@@ -282,8 +282,9 @@ if len(tau):
 # %% [markdown]
 # ## Scaling: $\bar\tau_a$ against $n$, $H$, $N_\text{obstPts}$ and the network size
 #
-# The trends of Table II: more candidates, a longer horizon, more obstacle points and larger
-# networks all cost time (measured over the first closed-loop steps of experiment 2).
+# The trends the paper reports (its Table III for the network size): more candidates, a longer
+# horizon, more obstacle points and larger networks all cost time (measured over the first
+# closed-loop steps of experiment 2).
 
 # %%
 if scaling is not None and len(scaling):
@@ -333,7 +334,8 @@ if obst is not None and len(obst):
     display(obst[show])
     if not QUICK:  # whole missions: every one solved
         assert (obst["solved"] == obst["seeds"] * obst["rounds"]).all()
-    fig = plotting.scaling_figure(obst)
+    fig = plotting.scaling_figure(obst, title="experiment 5 with M obstacle points of its lot: "
+                                  "mean tau_a over whole missions (Taichi CPU)")
     plotting.savefig(fig, "performance_obstacles", FIG_DIR)
     for m, target in ((1000, 2.0), (5000, 4.0)):
         r = obst[obst["value"] == m]["tau_a_ratio"]

@@ -40,19 +40,43 @@ def tau_comparison(tau: pd.DataFrame) -> Figure:
     return fig
 
 
-def scaling_figure(scaling: pd.DataFrame) -> Figure:
-    """tau_a against each knob of ``bench scaling`` (n, H, obstacle points, network)."""
+def scaling_figure(scaling: pd.DataFrame, title: str | None = None) -> Figure:
+    """tau_a against each knob of ``bench scaling`` (n, H, obstacle points, network): one line
+    per commit (sweeps of different commits are different code, never joined), the commits and
+    devices named in the legend and the title."""
     knobs = [k for k in ("n", "horizon", "obstacles", "nn") if k in set(scaling["knob"])]
-    fig, axes = plt_figure(figsize=(3.0 * len(knobs), 2.8), ncols=len(knobs))
+    fig, axes = plt_figure(figsize=(3.3 * len(knobs), 3.3), ncols=len(knobs))
     axes = np.atleast_1d(axes)
-    labels = {"n": "candidates n", "horizon": "horizon H", "obstacles": "obstacle points",
+    labels = {"n": "candidates n", "horizon": "horizon H [steps]", "obstacles": "obstacle points",
               "nn": "network"}
+    commits = list(dict.fromkeys(scaling["commit"].astype(str))) if "commit" in scaling else [""]
+    colours = dict(zip(commits, ["tab:blue", "tab:orange", "tab:green", "tab:red", "tab:purple",
+                                 "tab:brown"] * 4, strict=False))
     for ax, knob in zip(axes, knobs, strict=False):
         s = scaling[scaling["knob"] == knob]
-        xs = s["value"].astype(str) if knob == "nn" else s["value"].astype(float)
-        ax.plot(xs, s["tau_a_mean_s"], "o-", color="tab:blue")
+        for c in commits:
+            sc = s[s["commit"].astype(str) == c] if "commit" in s else s
+            if not len(sc):
+                continue
+            if knob != "nn":
+                sc = sc.assign(_v=sc["value"].astype(float)).sort_values("_v")
+            xs = sc["value"].astype(str) if knob == "nn" else sc["value"].astype(float)
+            dev = sc["device"].iloc[0] if "device" in sc else ""
+            ax.plot(xs, sc["tau_a_mean_s"], "o-", color=colours.get(c, "tab:blue"),
+                    label=f"{c} ({dev})" if c else None)
         ax.set_xlabel(labels[knob])
         ax.set_ylabel("mean tau_a [s]")
-        if knob in ("n", "obstacles") and (s["value"].astype(float) > 0).all():
+        ax.grid(alpha=0.3)
+        vals = s["value"].astype(float) if knob != "nn" else None
+        if knob in ("n", "obstacles") and vals is not None and (vals > 0).all():
             ax.set_xscale("log")
+            ticks = sorted(set(vals))
+            ax.set_xticks(ticks, [f"{v:g}" for v in ticks], rotation=45, ha="right", fontsize=7)
+            ax.minorticks_off()
+        elif knob == "nn":
+            ax.tick_params(axis="x", labelrotation=30, labelsize=7)
+    if commits != [""]:
+        axes[0].legend(fontsize=6, title="commit (device)", title_fontsize=6, loc="upper left")
+    fig.suptitle(title or "bench scaling: mean tau_a over the first closed-loop steps, one "
+                 "knob at a time (Taichi CPU)", fontsize=9)
     return fig
