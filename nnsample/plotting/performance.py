@@ -45,7 +45,8 @@ def scaling_figure(scaling: pd.DataFrame, title: str | None = None) -> Figure:
     per commit (sweeps of different commits are different code, never joined), the commits and
     devices named in the legend and the title."""
     knobs = [k for k in ("n", "horizon", "obstacles", "nn") if k in set(scaling["knob"])]
-    fig, axes = plt_figure(figsize=(3.3 * len(knobs), 3.3), ncols=len(knobs))
+    width = max(3.3 * len(knobs), 5.5)
+    fig, axes = plt_figure(figsize=(width, 3.6), ncols=len(knobs))
     axes = np.atleast_1d(axes)
     labels = {"n": "candidates n", "horizon": "horizon H [steps]", "obstacles": "obstacle points",
               "nn": "network"}
@@ -60,7 +61,8 @@ def scaling_figure(scaling: pd.DataFrame, title: str | None = None) -> Figure:
                 continue
             if knob != "nn":
                 sc = sc.assign(_v=sc["value"].astype(float)).sort_values("_v")
-            xs = sc["value"].astype(str) if knob == "nn" else sc["value"].astype(float)
+            xs = (sc["value"].astype(str).map(lambda v: f"NN-[{','.join(v)}]" if v.isdigit() else v)
+                  if knob == "nn" else sc["value"].astype(float))
             dev = sc["device"].iloc[0] if "device" in sc else ""
             ax.plot(xs, sc["tau_a_mean_s"], "o-", color=colours.get(c, "tab:blue"),
                     label=f"{c} ({dev})" if c else None)
@@ -77,6 +79,9 @@ def scaling_figure(scaling: pd.DataFrame, title: str | None = None) -> Figure:
             ax.tick_params(axis="x", labelrotation=30, labelsize=7)
     if commits != [""]:
         axes[0].legend(fontsize=6, title="commit (device)", title_fontsize=6, loc="upper left")
-    fig.suptitle(title or "bench scaling: mean tau_a over the first closed-loop steps, one "
-                 "knob at a time (Taichi CPU)", fontsize=9)
+    import textwrap
+
+    fig.suptitle(textwrap.fill(title or "bench scaling: mean tau_a over the first closed-loop "
+                               "steps of experiment 2, one knob at a time (Taichi CPU)",
+                               int(width * 13)), fontsize=9)
     return fig
