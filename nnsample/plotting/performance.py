@@ -9,6 +9,7 @@ import pandas as pd
 from matplotlib.figure import Figure
 from matplotlib.ticker import MaxNLocator
 
+from nnsample.experiments.bench import NETS
 from nnsample.plotting.core import (
     plt_figure,
 )
@@ -61,8 +62,9 @@ def scaling_figure(scaling: pd.DataFrame, title: str | None = None) -> Figure:
                 continue
             if knob != "nn":
                 sc = sc.assign(_v=sc["value"].astype(float)).sort_values("_v")
-            xs = (sc["value"].astype(str).map(lambda v: f"NN-[{','.join(v)}]" if v.isdigit() else v)
-                  if knob == "nn" else sc["value"].astype(float))
+            xs = (sc["value"].astype(str).map(
+                lambda v: "NN-[" + ",".join(map(str, NETS[v])) + "]" if v in NETS else v)
+                if knob == "nn" else sc["value"].astype(float))
             dev = sc["device"].iloc[0] if "device" in sc else ""
             ax.plot(xs, sc["tau_a_mean_s"], "o-", color=colours.get(c, "tab:blue"),
                     label=f"{c} ({dev})" if c else None)
