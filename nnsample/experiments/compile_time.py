@@ -50,12 +50,14 @@ def probe(config) -> dict[str, np.ndarray]:
 def _child(fields: dict, out: str) -> None:
     """In the fresh process: time init + warm-up, then save the probe."""
     t0 = time.perf_counter()
-    import nnsample as ns
+    from nnsample.nn.config import PlannerConfig
     from nnsample.nn.engine import RolloutEngine
+    from nnsample.nn.runtime import init
+    from nnsample.world.model import VehicleParams
 
-    ns.init(arch="cpu")
-    cfg = ns.PlannerConfig(**fields)
-    RolloutEngine(cfg, ns.VehicleParams(), 64).warmup(notice_after_s=float("inf"))
+    init(arch="cpu")
+    cfg = PlannerConfig(**fields)
+    RolloutEngine(cfg, VehicleParams(), 64).warmup(notice_after_s=float("inf"))
     seconds = time.perf_counter() - t0
     np.savez(out, seconds=seconds, **probe(cfg))
 
