@@ -9,6 +9,9 @@ functions live in one module per chapter and are all re-exported here (``plottin
 * :mod:`.overview` -- notebook 00: :func:`closed_loop_diagram` (the paper's Fig. 1) and
   :func:`snapshot_figure` (one control step, recorded by
   :func:`nnsample.experiments.closed_loop.snapshot`);
+* :mod:`.features` -- notebook 02: :func:`frame_figure` (a replica of the paper's Fig. 2: the
+  world and EV-aligned frames, a goal setpoint's deviations, the obstacle points, the range
+  field :func:`range_field`);
 * :mod:`.tshc` -- notebook 04: :func:`tshc_batch_figure`, :func:`tshc_restarts_figure`;
 * :mod:`.collision` -- notebook 03: :func:`halfplane_panel`, :func:`swept_panel`;
 * :mod:`.experiments` -- notebooks 05-09 (and 01): :func:`planar_grid`, :func:`overlay`,
@@ -66,6 +69,7 @@ from nnsample.plotting.experiments import (
     unwrap_deg,
     wrap_deg,
 )
+from nnsample.plotting.features import frame_figure, range_field
 from nnsample.plotting.overview import closed_loop_diagram, snapshot_figure
 from nnsample.plotting.performance import scaling_figure, tau_comparison
 from nnsample.plotting.primitives import (
@@ -85,6 +89,8 @@ __all__ = [
     "obstacle_box", "plt_figure", "savefig", "waypoint_labels",
     # notebook 00
     "Snapshot", "closed_loop_diagram", "snapshot_figure",
+    # notebook 02
+    "frame_figure", "range_field",
     # notebook 03
     "halfplane_panel", "swept_panel",
     # notebooks 01, 05-09
