@@ -215,16 +215,18 @@ else:
 # %%
 ZAM = ["ZAM_Tutorial-1_1_T-1", "ZAM_Tutorial-1_2_T-1"]
 STATE_COLS = ["seed", "t", "x", "y", "phi", "v", "a0", "a1"]
-zam_nn = [LOADED[(f, "NN sampler")][1][STATE_COLS].reset_index(drop=True) for f in ZAM]
-SAME_NN = zam_nn[0].equals(zam_nn[1])
-print(f"NN sampler, {ZAM[0]} vs {ZAM[1]}: identical states and controls in every seed: {SAME_NN}")
-for f in ZAM:
-    sc = SCENES[f]
-    print(f"{f}: obstacles {[o.obstacle_id for o in sc.world.obstacles]}, "
-          f"{len(sc.world.perceive(sc.mission.start, 0.0))} points perceived at the start")
-NOTES = {f: (f"NN sampler: the same paths as in {other} ({ZAM[1]}'s added obstacles never "
-             "touch a winning prediction)" if SAME_NN else "")
-         for f, other in zip(ZAM, ZAM[::-1], strict=True)}
+NOTES = {}
+if all((f, "NN sampler") in LOADED for f in ZAM):  # quick mode runs one scene only
+    zam_nn = [LOADED[(f, "NN sampler")][1][STATE_COLS].reset_index(drop=True) for f in ZAM]
+    SAME_NN = zam_nn[0].equals(zam_nn[1])
+    print(f"NN sampler, {ZAM[0]} vs {ZAM[1]}: identical states and controls in every seed: {SAME_NN}")
+    for f in ZAM:
+        sc = SCENES[f]
+        print(f"{f}: obstacles {[o.obstacle_id for o in sc.world.obstacles]}, "
+              f"{len(sc.world.perceive(sc.mission.start, 0.0))} points perceived at the start")
+    NOTES = {f: (f"NN sampler: the same paths as in {other} ({ZAM[1]}'s added obstacles never "
+                 "touch a winning prediction)" if SAME_NN else "")
+             for f, other in zip(ZAM, ZAM[::-1], strict=True)}
 
 # %%
 for f in FILES:
