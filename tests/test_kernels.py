@@ -254,27 +254,3 @@ def test_length_tie_ranks_equal_arrivals_by_path_length(ti_cpu):
     plain = rollout_taichi(theta, z0, 0.0, goal, np.zeros((0, 4)), c.with_(reach_tie="index"))
     assert plain.best & ((1 << 24) - 1) == first_bin.min()  # index ties: the lowest index
     assert t.length[win] < t.length[first_bin.min()]  # so this case tells the two apart
-
-
-def test_rollout_groups_its_candidates_by_sigma(cfg):
-    """The rollout's lane groups take the candidates by the bucket of their sigma: ``order`` is a
-    permutation of the launch's candidates whose sigma buckets never decrease, and the key it
-    returns is the twin's argmin whatever the grouping."""
-    from nnsample.nn import kernels as K
-    from nnsample.nn.engine import RolloutEngine
-
-    n, key = 300, 12345
-    eng = RolloutEngine(cfg.with_(n=n), VP, n)
-    prm = eng.params(np.array([0.0, 0.0, 0.0, 3.0]), 0.0, np.array([8.0, 1.0, 0.3, 2.0]))
-    m = eng.upload_points(np.zeros((0, 4)), prm)
-    eng.theta_inc.from_numpy(np.zeros(18, np.float32))
-    best, _ = eng.roll(prm, m, 1, n - 1, cfg.horizon, eng.key_max, gen_n=n, gen_key=key)
-    order = eng.order.to_numpy()[: n - 1]
-    assert sorted(order.tolist()) == list(range(1, n))
-    u = rng.uniform(key, order.astype(np.uint64), rng.sigma_word(18))
-    bucket = np.minimum((u * K.SIGMA_BUCKETS).astype(int), K.SIGMA_BUCKETS - 1)
-    assert (np.diff(bucket) >= 0).all() and len(set(bucket)) > 4
-    cand = rng.candidates(key, np.zeros(18), n, *cfg.sigma_bounds)
-    ref = _numpy(cand[1:], np.array([0.0, 0.0, 0.0, 3.0]), 0.0, np.array([8.0, 1.0, 0.3, 2.0]),
-                 np.zeros((0, 4)), cfg, first_index=1)
-    assert best == int(ref.key.min())

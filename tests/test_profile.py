@@ -49,7 +49,6 @@ def test_profile_sees_every_launch_and_the_planners_work(short_profile):
     assert (ends == launches["count"]).all()
     assert ((steps.lane_occupancy > 0) & (steps.lane_occupancy <= 1)).all()
     assert ((steps.occupancy_by_sigma > 0) & (steps.occupancy_by_sigma <= 1)).all()
-    assert ((steps.occupancy_by_index > 0) & (steps.occupancy_by_index <= 1)).all()
     assert (launches.live_lane_steps == launches.work).all()
     assert (steps.points > 0).all()  # experiment 5 sees its lot from the start
 

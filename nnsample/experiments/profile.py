@@ -8,11 +8,10 @@ after it (outside the timed span) the per-candidate results are read back to mea
   rollouts; the rest of tau_a is the host (Python, the obstacle upload, the warm start, the
   applied control) and the launches' overhead;
 * the lane occupancy: a lane group of ``L`` candidates runs until its last lane stops, so
-  ``sum(steps) / sum over groups of L * max(steps)`` is the share of SIMD lanes doing live work,
-  for the kernel's grouping (its candidates by the bucket of their sigma), for consecutive
-  indices (the kernel before it grouped by sigma), and for candidates sorted by sigma exactly
-  (sigma is drawn before the rollout and predicts how long one lives: a wide perturbation stops
-  early; groups sorted by the steps themselves, repacking live lanes, would reach 1);
+  ``sum(steps) / sum over groups of L * max(steps)`` is the share of SIMD lanes doing live work;
+* what grouping could gain: the occupancy if the candidates were grouped by their sigma (drawn
+  before the rollout, and a predictor of how long a rollout lives: a wide perturbation stops
+  early), and 1 for groups sorted by the steps themselves (repacking live lanes);
 * what ends each candidate, and at which horizon step: it reaches the goal; it collides (an
   obstacle point, the virtual velocity constraint or the speed bounds); it is pruned by the
   reachability tent before the batch's bound; it is cut at the bound (the end of the
@@ -83,16 +82,14 @@ class _Timed:
             self.key = gen_key
         sl = slice(first, first + count)
         steps = e.steps.to_numpy()[sl]
-        order = e.order.to_numpy()[:count] - first  # the kernel's grouping (by sigma bucket)
-        live, ran = occupancy(steps[order], self.lanes)
-        _, ran_index = occupancy(steps, self.lanes)
+        live, ran = occupancy(steps, self.lanes)
         cfg = e.config
         sig = rng.sigma(self.key, np.arange(first, first + count, dtype=np.uint64), cfg.n_params,
                         *cfg.sigma_bounds)
         _, ran_sigma = occupancy(steps[np.argsort(sig, kind="stable")], self.lanes)
         row = dict(seconds=t1 - t0, first=first, count=count, bound=bound, gen_n=gen_n,
                    points=m, work=work, live_lane_steps=live, lane_steps=ran,
-                   lane_steps_by_index=ran_index, lane_steps_by_sigma=ran_sigma,
+                   lane_steps_by_sigma=ran_sigma,
                    **_ends(e.status.to_numpy()[sl], steps, bound,
                            self.horizon if horizon is None else horizon))
         self.launches.append(row)
@@ -157,8 +154,6 @@ def profile(scenario, config, seed: int = 0) -> tuple[pd.DataFrame, pd.DataFrame
                    rollout_s=kernel_s - gen_s, host_s=tau - kernel_s, launches=len(ls),
                    work=int(ls.work.sum()),
                    lane_occupancy=float(ls.live_lane_steps.sum() / max(ls.lane_steps.sum(), 1)),
-                   occupancy_by_index=float(ls.live_lane_steps.sum()
-                                            / max(ls.lane_steps_by_index.sum(), 1)),
                    occupancy_by_sigma=float(ls.live_lane_steps.sum()
                                             / max(ls.lane_steps_by_sigma.sum(), 1)),
                    rollout_steps_per_s=float(ls.work.sum() / max(kernel_s - gen_s, 1e-12)),
@@ -180,7 +175,6 @@ def summary(steps: pd.DataFrame) -> dict:
                host_share=steps.host_s.mean() / tau,
                work_mean=steps.work.mean(),
                lane_occupancy=float(np.average(steps.lane_occupancy, weights=steps.work)),
-               occupancy_by_index=float(np.average(steps.occupancy_by_index, weights=steps.work)),
                occupancy_by_sigma=float(np.average(steps.occupancy_by_sigma, weights=steps.work)),
                rollout_steps_per_s=steps.work.sum() / steps.rollout_s.sum())
     total = sum(steps[f"n_{k}"].sum() for k in ENDS)

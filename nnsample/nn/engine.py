@@ -103,8 +103,6 @@ class RolloutEngine:
         self.traj = ti.ndarray(ti.f32, shape=(n, H + 1, 4) if record else (1, 1, 4))
         self.ctrl = ti.ndarray(ti.f32, shape=(n, H, 2) if record else (1, 1, 2))
         self.aux = ti.ndarray(ti.f32, shape=(2,))
-        self.order = ti.ndarray(ti.i32, shape=(n,))  # the candidates by sigma (kernels.rollout)
-        self.counts = ti.ndarray(ti.i32, shape=(K.SIGMA_BUCKETS + 1,))
         self._obs_cap = self._cell_cap = 0
         self._cells = None  # what the device's cell array holds
         self._grid = None  # the last upload's points and their grid
@@ -171,8 +169,7 @@ class RolloutEngine:
         H = self.config.horizon if horizon is None else horizon
         self.k.rollout(self.cand, self.theta_inc, prm, self.obsv, m, self.cells, self.aux,
                           first, count, H, bound, self.status, self.value, self.steps, self.length,
-                       self.acc, 1, init_key, gen_n, np.uint32(gen_key), commit_idx, self.traj, self.ctrl,
-                       self.order, self.counts)
+                       self.acc, 1, init_key, gen_n, np.uint32(gen_key), commit_idx, self.traj, self.ctrl)
         return int(self.acc[0]), int(self.acc[1])
 
     def commit(self, idx: int) -> None:

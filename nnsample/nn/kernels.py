@@ -22,9 +22,7 @@ The winner is found with an atomic min over packed int64 keys (:func:`nnsample.n
 which is exact and independent of scheduling.
 
 A group stops as soon as all its lanes are done (goal, collision, bound or prune); finished lanes
-are not refilled, which was slower (docs/performance.md).  So that a group's lanes live about as
-long, the rollout groups its candidates by the bucket of their sigma (``group_by_sigma``): which
-candidates share a group changes, no candidate's rollout does.  Candidates are drawn on the device
+are not refilled, which was slower (docs/performance.md).  Candidates are drawn on the device
 from the counter-based RNG by ``generate``, which first commits the previous batch's winner into
 the incumbent.
 """
@@ -67,7 +65,6 @@ GRID_DPMAX = 0.45  # rad per step: a lane that turns more takes every point
 GRID_REL = 1e-4  # relative margin of the grid query (float32 evaluation of the group filter)
 GRID_ABS = 1e-3  # m, and its absolute margin, plus GRID_POS_REL times the coordinates' size
 GRID_POS_REL = 1e-5
-SIGMA_BUCKETS = 16  # the rollout groups its candidates by sigma in this many buckets
 
 
 @ti.func
@@ -185,7 +182,6 @@ def build(layers: tuple[int, ...], lanes: int, hp: tuple[tuple[float, float, flo
 
     NPAIR = (P + 1) // 2
     SIGW = sigma_word(P)
-    NB = SIGMA_BUCKETS
 
     # candidates per thread in generate: 8, for every network (the 8 chains run as one AVX vector,
     # see gen_group; faster than lane by lane or one candidate at a time: docs/performance.md)
@@ -254,27 +250,6 @@ def build(layers: tuple[int, ...], lanes: int, hp: tuple[tuple[float, float, flo
         for p in range(P):
             theta_inc[p] = cand[p, idx]
 
-    @ti.func
-    def group_by_sigma(order: ti.template(), counts: ti.template(), key, first, count):
-        """``order[0 .. count - 1]``: candidates ``first .. first + count - 1`` by the bucket of
-        their sigma's uniform (``NB`` buckets, its draw in ``gen_group``), so that the lanes of a
-        group live about as long (a wide perturbation stops early).  Only which candidates share
-        a group changes, never a rollout: the order within a bucket (atomic, unordered) changes
-        the speed, not the result."""
-        for b in range(NB + 1):
-            counts[b] = 0
-        for j in range(count):
-            bk = ti.min(ti.cast(_uniform_h(_mix(key, ti.cast(first + j, ti.u32)), SIGW) * NB,
-                                ti.i32), NB - 1)
-            ti.atomic_add(counts[bk + 1], 1)
-        for _ in range(1):  # one task: the buckets' offsets
-            for b in range(NB):
-                counts[b + 1] += counts[b]
-        for j in range(count):
-            bk = ti.min(ti.cast(_uniform_h(_mix(key, ti.cast(first + j, ti.u32)), SIGW) * NB,
-                                ti.i32), NB - 1)
-            order[ti.atomic_add(counts[bk], 1)] = first + j
-
     @ti.kernel
     def rollout(cand: ti.types.ndarray(dtype=ti.f32, ndim=2),
                 theta_inc: ti.types.ndarray(dtype=ti.f32, ndim=1),
@@ -289,9 +264,7 @@ def build(layers: tuple[int, ...], lanes: int, hp: tuple[tuple[float, float, flo
                 acc: ti.types.ndarray(dtype=ti.i64, ndim=1), reset: ti.i32, init_key: ti.i64,
                 gen_n: ti.i32, gen_key: ti.u32, commit_idx: ti.i32,
                 traj: ti.types.ndarray(dtype=ti.f32, ndim=3),
-                ctrl: ti.types.ndarray(dtype=ti.f32, ndim=3),
-                order: ti.types.ndarray(dtype=ti.i32, ndim=1),
-                counts: ti.types.ndarray(dtype=ti.i32, ndim=1)):
+                ctrl: ti.types.ndarray(dtype=ti.f32, ndim=3)):
         """Roll out candidates ``first .. first + count - 1``.  With ``gen_n > 0`` it first does
         what ``generate`` does (commit ``commit_idx``, draw ``gen_n`` candidates with ``gen_key``), so
         that one launch serves a whole batch; ``reset`` starts the accumulators from
@@ -311,7 +284,6 @@ def build(layers: tuple[int, ...], lanes: int, hp: tuple[tuple[float, float, flo
         if reset:
             acc[0] = init_key
             acc[1] = ti.i64(0)
-        group_by_sigma(order, counts, gen_key, first, count)
         n_groups = (count + L - 1) // L
         for g in range(n_groups):
             ts = prm[P_TS]
@@ -370,8 +342,7 @@ def build(layers: tuple[int, ...], lanes: int, hp: tuple[tuple[float, float, flo
             ioff = ti.cast(prm[P_IOFF], ti.i32)
             base = first + g * L
             end = first + count
-            # the lanes' candidates, in the order of their sigma (group_by_sigma)
-            idx = ti.Vector([order[ti.min(g * L + l, count - 1)] for l in ti.static(range(L))])
+            idx = ti.Vector([ti.min(base + l, end - 1) for l in ti.static(range(L))])
             valid = ti.Vector([ti.select(base + l < end, 1, 0) for l in ti.static(range(L))])
             x = ti.Vector([prm[P_Z0 + 0] for _ in ti.static(range(L))])
             y = ti.Vector([prm[P_Z0 + 1] for _ in ti.static(range(L))])
