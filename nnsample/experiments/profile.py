@@ -138,7 +138,7 @@ def profile(scenario, config, seed: int = 0) -> tuple[pd.DataFrame, pd.DataFrame
 
     tshc.plan = plan_marked
     res = simulate(scenario, NNPlanner(cfg, tshc=tshc), seed=seed)
-    if tshc.config != cfg:
+    if not timed.launches:
         raise RuntimeError("the closed loop rebuilt the planner: the profile saw no launches")
     steps = res.steps.iloc[: len(marks)].reset_index(drop=True)
     launches = pd.DataFrame(timed.launches)

@@ -200,7 +200,7 @@ class RolloutEngine:
                   f"compiles them, later runs load them from Taichi's cache", file=sys.stderr,
                   flush=True)
 
-        timer = threading.Timer(notice_after_s, notice) if notice_after_s < 1e6 else None
+        timer = threading.Timer(notice_after_s, notice) if math.isfinite(notice_after_s) else None
         t0 = time.perf_counter()
         if timer is not None:
             timer.daemon = True

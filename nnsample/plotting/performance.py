@@ -4,6 +4,8 @@
 
 from __future__ import annotations
 
+import textwrap
+
 import numpy as np
 import pandas as pd
 from matplotlib.figure import Figure
@@ -81,8 +83,6 @@ def scaling_figure(scaling: pd.DataFrame, title: str | None = None) -> Figure:
             ax.tick_params(axis="x", labelrotation=30, labelsize=7)
     if commits != [""]:
         axes[0].legend(fontsize=6, title="commit (device)", title_fontsize=6, loc="upper left")
-    import textwrap
-
     fig.suptitle(textwrap.fill(title or "bench scaling: mean tau_a over the first closed-loop "
                                "steps of experiment 2, one knob at a time (Taichi CPU)",
                                int(width * 13)), fontsize=9)
