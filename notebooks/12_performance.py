@@ -216,7 +216,7 @@ if kernel is not None:
 # ## The first plan waits for the compiler
 #
 # A first use compiles the rollout kernels (later runs load them from Taichi's offline cache, in
-# about 2 s). `python -m nnsample bench compile [--strict]` compiles the default variant in fresh
+# seconds). `python -m nnsample bench compile [--strict]` compiles the default variant in fresh
 # processes, each with an empty cache of its own, under Taichi's defaults and with its
 # optimisation passes off, and compares the kernel's results on 4096 fixed random candidates, with
 # and without obstacle points, element by element. 90 % of the default compile is one Taichi pass

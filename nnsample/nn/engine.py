@@ -71,8 +71,9 @@ def set_moving_prm(prm: np.ndarray, mg, moff: int, ioff: int) -> None:
     prm[K.P_MOFF], prm[K.P_IOFF] = moff, ioff
 
 
-#: a warm-up longer than this (s) is announced on stderr (a compile takes about 10 s on 2 cores,
-#: a load from Taichi's offline cache about 2 s: its LLVM IR is still compiled to machine code)
+#: a warm-up longer than this (s) is announced on stderr: a compile takes minutes
+#: (data/bench/compile.csv), a load from Taichi's offline cache seconds (its LLVM IR is still
+#: compiled to machine code), so a load may be announced too
 NOTICE_AFTER_S = 1.0
 
 
