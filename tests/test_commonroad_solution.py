@@ -182,6 +182,21 @@ def test_committed_zam_run_read_as_euler_states_fails_on_tolerance(zam, zam_seed
     assert r["first_infeasible_step"] == 0 and not r["model_difference"]
 
 
+def test_committed_zam_swerve_fails_the_friction_circle_a_model_difference(zam, tmp_path):
+    """Seed 2 steers 4 deg at 22 m/s: 13.7 m/s^2 sideways, over the 320i's 11.5 (the paper's
+    model has no friction limit).  Named as such, with its first step; the file still written."""
+    _, tr, _ = load_run(REPO / "data" / "commonroad-ZAM_Tutorial-1_1_T-1")
+    steps = tr[tr.seed == 2].drop(columns="seed").reset_index(drop=True)
+    r = cs.evaluate(zam, steps)
+    assert not r["feasible"] and r["failed_checks"] == "trajectory_feasibility"
+    assert r["causes"] == "friction_circle:9" and r["model_difference"]
+    assert r["first_infeasible_step"] == 1 and "friction_circle" in r["detail"]
+    path = cs.write_solution(zam, steps, tmp_path / "sub" / "s.xml", cost_id="JB1")
+    back = CommonRoadSolutionReader.open(str(path))
+    assert back.planning_problem_solutions[0].cost_function.name == "JB1"
+    assert len(back.planning_problem_solutions[0].trajectory.state_list) == len(steps)
+
+
 def test_goal_missed_is_named(zam, zam_seed0):
     """The run cut before the goal: goal_reached fails, the trajectory stays feasible."""
     r = cs.evaluate(zam, zam_seed0.iloc[:21].reset_index(drop=True))

@@ -27,8 +27,10 @@ is exported as recorded; KS's steering angle is derived from it as the curvature
 heading from one state to the next over the arc length ``v T + (v' - v) T / 2``.
 
 **Time.**  The solution's time step is the scenario's ``dt``; state ``j`` is at ``t = j dt``
-(time step ``initial + j``).  Where ``dt`` differs from ``T_s``, the exact arc is evaluated at
-those instants (the steering of the step that holds them).
+(time step ``initial + j``), the last at or before the run's end.  Where ``dt`` differs from
+``T_s``, the exact arc is evaluated at those instants (the steering of the step that holds them);
+where ``dt > T_s`` a transition spans several control steps, and KS's inputs, constant over
+``dt``, may miss the next state by more than the tolerance (cause ``tolerance``).
 
 **Feasibility** (:class:`Feasibility`).  The drivability checker's own checks, each named where it
 fails: ``solved_all_problems``, ``starts_at_correct_state``, ``goal_reached``,
