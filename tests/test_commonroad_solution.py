@@ -204,6 +204,29 @@ def test_goal_missed_is_named(zam, zam_seed0):
     assert r["first_infeasible_step"] is None
 
 
+def test_solution_steps_are_the_scenarios_when_dt_differs(zam_seed0, tmp_path):
+    """The ZAM scene at dt = 0.2 s: the run's 3.5 s become 18 states at the scenario's steps 0..17
+    (every other step end); its goal interval now lies at 7 s, so the run misses it."""
+    from commonroad.common.file_reader import CommonRoadFileReader
+    from commonroad.common.file_writer import CommonRoadFileWriter, OverwriteExistingFile
+
+    cr, pps = CommonRoadFileReader(str(REPO / "data" / "commonroad" / "ZAM_Tutorial-1_1_T-1.xml")
+                                   ).open()
+    cr.dt = 0.2
+    out = tmp_path / "dt02.xml"
+    CommonRoadFileWriter(cr, pps, "t", "t", "t", set(), decimal_precision=12).write_to_file(
+        str(out), OverwriteExistingFile.ALWAYS)
+    sc = ns.scenarios.get(f"commonroad:{out}")
+    r = cs.evaluate(sc, zam_seed0, out_dir=tmp_path)
+    states = CommonRoadSolutionReader.open(r["solution_path"]).planning_problem_solutions[0]
+    assert [s.time_step for s in states.trajectory.state_list] == list(range(18))
+    at_01 = cs.ks_states(cs.check_steps(zam_seed0, 0.1), sc.vehicle, 0.1, 0.1)
+    back = np.array([[*s.position, s.steering_angle, s.velocity, s.orientation]
+                     for s in states.trajectory.state_list])
+    assert np.allclose(back, at_01[::2], atol=1e-9)
+    assert "goal_reached" in r["failed_checks"].split(";")
+
+
 # ----------------------------------------------------------------------------- errors
 def test_bad_input_names_the_field(zam, zam_seed0, tmp_path):
     exp1 = ns.scenarios.get("exp1")

@@ -45,6 +45,11 @@ not follow KS).  KS's steering angle is a state with a bounded rate, the paper's
 constant over a step and jumps at the next; the checker ignores the steering of the next state,
 so the jumps are reported apart (``steering_jumps``: those faster than the 320i's 0.4 rad/s), a
 model difference no check of the checker fails.
+
+**Cost.**  ``CostFunctionEvaluator`` with SM1 (acceleration, steering angle and rate, path length,
+velocity and orientation offsets: comfort) and JB1 (the time to the goal: what the planner ranks
+first, the earliest arrival; it needs no lane matching, so every solution gets it).  Any other of
+CommonRoad's cost functions through :func:`costs`.
 """
 
 from __future__ import annotations
@@ -399,7 +404,9 @@ def write_solution(scenario: Scenario, steps: pd.DataFrame, path: str | Path,
 
 def check_solution(scenario: Scenario, sol: Any) -> Feasibility:
     """Every solution check of ``commonroad_dc.feasibility.solution_checker`` (one planning
-    problem: the run's) and the trajectory feasibility of every transition."""
+    problem: the run's, so ``ego_collision`` has nothing to check) and the trajectory
+    feasibility of every transition.  A check that raises anything but its own exception is
+    counted as failed, its error in ``detail``."""
     _need_commonroad()
     from commonroad.planning.planning_problem import PlanningProblemSet
     from commonroad_dc.feasibility import solution_checker as sc
@@ -420,6 +427,9 @@ def check_solution(scenario: Scenario, sol: Any) -> Feasibility:
         except sc.SolutionCheckerException as exc:
             ok = False
             notes.append(f"{name}: {str(exc).splitlines()[0]}")
+        except Exception as exc:  # the checker itself broke on this scene: not a pass either
+            ok = False
+            notes.append(f"{name}: the check raised {type(exc).__name__}: {exc}")
         if not ok:
             failed.append(name)
     traj = sol.planning_problem_solutions[0].trajectory
@@ -460,8 +470,11 @@ def costs(scenario: Scenario, sol: Any, cost_ids: tuple[str, ...] = COSTS) -> di
 
 def evaluate(scenario: Scenario, steps: pd.DataFrame, out_dir: str | Path | None = None,
              mapping: str = "exact", name: str | None = None) -> dict[str, Any]:
-    """One run, scored as CommonRoad scores a planner: the verdict, the costs, the Euler deviation
-    and (``out_dir`` given) the solution file ``out_dir/solution_<name>.xml``."""
+    """One run, scored as CommonRoad scores a planner: the verdict (:func:`check_solution`;
+    ``first_infeasible_step`` is a time step of the scenario), ``cost_SM1`` and ``cost_JB1``, the
+    Euler deviation (NaN for a table without controls) and (``out_dir`` given) the solution file
+    ``out_dir/solution_<name or scenario.name>.xml``.  Every transition goes through the
+    checker's optimiser (about 0.1 s each)."""
     world = _world(scenario)
     steps = check_steps(steps, scenario.ts)
     sol = solution(scenario, steps, COSTS[0], mapping)
@@ -472,7 +485,8 @@ def evaluate(scenario: Scenario, steps: pd.DataFrame, out_dir: str | Path | None
         infeasible_transitions=len(verdict.failed_steps),
         causes=";".join(f"{c}:{n}" for c, n in verdict.causes),
         model_difference=verdict.model_difference, steering_jumps=verdict.steering_jumps,
-        detail=verdict.detail, mapping=mapping, vehicle_type=VEHICLE, dt=world.dt)
+        detail=verdict.detail, mapping=mapping, vehicle_model="KS", vehicle_type=VEHICLE,
+        dt=world.dt)
     out.update(costs(scenario, sol))
     if has_controls(steps):
         out.update(euler_deviation(steps, scenario.vehicle, scenario.ts))
