@@ -63,6 +63,7 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
+from nnsample.world.features import wrap_angle
 from nnsample.world.mission import Scenario
 from nnsample.world.model import VehicleParams, map_controls
 
@@ -210,8 +211,9 @@ def ks_states(steps: pd.DataFrame, vp: VehicleParams, ts: float, dt: float,
               mapping: str = "exact") -> np.ndarray:
     """The run as the 320i's KS states at ``t = j dt``: ``(J, 5)`` rows ``[x, y, steering angle,
     velocity, orientation]``, the position in CommonRoad's convention (``b`` ahead of the rear
-    axle).  ``mapping``: ``"exact"`` (the controls integrated exactly; a table without controls:
-    its states as recorded) or ``"euler"`` (the recorded states and steering, before the fix)."""
+    axle), the orientation wrapped to (-pi, pi] as the scene's goal test takes it.  ``mapping``:
+    ``"exact"`` (the controls integrated exactly; a table without controls: its states as
+    recorded) or ``"euler"`` (the recorded states and steering, before the fix)."""
     if mapping not in ("exact", "euler"):
         raise ValueError(f"mapping must be 'exact' or 'euler', got {mapping!r}")
     p = ks_parameters()
@@ -240,7 +242,7 @@ def ks_states(steps: pd.DataFrame, vp: VehicleParams, ts: float, dt: float,
     off = p.b - vp.lr  # the rear axle stays put: position b ahead of it instead of l_r
     steer = np.arctan(wb * curv[k])
     return np.column_stack([z[:, 0] + off * np.cos(phi), z[:, 1] + off * np.sin(phi), steer,
-                            z[:, 3], phi])
+                            z[:, 3], wrap_angle(phi)])
 
 
 def trajectory(ks: np.ndarray, initial_time_step: int = 0) -> Any:
