@@ -1,5 +1,5 @@
 """The command line, in one place: ``python -m nnsample {run,sweep,study,reproduce,baselines,figures,
-bench,replay,verify,list,rrt,mppi,primitives}``.
+bench,benchmark,replay,verify,list,rrt,mppi,primitives}``.
 
 Errors in the input (unknown scenario, ``--seeds 0``, an unwritable ``--out``, CUDA where there is
 none) end with exit code 2 and one line on stderr.
@@ -225,6 +225,24 @@ def build_parser() -> argparse.ArgumentParser:
     r.add_argument("--scheduler", nargs="?", const="local", default=None, metavar="ADDRESS",
                    help="one Dask task per seed on the scheduler at ADDRESS (tcp://host:8786); "
                         "without ADDRESS a LocalCluster here, one worker per core")
+    bm = sub.add_parser("benchmark", help="the CommonRoad benchmark: the NN sampler (with and "
+                        "without a safety margin) and CommonRoad's reactive planner on the scenes of "
+                        "data/commonroad/benchmark/, solved by CommonRoad's own checks (resumable)")
+    bm.add_argument("suite", choices=["commonroad"])
+    bm.add_argument("--scenes", type=lambda s: [x for x in s.split(",") if x],
+                    help="comma list of scene names (MANIFEST.csv's file stems; default: all, "
+                         "--quick: three short ones)")
+    bm.add_argument("--planners", type=lambda s: [x for x in s.split(",") if x],
+                    help="comma list of variants: nn, nn-margin-0.3, reactive (default: all)")
+    bm.add_argument("--seeds", type=_positive_int, default=1)
+    bm.add_argument("--quick", action="store_true",
+                    help="the planners' quick settings on three scenes, into tmp/quick/")
+    bm.add_argument("--out", type=Path, help="the benchmark's folder (default "
+                    "data/benchmark/commonroad)")
+    bm.add_argument("--force", action="store_true")
+    bm.add_argument("--scheduler", nargs="?", const="local", default=None, metavar="ADDRESS",
+                    help="one Dask task per seed on the scheduler at ADDRESS; without ADDRESS a "
+                         "LocalCluster here")
     sw = sub.add_parser("sweep", help="a grid of PlannerConfig values, each variant stored as "
                         "run --set stores it, all (variant, seed) tasks on one cluster")
     sw.add_argument("name")
@@ -324,6 +342,11 @@ def main(argv: list[str] | None = None) -> int:
                                           budget=args.budget, scheduler=args.scheduler)
                 print(d)
             return 0
+        if args.cmd == "benchmark":
+            from nnsample.studies import commonroad_benchmark
+
+            return commonroad_benchmark.main(args.scenes, args.planners, args.seeds, args.quick,
+                                             args.out, args.force, args.scheduler)
         if args.cmd == "sweep":
             from nnsample.experiments import runner
 

@@ -146,23 +146,11 @@ for (f, label), (summary, _traj, _meta) in LOADED.items():  # the verifier agree
 # perceived points per step: obstacle points plus road points, over the seeds' steps.
 
 # %%
-def point_counts(sc, traj):
-    """Perceived points at every control step of every seed: (seed, t, obstacle, road, total)."""
-    out = []
-    for seed, df in traj.groupby("seed"):
-        for row in df.iloc[:-1].itertuples():
-            z = np.array([row.x, row.y, row.phi, row.v])
-            n_obs, n_road = len(sc.world.points(row.t)), len(sc.world.road_points(z))
-            out.append(dict(seed=seed, t=row.t, obstacle_points=n_obs, road_points=n_road,
-                            total=n_obs + n_road))
-    return pd.DataFrame(out)
-
-
 table = []
 COUNTS = {}
 for (f, label), (summary, traj, _meta) in LOADED.items():
     sc = SCENES[f]
-    c = point_counts(sc, traj)
+    c = commonroad_study.point_counts(sc, traj)
     COUNTS[(f, label)] = c
     v = verdicts[(verdicts.scene == f) & (verdicts.planner == label)]
     table.append(dict(scene=f, planner=label, seeds=len(summary), solved=int(summary["success"].sum()),

@@ -26,7 +26,9 @@ functions live in one module per chapter and are all re-exported here (``plottin
 * :mod:`.primitives` -- notebook 14: :func:`primitive_tasks_figure`,
   :func:`primitive_training_figure`, :func:`primitive_sweep_figure`;
 * :mod:`.waypoints` -- notebook 15: :func:`waypoint_selection_figure`;
-* :mod:`.commonroad` -- notebook 16: :func:`commonroad_figure`, :func:`point_counts_figure`.
+* :mod:`.commonroad` -- notebook 16: :func:`commonroad_figure`, :func:`point_counts_figure`;
+* :mod:`.benchmark` -- notebook 19: :func:`outcomes_figure`, :func:`costs_figure`,
+  :func:`clearance_figure`.
 """
 
 from __future__ import annotations
@@ -39,6 +41,7 @@ from nnsample.plotting.baselines import (
     rrt_paths_figure,
     trajectories_figure,
 )
+from nnsample.plotting.benchmark import clearance_figure, costs_figure, outcomes_figure
 from nnsample.plotting.collision import halfplane_panel, swept_panel
 from nnsample.plotting.commonroad import CR_STYLES, commonroad_figure, point_counts_figure
 from nnsample.plotting.comparison import COUNT_KEYS, compare, rates_figure, seed_statistics_figure
@@ -109,4 +112,6 @@ __all__ = [
     "SETPOINT_COLORS", "waypoint_selection_figure",
     # notebook 16
     "CR_STYLES", "commonroad_figure", "point_counts_figure",
+    # notebook 19
+    "clearance_figure", "costs_figure", "outcomes_figure",
 ]

@@ -21,7 +21,10 @@ from nnsample.plotting.core import (
 from nnsample.world.mission import Scenario
 
 CR_STYLES = {"NN sampler": dict(color="tab:blue", lw=1.0), "MPPI": dict(color="tab:orange", lw=1.0,
-                                                                        ls="--")}
+                                                                        ls="--"),
+             # the benchmark's variants (notebook 19)
+             "nn": dict(color="tab:blue", lw=1.0), "nn-margin-0.3": dict(color="tab:cyan", lw=1.0),
+             "reactive": dict(color="tab:brown", lw=1.0, ls="-.")}
 
 
 def commonroad_figure(scenario: Scenario, runs: dict[str, pd.DataFrame], title: str = "",
@@ -69,7 +72,7 @@ def commonroad_figure(scenario: Scenario, runs: dict[str, pd.DataFrame], title: 
                                      ls=ls, lw=0.8, zorder=3))
         ax.annotate(str(o.obstacle_id), o.xy[0], fontsize=6, color="darkred", zorder=6)
     for label, traj in runs.items():
-        style = CR_STYLES.get(label, dict(lw=1.0))
+        style = CR_STYLES.get(label, dict(color="black", lw=1.0))
         for _seed, df in traj.groupby("seed"):
             ax.plot(df["x"], df["y"], zorder=4, **style)
             last = df.iloc[-1]

@@ -6,6 +6,7 @@ interval included), so a failed seed says little by itself: :func:`failures` giv
 seed that did not solve its scene or that the verifier faulted, with what it missed of the goal
 during the goal's time interval (step by step, ``World.goal_misses``), where it ended, its
 fallback steps and the verifier's problems -- the evidence, as numbers, for the notebook to show.
+:func:`point_counts`: the points the planner perceived at each control step.
 """
 
 from __future__ import annotations
@@ -74,3 +75,16 @@ def failures(loaded: Mapping[tuple[str, str], StoredRun], verdicts: pd.DataFrame
                        problems=(v["problems"] or "") if v is not None else "")
             rows.append(row)
     return pd.DataFrame(rows, columns=FAILURE_COLUMNS)
+
+
+def point_counts(sc: Any, traj: pd.DataFrame) -> pd.DataFrame:
+    """Perceived points at every control step of every seed of a CommonRoad run: (seed, t,
+    obstacle points, road points, total)."""
+    out = []
+    for seed, df in traj.groupby("seed"):
+        for row in df.iloc[:-1].itertuples():
+            z = np.array([row.x, row.y, row.phi, row.v])
+            n_obs, n_road = len(sc.world.points(row.t)), len(sc.world.road_points(z))
+            out.append(dict(seed=seed, t=row.t, obstacle_points=n_obs, road_points=n_road,
+                            total=n_obs + n_road))
+    return pd.DataFrame(out, columns=["seed", "t", "obstacle_points", "road_points", "total"])

@@ -1,0 +1,208 @@
+"""The CommonRoad benchmark's scores, from its stored runs (notebook 16; ``benchmark commonroad``).
+
+A run is **solved** when all three hold, each by CommonRoad's own tools:
+
+* the goal is reached: ``GoalRegion.is_reached`` at a step inside the goal's time interval
+  (the closed loop's success, re-derived by the verifier);
+* it is collision-free and stays on the road: the drivability checker's collision checker against
+  the obstacles' real occupancies, between the steps as well, and its road polygon
+  (:meth:`nnsample.world.commonroad.CommonRoadWorld.verify`);
+* its CommonRoad solution (vehicle model KS, BMW 320i) is feasible: it starts at the problem's
+  initial state and every transition passes the drivability checker's
+  ``state_transition_feasibility`` (:func:`nnsample.world.commonroad_solution.evaluate`, which
+  also writes the solution file and scores it with SM1 and JB1).
+
+Beside the verdicts: the least clearance to an obstacle's shape, whether the run kept its
+planner's safety margin, τ̄_a and the perceived points per step.  A scene the loader refused is
+a row of its own (not solved, with the reason).
+"""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pandas as pd
+
+from nnsample.experiments import commonroad_benchmark as bench
+from nnsample.experiments import store
+from nnsample.studies.commonroad import point_counts
+from nnsample.world import scenarios, verify
+
+#: the solution checks that decide feasibility: the trajectory's (every transition, KS model of the
+#: BMW 320i) and its start; the solution checker's goal and collision checks (with the 320i's
+#: rectangle) are reported in ``failed_checks`` too, but the goal and the collisions are judged
+#: by the verifier with the run's own chassis
+TRAJECTORY_CHECKS = ("trajectory_feasibility", "starts_at_correct_state")
+#: the columns of :func:`score`
+COLUMNS = ["variant", "planner", "scene", "seed", "solved", "goal_reached", "collision_free",
+           "on_road", "feasible", "failed_checks", "causes", "model_difference",
+           "first_infeasible_step", "cost_SM1", "cost_JB1", "euler_dev_max_m",
+           "min_clearance_m", "margin_m", "margin_kept",
+           "tau_a_mean_s", "tau_a_max_s", "steps", "points_per_step_mean", "reason",
+           "problems", "solution_file"]
+
+
+def _kind(problem: str) -> str:
+    if problem.startswith("collision"):
+        return "collision"
+    if "road" in problem:
+        return "road"
+    return "other"
+
+
+def score_run(dirpath: Path, variant: bench.Variant, scene: str,
+              solutions: Path | None = None) -> list[dict]:
+    """One row (:data:`COLUMNS`) per stored seed of the run in ``dirpath``; ``solutions``: where
+    the solution files go (None: none written)."""
+    from nnsample.world import commonroad_solution
+
+    summary, traj, meta = store.load_run(dirpath)
+    sc = scenarios.get(meta["settings"]["scenario"])
+    verdicts = {v.seed: v for v in verify.verify_dir(dirpath)}
+    counts = point_counts(sc, traj)
+    rows = []
+    for srow in summary.itertuples():
+        seed = int(srow.seed)
+        df = traj[traj["seed"] == seed].drop(columns="seed").reset_index(drop=True)
+        v = verdicts[seed]
+        kinds = [_kind(p) for p in v.problems]
+        out_dir = None if solutions is None else Path(solutions) / variant.label
+        ev = commonroad_solution.evaluate(sc, df, out_dir=out_dir,
+                                          name=f"{scene}_seed{seed}")
+        collision_free = "collision" not in kinds
+        on_road = "road" not in kinds
+        tau = df["tau_a_s"].to_numpy(float)
+        c = counts[counts["seed"] == seed]["total"]
+        rows.append(dict(
+            variant=variant.label, planner=variant.planner, scene=scene, seed=seed,
+            goal_reached=bool(v.success), collision_free=collision_free, on_road=on_road,
+            feasible=not set(str(ev["failed_checks"]).split(";")) & set(TRAJECTORY_CHECKS),
+            failed_checks=ev["failed_checks"],
+            causes=ev["causes"], model_difference=bool(ev["model_difference"]),
+            first_infeasible_step=ev["first_infeasible_step"], cost_SM1=ev["cost_SM1"],
+            cost_JB1=ev["cost_JB1"], euler_dev_max_m=ev["euler_dev_max_m"],
+            min_clearance_m=float(v.min_clearance_m), margin_m=variant.margin_m,
+            margin_kept=bool(v.min_clearance_m >= variant.margin_m - 1e-6) and collision_free,
+            tau_a_mean_s=float(np.nanmean(tau)) if np.isfinite(tau).any() else np.nan,
+            tau_a_max_s=float(np.nanmax(tau)) if np.isfinite(tau).any() else np.nan,
+            steps=int(len(df) - 1), points_per_step_mean=float(c.mean()) if len(c) else np.nan,
+            reason=str(srow.reason), problems=" | ".join(v.problems),
+            solution_file=ev.get("solution_path") or ""))
+        rows[-1]["solved"] = bool(rows[-1]["goal_reached"] and collision_free and on_road
+                                  and rows[-1]["feasible"])
+    return rows
+
+
+def score(out: Path, scenes: list[bench.Scene], chosen: list[bench.Variant],
+          failed: list[dict] | None = None, solutions: Path | None = None) -> pd.DataFrame:
+    """Every stored seed of the benchmark under ``out`` (:data:`COLUMNS`), plus a row per
+    (variant, scene) that could not be set up (``failed``, from :func:`bench.prepare`)."""
+    rows = []
+    for v in chosen:
+        for sc in scenes:
+            d = Path(out) / v.label / sc.name
+            if (d / "summary.csv").exists():
+                rows.extend(score_run(d, v, sc.name, solutions))
+    for f in failed or []:
+        v = bench.VARIANTS[f["variant"]]
+        rows.append(dict(variant=v.label, planner=v.planner, scene=f["scene"], seed=-1,
+                         solved=False, goal_reached=False, margin_m=v.margin_m,
+                         reason="not set up: " + f["reason"]))
+    return pd.DataFrame(rows, columns=COLUMNS)
+
+
+#: the outcome classes of a run, in the order :func:`outcome` tests them
+OUTCOMES = ("not set up", "collision", "off the road", "goal not reached", "infeasible", "solved")
+
+
+def outcome(row: Any) -> str:
+    """A run's one outcome class (:data:`OUTCOMES`): the first failure in the order a driver
+    would weigh them (the scene refused; a collision; leaving the road; missing the goal; a
+    trajectory CommonRoad's vehicle model cannot drive), else solved."""
+    if row["seed"] < 0:
+        return "not set up"
+    if not row["collision_free"]:
+        return "collision"
+    if not row["on_road"]:
+        return "off the road"
+    if not row["goal_reached"]:
+        return "goal not reached"
+    if not row["feasible"]:
+        return "infeasible"
+    return "solved"
+
+
+def outcomes(results: pd.DataFrame) -> pd.DataFrame:
+    """Runs per variant and outcome class (a column per class of :data:`OUTCOMES`)."""
+    cls = results.apply(outcome, axis=1)
+    t = pd.crosstab(results["variant"], cls).reindex(columns=list(OUTCOMES), fill_value=0)
+    return t.reindex(list(dict.fromkeys(results["variant"])))
+
+
+def solved_table(results: pd.DataFrame) -> pd.DataFrame:
+    """Per variant: scenes, runs, and how many runs reached the goal, were collision-free and on
+    the road, were feasible, were solved (all three), kept the margin; the solved rate over the
+    runs; the clearance's 5th percentile and median; the mean SM1 cost of the solved runs."""
+    rows = []
+    for label, g in results.groupby("variant", sort=False):
+        ran = g[g["seed"] >= 0]
+        solved = g[g["solved"].astype(bool)]
+        rows.append(dict(
+            variant=label, scenes=int(g["scene"].nunique()), runs=int(len(g)),
+            not_set_up=int((g["seed"] < 0).sum()),
+            goal_reached=int(g["goal_reached"].astype(bool).sum()),
+            collision_free=int(ran["collision_free"].astype(bool).sum()),
+            on_road=int(ran["on_road"].astype(bool).sum()),
+            feasible=int(ran["feasible"].astype(bool).sum()),
+            solved=int(len(solved)), solved_rate=float(len(solved) / len(g)) if len(g) else np.nan,
+            margin_kept=int(ran["margin_kept"].astype(bool).sum()),
+            clearance_p5_m=float(ran["min_clearance_m"].quantile(0.05)) if len(ran) else np.nan,
+            clearance_median_m=float(ran["min_clearance_m"].median()) if len(ran) else np.nan,
+            cost_SM1_solved_mean=float(solved["cost_SM1"].mean()) if len(solved) else np.nan))
+    return pd.DataFrame(rows)
+
+
+def failed_checks(results: pd.DataFrame) -> pd.DataFrame:
+    """How often each of CommonRoad's solution checks failed, per variant (runs that ran), and
+    for ``trajectory_feasibility`` the cause of its failed transitions (the 320i's steering,
+    acceleration or friction-circle limit: model differences; ``tolerance``: a state the model
+    cannot reach): runs and transitions per cause."""
+    rows = []
+    for label, g in results[results["seed"] >= 0].groupby("variant", sort=False):
+        names = [c for s in g["failed_checks"].fillna("") for c in str(s).split(";") if c]
+        for check, n in pd.Series(names, dtype=object).value_counts().items():
+            rows.append(dict(variant=label, check=check, cause="", runs=int(n), transitions=np.nan))
+        causes: dict[str, list[int]] = {}
+        for s in g["causes"].fillna(""):
+            for item in str(s).split(";"):
+                if item:
+                    cause, n = item.rsplit(":", 1)
+                    causes.setdefault(cause, []).append(int(n))
+        for cause, ns in causes.items():
+            rows.append(dict(variant=label, check="trajectory_feasibility", cause=cause,
+                             runs=len(ns), transitions=int(sum(ns))))
+    return pd.DataFrame(rows, columns=["variant", "check", "cause", "runs", "transitions"])
+
+
+def main(scenes: list[str] | None = None, planners: list[str] | None = None, seeds: int = 1,
+         quick: bool = False, out: Path | None = None, force: bool = False,
+         scheduler: str | None = None, write: Path | None = None) -> int:
+    """``benchmark commonroad``: run what is left, score every run, write ``results.csv`` (and
+    the solution files under ``solutions/``) into the benchmark's folder, print the solved
+    table."""
+    out, failed = bench.run(scenes, planners, seeds, quick, out, force, scheduler)
+    all_scenes = bench.select(bench.load_manifest(),
+                              scenes or (list(bench.QUICK_SCENES) if quick else None))
+    results = score(out, all_scenes, bench.variants(planners), failed,
+                    solutions=out / "solutions")
+    path = Path(write) if write is not None else out / "results.csv"
+    path.parent.mkdir(parents=True, exist_ok=True)
+    results.to_csv(path, index=False)
+    (out / "not_set_up.json").write_text(json.dumps(failed, indent=1) + "\n")
+    with pd.option_context("display.width", 200, "display.max_columns", 20):
+        print(solved_table(results).to_string(index=False))
+    print(f"per run: {path}")
+    return 0

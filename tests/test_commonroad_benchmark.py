@@ -1,0 +1,96 @@
+"""The CommonRoad benchmark: its manifest (every scene's file, source and licence), bad input named,
+and a quick benchmark of one scene with the NN sampler and the reactive planner, scored by
+CommonRoad's checks (solved = goal, collision-free and on the road, feasible; one outcome each)."""
+
+import csv
+
+import pandas as pd
+import pytest
+
+pytest.importorskip("commonroad")
+pytest.importorskip("commonroad_dc")
+pytestmark = pytest.mark.filterwarnings("ignore::DeprecationWarning")
+
+from commonroad.common.solution import CommonRoadSolutionReader  # noqa: E402
+
+from nnsample.cli import main as cli_main  # noqa: E402
+from nnsample.experiments import commonroad_benchmark as bench  # noqa: E402
+from nnsample.studies import commonroad_benchmark as scores  # noqa: E402
+
+
+def test_manifest_names_every_scene_with_its_source_and_licence():
+    scenes = bench.load_manifest()
+    assert len(scenes) >= 30
+    assert len({s.name for s in scenes}) == len(scenes)
+    rows = list(csv.DictReader(bench.MANIFEST.open()))
+    assert len(rows) == len(scenes)
+    for row, s in zip(rows, scenes, strict=True):
+        assert row["source_repository"].startswith("CommonRoad/") and row["source_path"].endswith(".xml")
+        assert len(row["source_commit"]) == 40
+        assert "BSD 3-Clause" in s.licence.read_text() or "Redistribution and use" in s.licence.read_text()
+        assert s.file.read_bytes().lstrip().startswith(b"<?xml")  # a file, not an LFS pointer
+    assert set(bench.QUICK_SCENES) <= {s.name for s in scenes}
+
+
+def test_bad_manifest_and_names_are_refused(tmp_path):
+    with pytest.raises(ValueError, match="does not exist"):
+        bench.load_manifest(tmp_path / "none.csv")
+    bad = tmp_path / "m.csv"
+    bad.write_text("file,planning_problem,source_repository,source_path,source_commit,licence\n"
+                   "x.xml,,CommonRoad/a,x.xml,0,lic.txt\n")
+    with pytest.raises(ValueError, match="line 2: file 'x.xml' does not exist"):
+        bench.load_manifest(bad)
+    (tmp_path / "x.xml").write_text("<?xml version='1.0'?>")
+    (tmp_path / "lic.txt").write_text("BSD 3-Clause")
+    bad.write_text(bad.read_text().replace("x.xml,,", "x.xml,one,"))
+    with pytest.raises(ValueError, match="planning_problem must be an integer, got 'one'"):
+        bench.load_manifest(bad)
+    with pytest.raises(ValueError, match="unknown scene 'nope'"):
+        bench.select(bench.load_manifest(), ["nope"])
+    with pytest.raises(ValueError, match="unknown variant 'rrt'"):
+        bench.variants(["rrt"])
+    assert cli_main(["benchmark", "commonroad", "--scenes", "nope"]) == 2
+
+
+@pytest.fixture(scope="module")
+def quick_results(ti_cpu, tmp_path_factory):
+    out = tmp_path_factory.mktemp("bench")
+    scene = ["ZAM_Tutorial-1_1_T-1"]
+    assert cli_main(["benchmark", "commonroad", "--quick", "--scenes", scene[0], "--planners",
+                     "nn,reactive", "--out", str(out)]) == 0
+    return out, pd.read_csv(out / "results.csv", keep_default_na=False, na_values=[""])
+
+
+def test_quick_benchmark_scores_every_run(quick_results):
+    out, res = quick_results
+    assert list(res.columns) == scores.COLUMNS
+    assert sorted(res["variant"]) == ["nn", "reactive"]
+    for r in res.itertuples():
+        assert r.solved == (r.goal_reached and r.collision_free and r.on_road and r.feasible)
+        failed = set(str(r.failed_checks).split(";")) if isinstance(r.failed_checks, str) else set()
+        assert bool(r.feasible) == (not failed & set(scores.TRAJECTORY_CHECKS))
+        assert r.min_clearance_m >= 0.0 and r.steps > 0 and r.points_per_step_mean > 0
+        sol = CommonRoadSolutionReader.open(r.solution_file)  # the solution file reads back
+        assert len(sol.planning_problem_solutions) == 1
+        assert r.cost_SM1 > 0.0
+    # the stored runs are the store's, resumable: a second call runs nothing new
+    before = {p: p.stat().st_mtime_ns for p in out.glob("*/*/seeds/seed_0.json")}
+    assert len(before) == 2
+    assert cli_main(["benchmark", "commonroad", "--quick", "--scenes", "ZAM_Tutorial-1_1_T-1",
+                     "--planners", "nn,reactive", "--out", str(out)]) == 0
+    assert {p: p.stat().st_mtime_ns for p in out.glob("*/*/seeds/seed_0.json")} == before
+
+
+def test_outcome_classes_partition_the_runs(quick_results):
+    _out, res = quick_results
+    t = scores.outcomes(res)
+    assert (t.sum(axis=1) == res.groupby("variant").size().reindex(t.index)).all()
+    solved = scores.solved_table(res)
+    assert (solved.set_index("variant")["solved"] == t["solved"]).all()
+    row = res.iloc[0].to_dict()
+    for field, cls in (("collision_free", "collision"), ("on_road", "off the road"),
+                       ("goal_reached", "goal not reached"), ("feasible", "infeasible")):
+        bad = {**row, "collision_free": True, "on_road": True, "goal_reached": True, "feasible": True,
+               field: False}
+        assert scores.outcome(bad) == cls
+    assert scores.outcome({**row, "seed": -1}) == "not set up"
