@@ -12,7 +12,16 @@
 
 A scenario with a ``world`` (a CommonRoad scene) ends by the world's own test instead
 (:func:`mission_step`): the run succeeds at the first state the world's goal test accepts;
-the planner keeps tracking the last waypoint after reaching it.  What a planner carries between
+the planner keeps tracking the last waypoint after reaching it.
+
+A problem with ``standstill`` (a CommonRoad goal velocity ``[lo, 0]``,
+:mod:`nnsample.world.commonroad_goal`) ends at rest, whatever the planner: at every step the loop
+brakes the state ahead at the vehicle's limit (:func:`brake_end`: ``u_v = clip(-v / T_s)``,
+steering held, :func:`nnsample.world.model.brake_control`); once the state where that brake
+ends lies in the goal's position and orientation set (:func:`stops_inside`), the loop applies
+the brake instead of the planner, to the end of the run (step rows: ``plan_status
+"standstill"``, no ``tau_a``).  The step that reaches rest lands exactly on ``v = 0``
+(:func:`brake_step`), so that a goal velocity ``[0, 0]`` is met.  What a planner carries between
 steps (the NN sampler's warm start, MPPI's nominal sequence) and its fallback are its own
 (:mod:`nnsample.nn.planner`, :mod:`nnsample.baselines.mppi`).
 
@@ -31,11 +40,14 @@ import pandas as pd
 
 from nnsample.common.validation import check_array
 from nnsample.experiments import registry
-from nnsample.planning.contract import Observation
+from nnsample.planning.contract import Observation, Report
 from nnsample.planning.result import SimResult, final_row, step_row
 from nnsample.world.features import reached
 from nnsample.world.mission import Scenario
-from nnsample.world.model import step
+from nnsample.world.model import VehicleParams, brake_control, step
+
+#: the report of a step where the loop braked to a standstill instead of asking the planner
+STANDSTILL = Report(False, False, "standstill", np.nan, 0)
 
 
 def next_waypoint(z: np.ndarray, waypoints: np.ndarray, wp: int, tol) -> tuple[int, bool]:
@@ -58,6 +70,36 @@ def mission_step(scenario: Scenario, z: np.ndarray, t: float, wp: int, tol
     wp, _ = next_waypoint(z, wps, wp, tol)
     return min(wp, len(wps) - 1), bool(scenario.world.goal_reached(z, t)), \
         scenario.world.success_reason
+
+
+def brake_step(z: np.ndarray, a: np.ndarray, vp: VehicleParams, ts: float) -> np.ndarray:
+    """The plant's step under the brake control ``a`` (:func:`brake_control`); where the brake
+    is not at the vehicle's limit (the step that reaches rest, and standing), the speed lands
+    exactly on 0: the Euler step leaves rounding of order 1e-16 there (the verifier's model
+    check allows 1e-6)."""
+    nxt = step(z, a, vp, ts)
+    if vp.uv_min <= -float(z[3]) / ts <= vp.uv_max:
+        nxt[3] = 0.0
+    return nxt
+
+
+def brake_end(z: np.ndarray, a_prev: np.ndarray, vp: VehicleParams, ts: float
+              ) -> tuple[np.ndarray, int]:
+    """(state at rest, steps) of braking from ``z`` at the vehicle's limit, steering held."""
+    z, a, k = np.array(z, dtype=float), np.asarray(a_prev, float), 0
+    while z[3] != 0.0 and k < 100_000:
+        a = brake_control(z, a, vp, ts)
+        z = brake_step(z, a, vp, ts)
+        k += 1
+    return z, k
+
+
+def stops_inside(scenario: Scenario, z: np.ndarray, a_prev: np.ndarray, t: float) -> bool:
+    """Whether braking from ``z`` at time ``t`` ends in the world's goal position and
+    orientation set (``goal_misses`` names neither)."""
+    ts = scenario.ts
+    z_end, k = brake_end(z, a_prev, scenario.vehicle, ts)
+    return not {"position", "orientation"} & set(scenario.world.goal_misses(z_end, t + k * ts))
 
 
 def simulate(scenario: Scenario, planner: Any = None, seed: int = 0,
@@ -87,15 +129,22 @@ def simulate(scenario: Scenario, planner: Any = None, seed: int = 0,
         from tqdm.auto import tqdm
 
         bar = tqdm(total=t_max, desc=f"{online.name} {scenario.name} seed {seed}", leave=False)
+    braking = False
     for t in range(t_max):
         check_array(f"state at t={t}", z, (4,))
         goal = wps[wp]
-        pts = scenario.perceive(z, t * ts)
-        t0 = time.perf_counter()
-        a, rep = online.act(Observation(t, z, a_prev, wp, goal, pts, scenario.road_bounds))
-        tau = time.perf_counter() - t0
-        rows.append(step_row(t * ts, z, a, wp, tau, rep))
-        z = step(z, a, vp, ts)
+        if problem.standstill and (braking or stops_inside(scenario, z, a_prev, t * ts)):
+            braking = True
+            a = brake_control(z, a_prev, vp, ts)
+            rows.append(step_row(t * ts, z, a, wp, np.nan, STANDSTILL))
+            z = brake_step(z, a, vp, ts)
+        else:
+            pts = scenario.perceive(z, t * ts)
+            t0 = time.perf_counter()
+            a, rep = online.act(Observation(t, z, a_prev, wp, goal, pts, scenario.road_bounds))
+            tau = time.perf_counter() - t0
+            rows.append(step_row(t * ts, z, a, wp, tau, rep))
+            z = step(z, a, vp, ts)
         a_prev = a
         if bar is not None:
             bar.update(1)

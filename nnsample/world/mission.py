@@ -53,13 +53,16 @@ def _points(name: str, value) -> np.ndarray:
 @dataclass(frozen=True, eq=False)
 class Problem:
     """Start ``[x, y, phi, v]``, waypoints ``(W, 4)`` tracked in order, their tolerances, the
-    control period ``ts`` (s) and the time limit (s)."""
+    control period ``ts`` (s) and the time limit (s).  ``standstill``: the mission ends at rest
+    inside the world's goal region (``Scenario.standstill``; the closed loop brakes there,
+    whatever the planner)."""
 
     start: np.ndarray
     waypoints: np.ndarray
     tolerances: Tolerances
     ts: float
     time_limit_s: float
+    standstill: bool = False
 
     @property
     def max_steps(self) -> int:
@@ -141,6 +144,11 @@ class Scenario:
     world: Any = None  # time-varying obstacles, road and goal test (a CommonRoadWorld), or None
     tolerances: Tolerances | None = None  # goal tolerances this scenario prescribes (None: paper's)
     ts: float = 0.1  # the control period T_s (s)
+    # the goal is a standstill (a CommonRoad goal velocity [lo, 0]; needs the world): once the
+    # state where braking at the vehicle's limit ends lies in the world's goal position and
+    # orientation set (its goal_misses), the closed loop brakes to v = 0 and its goal test
+    # decides at rest (nnsample.experiments.closed_loop)
+    standstill: bool = False
 
     def __post_init__(self) -> None:
         if not isinstance(self.name, str) or not self.name:
@@ -161,6 +169,11 @@ class Scenario:
         object.__setattr__(self, "road_bounds", rb)
         check_positive("Scenario.time_limit_s", self.time_limit_s)
         check_positive("Scenario.ts", self.ts)
+        if not isinstance(self.standstill, (bool, np.bool_)):
+            raise ValueError(f"Scenario.standstill must be a bool, got {self.standstill!r}")
+        if self.standstill and self.world is None:
+            raise ValueError("Scenario.standstill=True needs a world whose goal test it stops in "
+                             "(a CommonRoad scene); this scenario has none")
         if self.tolerances is not None and not isinstance(self.tolerances, Tolerances):
             raise ValueError(f"Scenario.tolerances must be a Tolerances, got {self.tolerances!r}")
         if self.world is not None and not all(callable(getattr(self.world, m, None)) for m in
@@ -187,7 +200,7 @@ class Scenario:
         the paper's."""
         return Problem(self.mission.start, self.mission.waypoints,
                        self.tolerances if self.tolerances is not None else Tolerances(), self.ts,
-                       self.time_limit_s)
+                       self.time_limit_s, bool(self.standstill))
 
     @property
     def n_obstacle_points(self) -> int:
