@@ -53,9 +53,10 @@ def test_loader_matches_commonroad_io(scenes, f):
     t_in = (goal.time_step.start - ist.time_step) * cr.dt
     assert sc.world.goal_reached(wp, t_in)
     assert not sc.world.goal_reached(wp, t_in - cr.dt)
-    if goal.has_value("position"):  # the centre of the goal shape
-        c = shapely.unary_union([s.shapely_object for s in goal.position.shapes]).centroid
-        assert wp[:2] == pytest.approx([c.x, c.y])
+    if goal.has_value("position"):  # on the route (the lane), where the start is at its speed
+        # when the window opens: the start is already in the lanelet goal (commonroad_goal)
+        assert wp[:2] == pytest.approx([ist.position[0] + ist.velocity * t_in, ist.position[1]],
+                                       abs=0.05)
     if goal.has_value("orientation"):
         assert wp[2] == pytest.approx(0.5 * (goal.orientation.start + goal.orientation.end))
     if not goal.has_value("velocity"):

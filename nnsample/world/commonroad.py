@@ -19,21 +19,12 @@ leave no slivers); its outer boundary and its holes are sampled at the same spac
 vehicle perceives the boundary points within ``road_range`` (30 m) of its centre of gravity.
 
 **The problem.**  The planning problem's initial state is the start; its time step is ``t = 0``.
-The first goal state becomes the one waypoint ``[x, y, phi, v]``:
-
-* position: the centroid of the goal shape (for a lanelet goal, of the lanelet polygon), or where
-  the centroid lies outside the shape, its pole of inaccessibility (``shapely.ops.polylabel``);
-  a goal without a position (only a time interval): the point the start reaches by following the
-  lanelet centre lines ahead (the straightest successor at each end) at its initial speed by the
-  middle of the time interval;
-* orientation: the middle of the orientation interval; without one, the direction of the lanelet
-  centre line at the waypoint (the lanelet best aligned with the start's heading), or the
-  direction from the start to the waypoint where no lanelet holds it;
-* velocity: the middle of the velocity interval; without one, the start's speed;
-* tolerances no looser than the region: the config's tolerances (1 m, 0.25 m, 10 deg, 5 km/h)
-  where the region is wider; ``phi`` and ``v`` at most the intervals' half-widths; ``xi`` and
-  ``eta`` scaled down together until the tolerance box, at any heading, fits in the goal shape
-  (``hypot(xi, eta)`` at most the waypoint's distance to the shape's boundary).
+The first goal state becomes the one waypoint ``[x, y, phi, v]``, its tolerances and, for a
+goal velocity ``[lo, 0]``, the standstill rule (``Scenario.standstill``), as
+:mod:`nnsample.world.commonroad_goal` maps them: the waypoint on the route planner's reference
+path at the nearest point where the planner's tolerance box lies inside the goal region, the
+orientation and velocity intervals whole (middle, half-width), the lanes followed where the
+goal has no position.
 
 Success is CommonRoad's own test: the run ends successfully at the first state (its centre of
 gravity, heading, speed and time step) for which ``GoalRegion.is_reached`` holds -- that test
@@ -65,6 +56,7 @@ from typing import Any
 import numpy as np
 
 from nnsample.common.validation import check_positive
+from nnsample.world.commonroad_goal import goal_mapping, shapely_of
 from nnsample.world.features import Tolerances, wrap_angle
 from nnsample.world.mission import Mission, Scenario
 from nnsample.world.model import VehicleParams, chassis_world
@@ -205,116 +197,6 @@ def shape_points(shape: Any, spacing: float, where: str) -> tuple[np.ndarray, np
         return p, np.zeros(len(p), dtype=bool)
     raise ValueError(f"{where}: unknown shape type {type(shape).__name__} (known: Rectangle, "
                      "Circle, Polygon, ShapeGroup)")
-
-
-def shapely_of(shape: Any) -> Any:
-    """A commonroad-io shape as a shapely geometry.  Circles are buffered here: commonroad-io
-    2024.3's ``Circle.shapely_object`` has half the radius (its ``contains_point`` and the
-    drivability checker use the full one)."""
-    from commonroad.geometry.shape import Circle, ShapeGroup
-    from shapely.geometry import Point
-    from shapely.ops import unary_union
-
-    if isinstance(shape, ShapeGroup):
-        return unary_union([shapely_of(s) for s in shape.shapes])
-    if isinstance(shape, Circle):
-        return Point(float(shape.center[0]), float(shape.center[1])).buffer(float(shape.radius),
-                                                                           quad_segs=64)
-    return shape.shapely_object
-
-
-def _centre_of(shape: Any) -> tuple[np.ndarray, Any]:
-    """The goal shape's centre (centroid, or the pole of inaccessibility where the centroid lies
-    outside) and its shapely geometry."""
-    from shapely.geometry import MultiPolygon, Point
-    from shapely.ops import polylabel
-
-    geom = shapely_of(shape)
-    c = geom.centroid
-    if not geom.contains(Point(c.x, c.y)):
-        poly = max(geom.geoms, key=lambda g: g.area) if isinstance(geom, MultiPolygon) else geom
-        c = polylabel(poly, tolerance=0.01)
-    return np.array([c.x, c.y]), geom
-
-
-def _interval_mid(iv: Any) -> tuple[float, float]:
-    return 0.5 * (float(iv.start) + float(iv.end)), 0.5 * (float(iv.end) - float(iv.start))
-
-
-def _angle_mid(iv: Any) -> tuple[float, float]:
-    width = (float(iv.end) - float(iv.start)) % (2.0 * math.pi)
-    if width == 0.0 and float(iv.end) != float(iv.start):
-        width = 2.0 * math.pi
-    return float(wrap_angle(float(iv.start) + 0.5 * width)), 0.5 * width
-
-
-def _polyline_at(line: np.ndarray, s: float) -> tuple[np.ndarray, float]:
-    """Point and direction at arc length ``s`` along ``line`` (straight on past its end)."""
-    seg = np.diff(line, axis=0)
-    lens = np.hypot(seg[:, 0], seg[:, 1])
-    keep = lens > 0
-    seg, lens, starts = seg[keep], lens[keep], line[:-1][keep]
-    cum = np.concatenate([[0.0], np.cumsum(lens)])
-    i = int(np.clip(np.searchsorted(cum, s, side="right") - 1, 0, len(lens) - 1))
-    u = seg[i] / lens[i]
-    return starts[i] + u * (s - cum[i]), math.atan2(u[1], u[0])
-
-
-def _lane_direction(network: Any, p: np.ndarray, heading: float) -> tuple[Any, float, int] | None:
-    """(lanelet, centre-line direction at ``p``, segment index) of the lanelet holding ``p``
-    whose direction there is closest to ``heading``; None where no lanelet holds ``p``."""
-    ids = network.find_lanelet_by_position([np.asarray(p, float)])[0]
-    best = None
-    for i in ids:
-        lan = network.find_lanelet_by_id(i)
-        c = lan.center_vertices
-        seg = np.diff(c, axis=0)
-        d = np.array([_dist_to_segment(p, c[k], c[k + 1]) for k in range(len(seg))])
-        k = int(np.argmin(d))
-        h = math.atan2(seg[k, 1], seg[k, 0])
-        dev = abs(float(wrap_angle(h - heading)))
-        if best is None or dev < best[0]:
-            best = (dev, lan, h, k)
-    return None if best is None else best[1:]
-
-
-def _dist_to_segment(p: np.ndarray, a: np.ndarray, b: np.ndarray) -> float:
-    e = b - a
-    den = float(e @ e)
-    f = 0.0 if den == 0.0 else min(max(float((p - a) @ e) / den, 0.0), 1.0)
-    q = a + f * e
-    return math.hypot(p[0] - q[0], p[1] - q[1])
-
-
-def follow_lanes(network: Any, p0: np.ndarray, heading: float, distance: float
-                 ) -> tuple[np.ndarray, float]:
-    """The point ``distance`` metres ahead of ``p0`` along the lanelet centre lines (the
-    straightest successor at each lanelet's end), and the direction there; straight along
-    ``heading`` where ``p0`` is on no lanelet."""
-    found = _lane_direction(network, p0, heading)
-    if found is None:
-        u = np.array([math.cos(heading), math.sin(heading)])
-        return np.asarray(p0, float) + distance * u, heading
-    lan, _h, k = found
-    c = lan.center_vertices
-    a, b = c[k], c[k + 1]
-    e = b - a
-    f = min(max(float((p0 - a) @ e) / float(e @ e), 0.0), 1.0)
-    line = [a + f * e, *c[k + 1:]]
-    length = sum(math.hypot(*(q - p)) for p, q in zip(line[:-1], line[1:], strict=True))
-    seen = {lan.lanelet_id}
-    while length < distance and lan.successor:
-        end = math.atan2(*(c[-1] - c[-2])[::-1])
-        nexts = [network.find_lanelet_by_id(s) for s in lan.successor if s not in seen]
-        if not nexts:
-            break
-        lan = min(nexts, key=lambda n: abs(float(wrap_angle(
-            math.atan2(*(n.center_vertices[-1] - n.center_vertices[-2])[::-1]) - end))))
-        seen.add(lan.lanelet_id)
-        c = lan.center_vertices
-        line += list(c[1:])
-        length += float(np.sum(np.hypot(*np.diff(c, axis=0).T)))
-    return _polyline_at(np.array(line), distance)
 
 
 # ----------------------------------------------------------------------------- obstacles
@@ -612,58 +494,6 @@ def _interp_pose(z: np.ndarray, k: float) -> np.ndarray:
 
 
 # ----------------------------------------------------------------------------- the scenario
-def goal_waypoint(world: CommonRoadWorld, start: np.ndarray,
-                  defaults: Tolerances = Tolerances()) -> tuple[np.ndarray, Tolerances, list[str]]:
-    """The waypoint, its tolerances and notes (what stood in for a missing part of the goal)."""
-    from shapely.geometry import Point
-
-    goal = world.problem.goal.state_list[0]
-    where = f"{world.path}: <planningProblem id=\"{world.problem.planning_problem_id}\"> <goalState>"
-    notes: list[str] = []
-    net = world.cr.lanelet_network
-    tr = goal.time_step
-    t_mid = (0.5 * (float(tr.start) + float(tr.end)) - world.t0_step) * world.dt
-    xi, eta = defaults.xi, defaults.eta
-    heading = None
-    if getattr(goal, "position", None) is not None:
-        c, geom = _centre_of(goal.position)
-        d = float(geom.boundary.distance(Point(*c)))
-        if d <= 0.0:
-            raise ValueError(f"{where}: the goal position has no interior around its centre")
-        f = min(1.0, d / math.hypot(xi, eta))
-        xi, eta = xi * f, eta * f
-    else:
-        c, heading = follow_lanes(net, start[:2], float(start[2]), float(start[3]) * max(t_mid, 0.0))
-        notes.append(f"no goal position: the lanes followed at the initial speed for {t_mid:g} s")
-    phi_tol, v_tol = defaults.phi, defaults.v
-    if getattr(goal, "orientation", None) is not None:
-        phi, half = _angle_mid(goal.orientation)
-        phi_tol = min(phi_tol, half)
-    else:
-        if heading is None:
-            lane = _lane_direction(net, c, float(start[2]))
-            if lane is not None:
-                heading = lane[1]
-                notes.append("no goal orientation: the lane's direction at the waypoint")
-            else:
-                heading = math.atan2(c[1] - start[1], c[0] - start[0])
-                notes.append("no goal orientation: the direction from the start to the waypoint")
-        else:
-            notes.append("no goal orientation: the lane's direction at the waypoint")
-        phi = heading
-    if getattr(goal, "velocity", None) is not None:
-        v, half = _interval_mid(goal.velocity)
-        v_tol = min(v_tol, half)
-    else:
-        v = float(start[3])
-        notes.append("no goal velocity: the initial speed")
-    for name, val in (("orientation", phi_tol), ("velocity", v_tol)):
-        if val <= 0.0:
-            raise ValueError(f"{where}: the {name} interval has zero width; no tolerance can be "
-                             "no looser than it")
-    return np.array([c[0], c[1], phi, v]), Tolerances(xi=xi, eta=eta, phi=phi_tol, v=v_tol), notes
-
-
 def from_commonroad(path: str | Path, planning_problem_id: int | None = None,
                     perception: CommonRoadPerception | None = None,
                     vehicle: VehicleParams | None = None, name: str | None = None) -> Scenario:
@@ -684,7 +514,8 @@ def from_commonroad(path: str | Path, planning_problem_id: int | None = None,
     world = CommonRoadWorld(path, cr, problem, perception)
     start = np.array([*np.asarray(ist.position, float), float(ist.orientation),
                       float(ist.velocity)])
-    wp, tol, notes = goal_waypoint(world, start)
+    goal = goal_mapping(world, start)
+    wp, tol, notes = goal.waypoint, goal.tolerances, list(goal.notes)
     last = max(float(g.time_step.end) for g in problem.goal.state_list)
     t_end = (last - world.t0_step) * world.dt
     if len(problem.goal.state_list) > 1:
@@ -701,4 +532,5 @@ def from_commonroad(path: str | Path, planning_problem_id: int | None = None,
             + ("; " + "; ".join(notes) if notes else ""))
     return Scenario(name, Mission(start, [wp]), vehicle=vehicle or VehicleParams(),
                     time_limit_s=t_end, world=world,
-                    tolerances=None if tol == Tolerances() else tol, description=desc)
+                    tolerances=None if tol == Tolerances() else tol, description=desc,
+                    standstill=goal.standstill)
