@@ -151,6 +151,17 @@ def test_waypoint_not_behind_a_start_inside_the_region(tmp_path):
     assert zam.mission.waypoints[0][:2] == pytest.approx([15.0 + 22.0 * 3.5, 0.0], abs=PATH_STEP)
 
 
+def test_no_route_falls_back_to_the_lanes_followed(tmp_path):
+    """A start on no lanelet: the route planner finds no route; the lanes followed from the
+    start (here: straight on) stand in, and the notes say so."""
+    gs = CustomState(time_step=Interval(0, 50), position=Rectangle(10.0, 3.0, np.array([30.0, -8.0]), 0.0))
+    sc = from_commonroad(_scene(tmp_path, "offroad", [0.0, -8.0, 0.0, 5.0], gs))
+    assert "no route (commonroad-route-planner: No initial lanelet ids found): the lanes " \
+           "followed from the start" in sc.description
+    wp = sc.mission.waypoints[0]
+    assert 26.0 < wp[0] < 26.2 and wp[1] == pytest.approx(-8.0) and wp[2] == 0.0
+
+
 def test_wide_intervals_are_given_whole(tmp_path):
     sc = from_commonroad(_wide_velocity(tmp_path))
     wp, tol = sc.mission.waypoints[0], sc.problem.tolerances
@@ -292,6 +303,12 @@ def test_peach_lanelet_group_goal_on_the_route():
     assert tol == Tolerances()
     assert _position_holds(sc, _box_points(wp, tol))
     assert _hull_fits(sc, wp, tol)
+    # no goal orientation: the route's direction at the waypoint (a curve here)
+    path = cg.route_path(sc.world.cr, sc.world.problem)
+    k = int(np.argmin(np.hypot(*(path[:-1] - wp[:2]).T)))
+    k = k if k + 1 < len(path) else k - 1
+    e = path[k + 1] - path[k]
+    assert abs(math.remainder(wp[2] - math.atan2(e[1], e[0]), 2 * math.pi)) < 0.05
     # the nearest such point: 0.5 m back along the route, the box no longer fits
     back = wp[:2] - 0.5 * np.array([math.cos(wp[2]), math.sin(wp[2])])
     assert not _hull_fits(sc, np.r_[back, wp[2:]], tol)
