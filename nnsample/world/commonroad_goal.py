@@ -22,7 +22,7 @@ lanelet)             :func:`follow_lanes`, and the notes say so): of the points 
                      waypoint at any heading within ``phi +- phi_tol`` (its convex hull).
                      Where the full box fits nowhere, ``xi`` and ``eta`` shrink together
                      (the largest fit along the path); where the path misses the region,
-                     the shape's centre, the box shrunk to the disc that fits (notes).
+                     the shape's centre, the box shrunk as needed (notes).
 orientation          the interval's middle, tolerance its half-width (the whole interval);
                      none: the path's heading at the waypoint (the lane's direction, or
                      the direction from the start, at the centre fallback), the paper's 10 deg
@@ -371,7 +371,7 @@ def _place(world: Any, position: Any, start: np.ndarray, phi: float | None, phi_
                          f"and eta scaled by {f:.3g}")
         return pts[idx[k]], float(heads[idx[k]]), f, notes
     # the path misses the region: its centre
-    c, _geom = _centre_of(position)
+    c = _centre_of(position)[0]
     lane = lane_direction(world.cr.lanelet_network, c, float(start[2]))
     heading = lane[1] if lane is not None else math.atan2(c[1] - start[1], c[0] - start[0])
     best = _best(members, c[None], np.array([heading]), np.zeros(1), phi, phi_tol, xi, eta, 0.0)
