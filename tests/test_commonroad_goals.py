@@ -2,7 +2,7 @@
 waypoint at the near edge of a far region along the route, wide velocity and orientation
 intervals given whole, a standstill goal braked to v = 0 inside the region by the closed loop,
 and bad goals refused naming the field.  Scenes built here with commonroad-io's API (a straight
-road), and two real ones from commonroad-io (tests/data/commonroad/README.md)."""
+road), and two real ones from commonroad-io (data/commonroad/benchmark/MANIFEST.csv)."""
 
 import math
 
@@ -33,7 +33,7 @@ from nnsample.world import verify  # noqa: E402
 from nnsample.world.commonroad import from_commonroad  # noqa: E402
 from nnsample.world.features import Tolerances, deviations, within_tolerance  # noqa: E402
 
-DATA = REPO / "tests" / "data" / "commonroad"
+DATA = REPO / "data" / "commonroad" / "benchmark"  # the benchmark's copies (MANIFEST.csv: source, licence)
 LANE_W = 3.5
 PATH_STEP = cg.PATH_STEP_M
 
