@@ -160,7 +160,7 @@ def test_the_registry_chooses_planners_by_name_and_config():
     from nnsample.baselines.rrt import RRTConfig
     from nnsample.experiments.registry import Entry
 
-    assert planners.PLANNERS == ("nn", "mppi", "rrt") and planners.ONLINE == ("nn", "mppi")
+    assert planners.PLANNERS == ("nn", "mppi", "rrt", "reactive") and planners.ONLINE == ("nn", "mppi")
     assert planners.entry_of(ns.PlannerConfig()).name == "nn"
     assert planners.entry_of(MPPIConfig()).name == "mppi"
     assert isinstance(planners.online(ns.PlannerConfig(n=16)), NNPlanner)

@@ -5,7 +5,8 @@ An :class:`Entry` names, as ``"module:attribute"`` paths, what a planner is made
 class, the planner class (built as ``PlannerClass(config)``), how a named run sets its config
 (``run_config``) and what versions it records.  The paths are resolved when first used, here and
 nowhere else, so that a planner whose optional extra is not installed (``mppi``: torch,
-``rrt``: OMPL) is listed but only fails, with the extra's name, when it is asked for.
+``rrt``: OMPL, ``reactive``: commonroad-reactive-planner) is listed but only fails, with the
+extra's name, when it is asked for.
 """
 
 from __future__ import annotations
@@ -133,6 +134,11 @@ ENTRIES: dict[str, Entry] = {e.name: e for e in (
           record="nnsample.experiments.rrt.protocol:store_seed",
           plans="nnsample.experiments.rrt.protocol:prepare",
           report="nnsample.experiments.rrt.protocol:report"),
+    Entry("reactive", "offline", "CommonRoad's reactive planner (sampling in the Frenet frame), "
+          "CommonRoad scenes only",
+          config="nnsample.baselines.reactive.config:ReactiveConfig",
+          planner="nnsample.baselines.reactive.planner:ReactivePlanner",
+          versions="nnsample.baselines.reactive.planner:versions", extra="commonroad"),
 )}
 PLANNERS = tuple(ENTRIES)
 ONLINE = tuple(n for n, e in ENTRIES.items() if e.kind == "online")
