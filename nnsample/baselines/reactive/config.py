@@ -2,7 +2,11 @@
 
 Its planning and sampling fields are ``commonroad-reactive-planner`` 2025.1's own defaults
 (``commonroad_rp.utility.config``: ``PlanningConfiguration``, ``SamplingConfiguration``), under
-the same names.  What is not here, and why:
+the same names, but for one: the horizon ``time_steps_computation`` is 20 steps (2 s), the value
+of every configuration the package ships (``configurations/*.yaml``, its tutorial's); none uses
+the dataclass's 60 (6 s).  At 60, with the scenario's car, every one of 8874 samples of the first
+cycle of the package's own ZAM_Over-1_1 collided or broke a limit, and that cycle took 190 s (20
+steps: a plan in 2.4 s).  What is not here, and why:
 
 * the time step is the scenario's ``T_s`` (0.1 s, the package's default too) and must equal the
   scene's ``dt``: the planner checks collisions at the scene's own time steps;
@@ -17,7 +21,7 @@ the same names.  What is not here, and why:
 
 Two fields are the adapter's own: the route planner's reference path is extended straight past
 its last point by ``extend_ahead_m`` and before its first by ``extend_behind_m``, so that the
-planning horizon (6 s at up to 30+ m/s) and the start's rear axle lie in the curvilinear
+planning horizon and the start's rear axle lie in the curvilinear
 projection domain (see the planner module).
 """
 
@@ -48,7 +52,7 @@ def _num(name: str, value, low: float = -math.inf, strict: bool = False) -> None
 class ReactiveConfig:
     """Settings of CommonRoad's reactive planner (its defaults; module docstring)."""
 
-    time_steps_computation: int = 60  #: planning horizon in steps of T_s (6 s)
+    time_steps_computation: int = 20  #: planning horizon in steps of T_s (2 s; module docstring)
     replanning_frequency: int = 3  #: replan every this many steps, follow the plan in between
     continuous_collision_check: bool = False
     low_vel_mode_threshold: float = 4.0  #: m/s: below it, lateral motion is sampled over s

@@ -34,11 +34,14 @@ step at which the goal is reached).
 **Failures.**  A replanning that finds no feasible trajectory (or that raises) is followed by the
 rest of the last plan (``fallback``, ``plan_status = "previous plan"``), replanning at every step;
 without a plan left, an emergency stop (hold the steering, brake at ``u_v_min``:
-:func:`~nnsample.world.model.brake_control` on the paper's model, ``plan_status =
-"emergency stop"``) until a replanning succeeds.  A scene it cannot set up (no route, a
-reference path the curvilinear frame refuses, a start outside it, a scene ``dt`` other than
-``T_s``) returns a :class:`~nnsample.planning.result.SimResult` with ``success=False`` and
-``reason = "planner failed: ..."``.
+:func:`~nnsample.world.model.brake_control` on the paper's model, the online planners' last
+resort, ``plan_status = "emergency stop"``) until a replanning succeeds; the state it replans
+from carries the braking clipped to the planner's ``a_max`` (the paper's acceleration is a
+control without a rate limit, and the package's samples start at the state's acceleration).
+A scene it cannot set up (no route, a reference path the curvilinear frame refuses, a start
+outside it, a scene ``dt`` other than ``T_s``) returns a
+:class:`~nnsample.planning.result.SimResult` with ``success=False`` and ``reason = "planner
+failed: ..."``.
 
 **Compatibility.**  The package expects ``convert_to_cartesian_coords`` to return None outside the
 projection domain (a sample there is infeasible); ``commonroad-clcs`` 2025.2 raises instead, which
@@ -366,6 +369,10 @@ class _Run:
                                           Report(False, True, "emergency stop", math.nan, 0)))
                 z = step(z, a, vp, ts)
                 state = rear_state(z, a, vp, int(state.time_step) + 1)
+                # the paper's u_v has no rate limit: the next replanning may start from the
+                # planner's own bound (from -7.3 m/s^2 every sample would break it)
+                a_max = pkg.vehicle_params.a_max
+                state.acceleration = float(np.clip(state.acceleration, -a_max, a_max))
                 curv = None
                 replan_due = True
             try:
