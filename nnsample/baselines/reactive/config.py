@@ -2,11 +2,16 @@
 
 Its planning and sampling fields are ``commonroad-reactive-planner`` 2025.1's own defaults
 (``commonroad_rp.utility.config``: ``PlanningConfiguration``, ``SamplingConfiguration``), under
-the same names, but for one: the horizon ``time_steps_computation`` is 20 steps (2 s), the value
+the same names, but for two.  The horizon ``time_steps_computation`` is 20 steps (2 s), the value
 of every configuration the package ships (``configurations/*.yaml``, its tutorial's); none uses
 the dataclass's 60 (6 s).  At 60, with the scenario's car, every one of 8874 samples of the first
 cycle of the package's own ZAM_Over-1_1 collided or broke a limit, and that cycle took 190 s (20
-steps: a plan in 2.4 s).  What is not here, and why:
+steps: a plan in 2.4 s).  ``continuous_collision_check`` is on (the package's default is off): a
+run is judged collision-free by the drivability checker between the time steps too
+(:meth:`~nnsample.world.commonroad.CommonRoadWorld.verify`), and the package offers that check
+(the swept boxes of ``trajectory_preprocess_obb_sum``); off, it passed between two steps through
+an obstacle on 2 of 12 scenes (ARG_Carcarana-4_5_T-1, USA_Peach-4_8_T-1).  What is not here,
+and why:
 
 * the time step is the scenario's ``T_s`` (0.1 s, the package's default too) and must equal the
   scene's ``dt``: the planner checks collisions at the scene's own time steps;
@@ -54,7 +59,7 @@ class ReactiveConfig:
 
     time_steps_computation: int = 20  #: planning horizon in steps of T_s (2 s; module docstring)
     replanning_frequency: int = 3  #: replan every this many steps, follow the plan in between
-    continuous_collision_check: bool = False
+    continuous_collision_check: bool = True  #: also between the steps (module docstring)
     low_vel_mode_threshold: float = 4.0  #: m/s: below it, lateral motion is sampled over s
     constraints_to_check: tuple[str, ...] = CONSTRAINTS
     standstill_lookahead: int = 10  #: steps ahead at which a plan counts as standing still
