@@ -273,7 +273,8 @@ class _Run:
                 warnings.simplefilter("ignore")
                 pkg = _Package(rp_cfg)
         except Exception as exc:
-            raise SetupError(f"collision checker ({type(exc).__name__}: {exc})") from None
+            raise SetupError(f"the package refused the scene (collision checker, initial state: "
+                             f"{type(exc).__name__}: {exc})") from None
         logging.getLogger("RP_LOGGER").setLevel(logging.ERROR)
         pkg.set_reference_path(coordinate_system=frame)
         try:
