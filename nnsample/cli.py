@@ -330,7 +330,7 @@ def main(argv: list[str] | None = None) -> int:
             names = scenarios.names() if args.name == "all" else [args.name]
             overrides = store.parse_overrides(args.set, args.planner)
             entry = registry.get(args.planner)
-            if entry.kind == "offline":  # its own table per experiment
+            if entry.report is not None:  # an offline planner with its own table per experiment
                 for name in names:
                     entry.run_and_report(name, args.seeds, args.out or REPO / "data", overrides,
                                          args.force, planners=args.rrt_planners)

@@ -29,11 +29,20 @@
 #   as in the paper. The road is the union of the lanelet polygons; its boundary is sampled at
 #   the same spacing, and the points within `road_range` = 30 m of the EV are perceived;
 # * **the problem**: the planning problem's initial state is the start; the goal region becomes
-#   the one waypoint -- the centre of the goal shape, the middle of the orientation and velocity
-#   intervals, tolerances no looser than the region (here the config's: the regions are wider).
-#   No velocity interval (all three scenes): the initial speed. No goal position
-#   (`FRA_Anglet`: only a time interval): the point the start reaches along the lanes at its
-#   initial speed by the middle of the time interval, heading the lane's direction;
+#   the one internal waypoint and its tolerances, chosen so that the waypoint is reachable
+#   whenever the region is (`nnsample.world.commonroad_goal`):
+#
+#   | goal part | waypoint, tolerance, rule |
+#   | --- | --- |
+#   | position (shape, shape group, lanelet) | on the reference path of `commonroad-route-planner` (the lanes followed from the start where it finds no route, said in the notes), at the admissible point nearest to where the start would be, at its initial speed, when the goal's time window opens; admissible: the tolerance box ξ × η at every heading the orientation tolerance accepts lies inside one goal member shrunk by 1 cm, so reaching the box implies `is_reached`'s position test (ξ, η shrink together where no full box fits) |
+#   | orientation interval | its middle, tolerance its half-width (the whole interval); none: the path's direction, ±10° |
+#   | velocity interval | its middle, tolerance its half-width; none: the start's speed, ±5 km/h |
+#   | velocity [lo ≤ 0, 0] (a standstill) | waypoint speed 0 ± 5 km/h, and the closed loop brakes at the vehicle's limit, steering held, once the state where that brake ends lies in the goal's position and orientation set (step rows `plan_status = "standstill"`); the step that reaches rest lands exactly on v = 0 |
+#   | no position (`FRA_Anglet`: only a time interval) | the point the start reaches along the lanes at its initial speed by the middle of the time interval, heading the lane's direction |
+#
+#   In the two ZAM scenes the start lies inside the goal lanelet, whose orientation interval is
+#   ±1 rad: the waypoint is (92, 0) m, where the start is at 22 m/s when the window opens, with
+#   φ tolerance 1 rad (before issue 31 it was the lanelet's centre, 99.5 m, with the paper's 10°);
 # * **success** is CommonRoad's own test, `GoalRegion.is_reached` (time interval included): the
 #   run ends at the first state it accepts, or fails when the interval has passed;
 # * **time**: `dt` comes from the scenario (0.1 s in all three, equal to T_s; for other `dt` the
@@ -82,7 +91,9 @@ for sc in SCENES.values():
     print(f"{sc.name}: dt = {w.dt:g} s, {len(w.obstacles)} obstacles, start {np.round(sc.mission.start, 3)}, "
           f"waypoint {np.round(sc.mission.waypoints[0], 3)}, time limit {sc.time_limit_s:g} s, "
           f"tolerances {'the config' if sc.tolerances is None else sc.tolerances}\n   {sc.description}")
-    assert w.dt == 0.1 and sc.tolerances is None  # what the text above says
+    assert w.dt == 0.1  # what the text above says
+    if sc.name.startswith("commonroad-ZAM_Tutorial"):
+        assert np.allclose(sc.mission.waypoints[0][:2], [92.0, 0.0]) and abs(sc.tolerances.phi - 1.0) < 1e-3
 
 # %% [markdown]
 # ## The runs

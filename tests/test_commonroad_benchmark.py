@@ -28,7 +28,8 @@ def test_manifest_names_every_scene_with_its_source_and_licence():
         assert row["source_repository"].startswith("CommonRoad/") and row["source_path"].endswith(".xml")
         assert len(row["source_commit"]) == 40
         assert "BSD 3-Clause" in s.licence.read_text() or "Redistribution and use" in s.licence.read_text()
-        assert s.file.read_bytes().lstrip().startswith(b"<?xml")  # a file, not an LFS pointer
+        head = s.file.read_bytes()[:300]
+        assert b"<commonRoad" in head and b"git-lfs" not in head  # a scenario, not an LFS pointer
     assert set(bench.QUICK_SCENES) <= {s.name for s in scenes}
 
 

@@ -134,11 +134,10 @@ def prepare(scenes: list[Scene], chosen: list[Variant], seeds: int, quick: bool,
             kw = dict(seeds=seeds, quick=quick, out=Path(out) / v.label, force=force,
                       planner=v.planner, overrides=dict(v.overrides) or None, store_as=sc.name)
             try:
-                if entry.kind == "offline":
-                    plans.extend(entry.prepare_plans(sc.spec, seeds, None, kw["overrides"],
-                                                     kw["out"], force, store_as=sc.name))
-                else:
-                    plans.append(store.prepare_run(sc.spec, here=here, **kw))
+                if entry.plans is not None:
+                    raise ValueError(f"planner {v.planner!r} stores its runs in its own record "
+                                     "format; the benchmark takes planners whose seeds are step tables")
+                plans.append(store.prepare_run(sc.spec, here=here, **kw))
             except (ValueError, RuntimeError) as exc:  # the loader (or the planner) refused it
                 failed.append(dict(variant=v.label, scene=sc.name, reason=str(exc)))
     return plans, failed

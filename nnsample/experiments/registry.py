@@ -138,6 +138,7 @@ ENTRIES: dict[str, Entry] = {e.name: e for e in (
           "CommonRoad scenes only",
           config="nnsample.baselines.reactive.config:ReactiveConfig",
           planner="nnsample.baselines.reactive.planner:ReactivePlanner",
+          run_config="nnsample.experiments.registry:reactive_run_config",
           versions="nnsample.baselines.reactive.planner:versions", extra="commonroad"),
 )}
 PLANNERS = tuple(ENTRIES)
@@ -187,6 +188,18 @@ def nn_run_config(name: str, scenario: Any, quick: bool, config: Any, overrides:
     cfg = scenarios.nn_config(name, config or (quick_config() if quick else paper_config()))
     if scenario.tolerances is not None:
         cfg = cfg.with_(tolerances=scenario.tolerances)
+    if overrides:
+        cfg = cfg.with_(**overrides)
+    return RunConfig(cfg, {}, {})
+
+
+def reactive_run_config(name: str, scenario: Any, quick: bool, config: Any,
+                        overrides: dict | None, budget: str | None, out: Any) -> RunConfig:
+    """A named run of the reactive planner: ``config`` (default: its package's defaults,
+    :class:`~nnsample.baselines.reactive.config.ReactiveConfig`), then ``overrides``; ``quick``
+    changes nothing (it has no sample count to cut).  Its seeds are stored as the online
+    planners' are, one step table each."""
+    cfg = config if config is not None else get("reactive").config_class()()
     if overrides:
         cfg = cfg.with_(**overrides)
     return RunConfig(cfg, {}, {})

@@ -32,7 +32,7 @@ def run_experiment(name: str, seeds: int = 10, quick: bool = False, arch: str | 
     runs one plan per record group; ``offline``: what its ``plans`` take beside (RRT:
     ``combinations``, ``resume``)."""
     entry = registry.get(planner)
-    if entry.kind == "offline":  # one run per record group (RRT: planner and space)
+    if entry.plans is not None:  # an offline planner's runs, one per record group (RRT: planner and space)
         plans = entry.prepare_plans(name, seeds, config, overrides, out, force,
                                     **(offline or {}))
     else:
