@@ -33,6 +33,15 @@ def test_manifest_names_every_scene_with_its_source_and_licence():
     assert set(bench.QUICK_SCENES) <= {s.name for s in scenes}
 
 
+def test_a_scene_the_loader_refuses_is_a_row_that_says_why(tmp_path):
+    scenes = bench.select(bench.load_manifest(), ["DEU_A9-3_1_T-1"])
+    plans, failed = bench.prepare(scenes, bench.variants(["reactive"]), 1, True, tmp_path)
+    assert plans == [] and len(failed) == 1
+    assert "uncertain position (a Rectangle)" in failed[0]["reason"]
+    res = scores.score(tmp_path, scenes, bench.variants(["reactive"]), failed)
+    assert len(res) == 1 and scores.outcome(res.iloc[0]) == "not set up" and not res.iloc[0]["solved"]
+
+
 def test_bad_manifest_and_names_are_refused(tmp_path):
     with pytest.raises(ValueError, match="does not exist"):
         bench.load_manifest(tmp_path / "none.csv")

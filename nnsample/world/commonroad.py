@@ -268,6 +268,13 @@ def _obstacle(path: Path, obs: Any, spacing: float, dt: float) -> _Obstacle:
                              "the points on (only trajectory predictions are supported)")
         if obs.prediction is not None:
             states += list(obs.prediction.trajectory.state_list)
+    for s in states:  # an uncertain state (a set of positions or angles) has no one place to
+        # put the points: refused, naming it, as set-based predictions are
+        for name in ("position", "orientation", "velocity"):
+            val = getattr(s, name, None)
+            if val is not None and not isinstance(val, (int, float, np.ndarray, np.number)):
+                raise ValueError(f"{where}: the state at time step {s.time_step} has an uncertain "
+                                 f"{name} (a {type(val).__name__}); only exact states are supported")
     steps = np.array([float(s.time_step) for s in states])
     xy = np.array([np.asarray(s.position, float) for s in states]).reshape(-1, 2)
     phi = np.unwrap([float(getattr(s, "orientation", 0.0) or 0.0) for s in states])
