@@ -10,6 +10,9 @@ under ``OUT/<variant>/<scene>/``: resumable per scene and seed, one Dask task pe
 * ``nn-margin-0.3``: the same with ``safety_margin_m = 0.3`` (the chassis inflated by 0.3 m);
 * ``reactive``: CommonRoad's reactive planner (``commonroad-reactive-planner``).
 
+Every run ends when the goal's time window does, or after :data:`TIME_CAP_S` of simulated time
+if that comes first (``run.json`` records the cap as ``time_limit_s``).
+
 What makes a run *solved*, and its scores (solution file, feasibility, cost, clearance), are
 computed afterwards from the stored runs by :mod:`nnsample.studies.commonroad_benchmark`.  A scene
 that cannot be set up (the loader refuses it) is not skipped: it is a row that says why.
@@ -31,6 +34,9 @@ OUT = REPO / "data" / "benchmark" / "commonroad"
 #: the scenes of the quick benchmark (``--quick``; the test suite): short, and each of a kind
 QUICK_SCENES = ("ZAM_Tutorial-1_1_T-1", "DEU_IV21-1_2_T-1", "ZAM_Loading_Bay-1_1_T-p100")
 MARGIN_M = 0.3  # the margin variant's: a driver's lateral clearance to a kerb or a parked car
+#: every run ends by this simulated time at the latest (the goal's time window may end later:
+#: ZAM_Loading_Bay's runs to 1000 s); a goal not reached by then is not reached
+TIME_CAP_S = 30.0
 
 
 @dataclass(frozen=True)
@@ -132,7 +138,8 @@ def prepare(scenes: list[Scene], chosen: list[Variant], seeds: int, quick: bool,
         entry = registry.get(v.planner)
         for sc in scenes:
             kw = dict(seeds=seeds, quick=quick, out=Path(out) / v.label, force=force,
-                      planner=v.planner, overrides=dict(v.overrides) or None, store_as=sc.name)
+                      planner=v.planner, overrides=dict(v.overrides) or None, store_as=sc.name,
+                      time_limit_s=TIME_CAP_S)
             try:
                 if entry.plans is not None:
                     raise ValueError(f"planner {v.planner!r} stores its runs in its own record "
