@@ -231,12 +231,12 @@ def build_parser() -> argparse.ArgumentParser:
     bm.add_argument("suite", choices=["commonroad"])
     bm.add_argument("--scenes", type=lambda s: [x for x in s.split(",") if x],
                     help="comma list of scene names (MANIFEST.csv's file stems; default: all, "
-                         "--quick: three short ones)")
+                         "--quick: two short ones)")
     bm.add_argument("--planners", type=lambda s: [x for x in s.split(",") if x],
                     help="comma list of variants: nn, nn-margin-0.3, reactive (default: all)")
     bm.add_argument("--seeds", type=_positive_int, default=1)
     bm.add_argument("--quick", action="store_true",
-                    help="the planners' quick settings on three scenes, into tmp/quick/")
+                    help="the planners' quick settings on two short scenes, into tmp/quick/")
     bm.add_argument("--out", type=Path, help="the benchmark's folder (default "
                     "data/benchmark/commonroad)")
     bm.add_argument("--force", action="store_true")

@@ -46,7 +46,7 @@ OUT = os.environ.get("NNSAMPLE_OUT")
 # (`python -m nnsample benchmark commonroad`: one stored run per planner and scene, `results.csv`,
 # the solution files under `solutions/`) and writes `figures/benchmark_*` and
 # `data/benchmark/commonroad/{solved,outcomes,failed_checks}.csv`. Quick mode (`NNSAMPLE_QUICK=1`,
-# CI) runs the quick benchmark (three short scenes, the planners' quick settings) under
+# CI) runs the quick benchmark (two short scenes, the planners' quick settings) under
 # `NNSAMPLE_OUT`, never into tracked files.
 
 # %%

@@ -31,8 +31,9 @@ from nnsample.experiments import registry, runner, store
 SCENES_DIR = REPO / "data" / "commonroad" / "benchmark"
 MANIFEST = SCENES_DIR / "MANIFEST.csv"
 OUT = REPO / "data" / "benchmark" / "commonroad"
-#: the scenes of the quick benchmark (``--quick``; the test suite): short, and each of a kind
-QUICK_SCENES = ("ZAM_Tutorial-1_1_T-1", "DEU_IV21-1_2_T-1", "ZAM_Loading_Bay-1_1_T-p100")
+#: the scenes of the quick benchmark (``--quick``; notebook 19 in quick mode): two short ones, a
+#: three-lane road and a two-lane road with a car ahead
+QUICK_SCENES = ("ZAM_Tutorial-1_1_T-1", "DEU_IV21-1_2_T-1")
 MARGIN_M = 0.3  # the margin variant's: a driver's lateral clearance to a kerb or a parked car
 #: every run ends by this simulated time at the latest (the goal's time window may end later:
 #: ZAM_Loading_Bay's runs to 1000 s); a goal not reached by then is not reached
