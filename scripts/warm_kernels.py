@@ -27,6 +27,7 @@ VARIANTS: list[tuple[dict, bool, int | None]] = [
     ({}, True, None),
     ({}, False, None),
     ({}, False, 1),
+    ({"safety_margin_m": 0.3}, False, None),  # tests/test_margin.py (the margin is compiled in)
     ({"collision": "samples"}, False, None),
     ({"lanes": 5}, False, None),
     ({"layers": (5, 10, 10, 2)}, True, None),

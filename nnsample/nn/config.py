@@ -22,6 +22,7 @@ from nnsample.nn.rollout import (
     VB_MARGIN,
 )
 from nnsample.nn.waypoints import check_selection
+from nnsample.world.collision import check_margin
 from nnsample.world.features import Normalisation, Tolerances
 
 INCUMBENT_MODES = ("compete", "ties_to_new", "replace")
@@ -35,7 +36,7 @@ LEGACY_FIELDS = dict(collision="samples", incumbent="compete", reach_bin=10, v_v
                      sigma_scale="none", theta_init="zero", theta_init_sigma=1.0,
                      feature_frame="predicted", output="tanh", v_bounds=None,
                      waypoint_selection="off", reach_tie="index", length_quantum=0.01,
-                     primitives="off")
+                     primitives="off", safety_margin_m=0.0)
 SIGMA_REF_PARAMS = 18  # NN-[5,2,2]: sigma_scale="inv_sqrt_params" leaves its draws unchanged
 
 
@@ -99,6 +100,12 @@ class PlannerConfig:
     # data/primitives/library.json): each step starts from the best of the last theta* and the
     # library's entries (nnsample.nn.primitives)
     primitives: str = "off"
+    # a safety margin (m; 0: the paper's chassis): every collision check of the planner (kernel
+    # and twin, samples and swept chords) uses the chassis inflated by it, each edge moved outward
+    # by safety_margin_m -- its mitred offset, whose corners reach safety_margin_m * sqrt(2)
+    # beyond the rectangle's (nnsample.world.collision.checked_chassis); the independent verifier
+    # reports whether a run kept it (nnsample.world.verify)
+    safety_margin_m: float = 0.0
     lanes: int | None = None  # candidates per kernel thread; None: 8 for |theta| <= 32, else 2
     backend: str = "taichi"
 
@@ -162,6 +169,8 @@ class PlannerConfig:
                 f"PlannerConfig.collision must be 'swept' or 'samples', got {self.collision!r}"
             )
         check_selection(self.waypoint_selection)
+        object.__setattr__(self, "safety_margin_m",
+                           check_margin("PlannerConfig.safety_margin_m", self.safety_margin_m))
         if self.backend not in ("taichi", "numpy"):
             raise ValueError(f"PlannerConfig.backend must be 'taichi' or 'numpy', got {self.backend!r}")
         if not isinstance(self.tolerances, Tolerances):
@@ -190,7 +199,7 @@ class PlannerConfig:
                     reach_quantum=self.reach_quantum, v_virtual=self.v_virtual,
                     feature_frame=self.feature_frame, output=self.output,
                     v_bounds=self.v_bounds, reach_tie=self.reach_tie,
-                    length_quantum=self.length_quantum)
+                    length_quantum=self.length_quantum, margin=self.safety_margin_m)
 
     @property
     def reach_quantum(self) -> int:

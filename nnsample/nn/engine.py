@@ -15,7 +15,7 @@ import numpy as np
 from nnsample.nn import kernels as K
 from nnsample.nn import runtime
 from nnsample.nn.rollout import VB_MARGIN
-from nnsample.world.collision import MOVING_MIN, chassis_radius, halfplanes, moving_grid, point_grid
+from nnsample.world.collision import MOVING_MIN, checked_chassis, moving_grid, point_grid
 from nnsample.world.model import VehicleParams
 
 
@@ -46,7 +46,7 @@ def kernel_params(config, vehicle: VehicleParams, z: np.ndarray, a0_prev: float,
     p[K.P_FF] = 1.0 if cfg.feature_frame == "start" else 0.0
     p[K.P_OUT] = 1.0 if cfg.output == "clip" else 0.0
     p[K.P_LT] = 1.0 / cfg.length_quantum if cfg.reach_tie == "length" else 0.0
-    p[K.P_RC] = chassis_radius(vp.chassis)
+    p[K.P_RC] = checked_chassis(vp.chassis, cfg.safety_margin_m)[1]  # the inflated chassis' radius
     if cfg.v_bounds is not None:
         p[K.P_VBON] = 1.0
         p[K.P_VLO], p[K.P_VHI] = cfg.v_bounds[0] + VB_MARGIN, cfg.v_bounds[1] - VB_MARGIN
@@ -89,8 +89,11 @@ class RolloutEngine:
 
         self.runtime = runtime.ensure_init()
         self.config, self.vehicle, self.point_cell = config, vehicle, point_cell
-        self.k = runtime.kernels(config.layers, config.lane_count, halfplanes(vehicle.chassis),
-                                 record, config.collision == "swept")
+        # the chassis half-planes are compile-time constants: those of the chassis inflated by
+        # the safety margin (exactly the chassis' at 0, so the paper's kernels are unchanged)
+        hp = checked_chassis(vehicle.chassis, config.safety_margin_m)[0]
+        self.k = runtime.kernels(config.layers, config.lane_count, hp, record,
+                                 config.collision == "swept")
         P, H = config.n_params, config.horizon
         if cand_slots is None:
             cand_slots = K.padding_for(n, self.k.gen_lanes)
@@ -185,8 +188,9 @@ class RolloutEngine:
         """The compiled variant in words: network, lanes, collision check, recording, arch."""
         cfg = self.config
         rec = ", recording" if self.traj.shape[0] > 1 else ""
+        margin = f", safety margin {cfg.safety_margin_m:g} m" if cfg.safety_margin_m else ""
         return (f"NN-[{','.join(map(str, cfg.layers))}], {cfg.lane_count} lanes, "
-                f"{cfg.collision} collision check{rec}, {self.runtime.arch}")
+                f"{cfg.collision} collision check{margin}{rec}, {self.runtime.arch}")
 
     def warmup(self, notice_after_s: float = NOTICE_AFTER_S) -> float:
         """Compile (or load from Taichi's offline cache) every kernel a plan launches; returns the

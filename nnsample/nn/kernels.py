@@ -114,8 +114,10 @@ def _uniform_h(hc, word):
 
 def build(layers: tuple[int, ...], lanes: int, hp: tuple[tuple[float, float, float], ...],
           record: bool = False, swept: bool = True, gen_lanes: int | None = None) -> "Kernels":
-    """Compile-time specialised kernels for one network shape, lane count and chassis;
-    ``swept`` adds the chord test between samples (:func:`nnsample.world.collision.collides_swept`)."""
+    """Compile-time specialised kernels for one network shape, lane count and chassis (``hp``:
+    its half-planes, inflated by the safety margin, :func:`nnsample.world.collision.checked_chassis`;
+    ``prm[P_RC]`` must be the same polygon's radius); ``swept`` adds the chord test between
+    samples (:func:`nnsample.world.collision.collides_swept`)."""
     SWEPT = bool(swept)
     # inflating the half-planes by m moves a vertex by m / cos(alpha / 2), alpha the angle between
     # the normals of its two edges (sqrt 2 for the paper's rectangle)

@@ -11,6 +11,7 @@ For every candidate theta, starting from the measured state ``z_t`` and the last
     check z_{h+1}: collision with the points extrapolated to h+1  -> stop, COLLIDED at h+1
                    (collision="swept", the default: also between z_h and z_{h+1},
                    :func:`nnsample.world.collision.collides_swept`; "samples": eq. (3) at h+1 only)
+                   (safety_margin_m > 0: against the chassis inflated by it)
                    (v_virtual > 0: the virtual velocity constraint, as a collision)
                    (v_bounds: speed outside them -> COLLIDED at h, see below)
                    goal within all four tolerances               -> stop, REACHED at h+1
@@ -64,11 +65,10 @@ import numpy as np
 
 from nnsample.nn import network
 from nnsample.world.collision import (
-    chassis_radius,
+    checked_chassis,
     collides,
     collides_swept,
     extrapolate,
-    halfplanes,
 )
 from nnsample.world.features import (
     Normalisation,
@@ -195,19 +195,21 @@ def rollout_numpy(
     v_bounds: tuple[float, float] | None = None,
     reach_tie: str = "index",
     length_quantum: float = 0.01,
+    margin: float = 0.0,
 ) -> RolloutResult:
-    """Roll out every row of ``theta`` (n x |theta|); see the module docstring."""
+    """Roll out every row of ``theta`` (n x |theta|); see the module docstring.  ``margin``
+    (m): every collision check uses the chassis inflated by it
+    (:func:`nnsample.world.collision.checked_chassis`, ``PlannerConfig.safety_margin_m``)."""
     if collision not in COLLISION_CHECKS:
         raise ValueError(f"collision must be one of {COLLISION_CHECKS}, got {collision!r}")
     if feature_frame not in FEATURE_FRAMES:
         raise ValueError(f"feature_frame must be one of {FEATURE_FRAMES}, got {feature_frame!r}")
     if reach_tie not in REACH_TIES:
         raise ValueError(f"reach_tie must be one of {REACH_TIES}, got {reach_tie!r}")
-    radius = chassis_radius(vp.chassis)
+    hp, radius = checked_chassis(vp.chassis, margin)
     theta = np.asarray(theta, dtype=np.float64)
     n = theta.shape[0]
     obstacles = np.asarray(obstacles, dtype=float).reshape(-1, 4)
-    hp = halfplanes(vp.chassis)
     rate = vp.rate_limit(ts)
     goal = np.asarray(goal, dtype=float)
     z = np.tile(np.asarray(z0, dtype=float), (n, 1))

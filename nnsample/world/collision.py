@@ -20,6 +20,17 @@ the chassis half-planes inflated by the rigorous margin ``m = (dphi^2 (r_c + D) 
 (``r_c`` the chassis radius, ``D`` the L1 norm of the relative displacement at the largest point
 speed).  The sample check at ``s = 1`` is kept as it is, so the swept check only adds collisions.
 Derivation of the margin: docs/collision-grid.md.
+
+**Safety margin** (not in the paper; ``PlannerConfig.safety_margin_m``).  The planner may check
+against the chassis inflated by ``m`` metres: every edge moved outward by ``m``, that is the
+half-planes' offsets ``c_k + m`` (the polygon's *mitred* offset, :func:`inflate`).  A point
+collides iff it is strictly inside every inflated half-plane: off an edge, iff its distance to the
+chassis is ``d < m``; beyond a corner, inside the mitre, which reaches ``m / cos(alpha / 2)``
+along the corner's bisector (``m sqrt 2`` for a rectangle), farther than a disk of radius ``m``.
+The checked region thus holds every point within ``m`` of the chassis: a motion the planner
+finds free keeps a clearance of at least ``m``.  :func:`checked_chassis` gives the half-planes
+and the radius every planner check uses (the swept margin's ``r_c`` is the inflated polygon's);
+at ``m = 0`` they are :func:`halfplanes` and :func:`chassis_radius`, bit for bit.
 """
 
 from __future__ import annotations
@@ -57,6 +68,45 @@ def halfplanes(polygon: Sequence[Sequence[float]]) -> np.ndarray:
     if not np.all(np.isfinite(hp)):
         raise ValueError(f"chassis polygon is degenerate: {[tuple(v) for v in p]}")
     return hp
+
+
+def check_margin(name: str, margin) -> float:
+    """``margin`` as a float: a finite number >= 0 (m), else a ValueError naming ``name``."""
+    ok = (isinstance(margin, (int, float, np.integer, np.floating)) and not isinstance(margin, bool)
+          and math.isfinite(float(margin)) and float(margin) >= 0.0)
+    if not ok:
+        raise ValueError(f"{name} must be a finite number >= 0 (m; 0: the paper's chassis), got "
+                         f"{margin!r}")
+    return float(margin)
+
+
+def inflate(polygon: Sequence[Sequence[float]], margin: float) -> np.ndarray:
+    """The mitred offset of a convex CCW polygon by ``margin`` (m): every edge moved outward by
+    ``margin``, each vertex where its two moved edges meet (``v + margin (n_a + n_b) / (1 + n_a .
+    n_b)``, ``n_a``, ``n_b`` the unit normals of its edges).  Its half-planes are
+    :func:`halfplanes` with offsets ``c + margin``; ``margin = 0`` returns the vertices as given."""
+    p = np.asarray(polygon, dtype=float)
+    m = check_margin("margin", margin)
+    hp = halfplanes(p)
+    if m == 0.0:
+        return p.copy()
+    n = hp[:, :2]
+    nb = np.roll(n, 1, axis=0)  # vertex i lies on edge i - 1 (from p[i - 1]) and edge i
+    return p + m * (nb + n) / (1.0 + np.sum(nb * n, axis=1))[:, None]
+
+
+def checked_chassis(polygon: Sequence[Sequence[float]], margin: float = 0.0
+                    ) -> tuple[np.ndarray, float]:
+    """(half-planes, radius) of the chassis inflated by ``margin`` (m): what every collision
+    check of the planner uses (kernel and twin alike).  ``margin = 0``: exactly
+    ``halfplanes(polygon)`` and ``chassis_radius(polygon)``, bit for bit; else the offsets grow by
+    ``margin`` and the radius is the mitred polygon's (:func:`inflate`)."""
+    m = check_margin("margin", margin)
+    hp = halfplanes(polygon)
+    if m == 0.0:
+        return hp, chassis_radius(polygon)
+    hp[:, 2] += m
+    return hp, chassis_radius(inflate(polygon, m))
 
 
 def A_b(phi: float, hp: np.ndarray) -> tuple[np.ndarray, np.ndarray]:

@@ -517,7 +517,12 @@ class CommonRoadWorld:
     def verify(self, z: np.ndarray, vehicle: VehicleParams, ts: float = 0.1, max_gap: float = 0.05
                ) -> tuple[bool, float, list[str]]:
         """(success by ``GoalRegion.is_reached``, min clearance, problems) for the recorded states
-        ``z`` (K, 4) at ``t = k ts``; see the module docstring."""
+        ``z`` (K, 4) at ``t = k ts``; see the module docstring.  The min clearance (the chassis to
+        the nearest real shape or the road's edge, at every step and sub-step) is what a run's
+        safety margin is judged against (:func:`nnsample.world.verify.kept_margin`); the planner
+        keeps its margin to the perceived boundary points, which lie up to
+        ``CommonRoadPerception.spacing`` apart, so a run can keep it to the points and not to
+        the shapes between them."""
         try:
             from commonroad_dc import pycrcc
             from commonroad_dc.boundary import boundary

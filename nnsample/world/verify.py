@@ -16,6 +16,13 @@ time and its road with ``commonroad-drivability-checker``, and its success re-de
 CommonRoad's ``GoalRegion.is_reached`` (:meth:`nnsample.world.commonroad.CommonRoadWorld.verify`);
 the limits as above.
 
+**The safety margin** (``PlannerConfig.safety_margin_m``, read from the run's ``run.json``;
+0 for runs that predate it): reported apart from the collisions, as whether the minimum
+clearance (the true chassis to the nearest true obstacle point or shape, road bounds included)
+is at least the margin, :data:`MARGIN_TOL_M` (1 mm) allowed for the float32 rollouts the plan
+came from (:func:`kept_margin`).  A run that misses its margin without touching anything is
+``ok`` (no problem) with ``margin_kept`` false.
+
 ``python -m nnsample verify DIR [NAME ...] [--write FILE]`` prints one line per run with its
 minimum clearance (``--write`` also stores the verdicts as CSV: ``data/verification.csv`` is the
 committed record that ``make test`` checks the committed results against).
@@ -38,6 +45,16 @@ from nnsample.world.features import Tolerances, reached
 from nnsample.world.mission import Scenario
 from nnsample.world.model import VehicleParams, chassis_world, step
 
+#: m: the clearance a run may fall short of its safety margin by and still keep it (the plan is
+#: checked in float32, the plant integrated in float64)
+MARGIN_TOL_M = 1e-3
+
+
+def kept_margin(clearance_m: float, margin_m: float, tol: float = MARGIN_TOL_M) -> bool:
+    """Did a run whose minimum clearance is ``clearance_m`` keep the safety margin ``margin_m``
+    (within ``tol``)?  Always with no margin."""
+    return margin_m <= 0.0 or clearance_m >= margin_m - tol
+
 
 @dataclass
 class Verdict:
@@ -47,11 +64,20 @@ class Verdict:
     success: bool
     min_clearance_m: float
     problems: list[str]
+    margin_m: float = 0.0  # the run's PlannerConfig.safety_margin_m
+
+    @property
+    def margin_kept(self) -> bool:
+        """The minimum clearance is at least the safety margin (:func:`kept_margin`)."""
+        return kept_margin(self.min_clearance_m, self.margin_m)
 
     def line(self) -> str:
         state = "OK " if self.ok else "BAD"
+        margin = ""
+        if self.margin_m > 0:
+            margin = f" margin={self.margin_m:g} m {'kept' if self.margin_kept else 'NOT kept'}"
         return (f"{state} {self.name} seed {self.seed}: success={self.success} "
-                f"min_clearance={self.min_clearance_m:.3f} m"
+                f"min_clearance={self.min_clearance_m:.3f} m{margin}"
                 + ("" if self.ok else " | " + "; ".join(self.problems)))
 
 
@@ -153,12 +179,14 @@ def verify_dir(dirpath: Path) -> list[Verdict]:
     sc = scenarios.get(name)
     cfg = meta["settings"].get("config") or {}
     ts = float(cfg.get("ts", 0.1))
+    margin = float(cfg.get("safety_margin_m", 0.0))  # runs that predate it had none
     out = []
     for js in sorted((dirpath / "seeds").glob("seed_*.json"), key=lambda p: int(p.stem[5:])):
         row = json.loads(js.read_text())
         df = pd.read_csv(js.with_suffix(".csv"))
         success, clear, problems = verify_steps(sc, df, ts, claimed_success=row["success"])
-        out.append(Verdict(name, int(row["seed"]), not problems, success, clear, problems))
+        out.append(Verdict(name, int(row["seed"]), not problems, success, clear, problems,
+                           margin))
     return out
 
 
@@ -167,7 +195,8 @@ LIMIT_WORDS = ("non-finite", "outside [-1, 1]", "steering rate", "do not follow"
 
 def verdict_row(v: Verdict) -> dict:
     return dict(scenario=v.name, seed=v.seed, ok=v.ok, success=v.success,
-                min_clearance_m=round(v.min_clearance_m, 9), problems=" | ".join(v.problems))
+                min_clearance_m=round(v.min_clearance_m, 9), problems=" | ".join(v.problems),
+                margin_m=v.margin_m, margin_kept=v.margin_kept)
 
 
 def main(root: Path, names: list[str] | None = None, write: Path | None = None) -> int:
