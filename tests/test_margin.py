@@ -229,3 +229,29 @@ def test_verifier_reports_the_margin_apart_from_collisions(tmp_path):
     assert row["margin_kept"] is False and row["margin_m"] == pytest.approx(v1.margin_m)
     assert verify.kept_margin(0.2995, 0.3) and not verify.kept_margin(0.298, 0.3)
     assert verify.kept_margin(0.0, 0.0) and verify.kept_margin(math.inf, 0.3)
+
+
+def test_margin_verdict_is_refined_between_the_checks():
+    """A corner that passes 1 cm from a point in the middle of a turning step, between two of
+    the verifier's checks (5 cm apart): the sampled clearance is 2 cm; with a margin the
+    verifier resamples near it and finds the 1 cm, so a 1.5 cm margin is not kept."""
+    from nnsample.world.model import step as plant
+
+    z0, a = np.array([0.0, 0.0, 0.0, 5.0]), np.array([1.0, VP.a_idle])
+    z1 = plant(z0, a, VP, 0.1)
+
+    def corner(f):  # the front-right corner at the interpolated pose, as the verifier moves it
+        x, y, phi = (1 - f) * z0[:3] + f * z1[:3]
+        c, s = math.cos(phi), math.sin(phi)
+        return np.array([x + 1.8 * c + 1.0 * s, y + 1.8 * s - 1.0 * c])
+
+    u = corner(0.5 + 1e-4) - corner(0.5 - 1e-4)
+    p = corner(0.5) + 0.01 * np.array([u[1], -u[0]]) / np.hypot(*u)
+    sc = ns.Scenario("corner", ns.Mission(z0, [[20.0, 0.0, 0.0, 0.0]]),
+                     obstacle_points=[[p[0], p[1], 0.0, 0.0]])
+    df = pd.DataFrame(dict(t=[0.0, 0.1], x=[z0[0], z1[0]], y=[z0[1], z1[1]], phi=[z0[2], z1[2]],
+                           v=[z0[3], z1[3]], a0=[a[0], np.nan], a1=[a[1], np.nan]))
+    sampled = verify.verify_steps(sc, df)[1]
+    refined = verify.verify_steps(sc, df, margin_m=0.015)[1]
+    assert sampled > 0.018 and refined == pytest.approx(0.01, abs=verify.MARGIN_TOL_M / 2)
+    assert verify.kept_margin(sampled, 0.015) and not verify.kept_margin(refined, 0.015)

@@ -514,15 +514,17 @@ class CommonRoadWorld:
         return clear, hit, off
 
     # -- verification with the drivability checker
-    def verify(self, z: np.ndarray, vehicle: VehicleParams, ts: float = 0.1, max_gap: float = 0.05
-               ) -> tuple[bool, float, list[str]]:
+    def verify(self, z: np.ndarray, vehicle: VehicleParams, ts: float = 0.1, max_gap: float = 0.05,
+               margin_m: float = 0.0) -> tuple[bool, float, list[str]]:
         """(success by ``GoalRegion.is_reached``, min clearance, problems) for the recorded states
         ``z`` (K, 4) at ``t = k ts``; see the module docstring.  The min clearance (the chassis to
         the nearest real shape or the road's edge, at every step and sub-step) is what a run's
         safety margin is judged against (:func:`nnsample.world.verify.kept_margin`); the planner
         keeps its margin to the perceived boundary points, which lie up to
         ``CommonRoadPerception.spacing`` apart, so a run can keep it to the points and not to
-        the shapes between them."""
+        the shapes between them.  With ``margin_m > 0`` the clearance is refined to 1 mm where
+        the sub-steps come within ``max_gap`` of the margin
+        (:func:`nnsample.world.verify.refine_near_margin`)."""
         try:
             from commonroad_dc import pycrcc
             from commonroad_dc.boundary import boundary
@@ -565,11 +567,15 @@ class CommonRoadWorld:
         min_clear = math.inf
         road_traj, road_t = [], []
         hits: dict[int, list[float]] = {}
+        at = np.full(len(z), math.inf)  # each interval's least sampled clearance (with its start)
+        moves = np.zeros(len(z))
         for k in range(len(z)):
             nsub = 1
             if k + 1 < len(z):
                 move = (math.hypot(*(z[k + 1, :2] - z[k, :2])) + abs(z[k + 1, 2] - z[k, 2]) * reach_ev)
-                move = max(move, self._obstacle_move(k * ts, (k + 1) * ts))
+                omove = self._obstacle_move(k * ts, (k + 1) * ts)
+                moves[k] = move + omove  # the chassis' and the obstacles' motions add up
+                move = max(move, omove)
                 nsub = max(1, math.ceil(move / max_gap))
             for j in range(nsub):
                 f = j / nsub
@@ -584,6 +590,13 @@ class CommonRoadWorld:
                         hits.setdefault(oid, []).append(t)
                 clear, _hit, _off = self.contact(pose, t, vehicle)
                 min_clear = min(min_clear, clear)
+                at[k] = min(at[k], clear)
+        if margin_m > 0 and len(z) > 1:
+            from nnsample.world.verify import refine_near_margin
+
+            min_clear = min(min_clear, refine_near_margin(
+                lambda pose, t: self.contact(pose, t, vehicle)[0], z, ts,
+                np.minimum(at[:-1], at[1:]), moves[:-1], margin_m, max_gap))
         for oid, ts_hit in hits.items():
             problems.append(f"collision with obstacle {oid} from t = {ts_hit[0]:.2f} s to "
                             f"{ts_hit[-1]:.2f} s (its shape at sub-steps, drivability checker)")

@@ -20,7 +20,8 @@ the limits as above.
 0 for runs that predate it): reported apart from the collisions, as whether the minimum
 clearance (the true chassis to the nearest true obstacle point or shape, road bounds included)
 is at least the margin, :data:`MARGIN_TOL_M` (1 mm) allowed for the float32 rollouts the plan
-came from (:func:`kept_margin`).  A run that misses its margin without touching anything is
+came from (:func:`kept_margin`), and refined to 1 mm wherever the checks 5 cm apart come near
+the margin (:func:`refine_near_margin`).  A run that misses its margin without touching anything is
 ``ok`` (no problem) with ``margin_kept`` false.
 
 ``python -m nnsample verify DIR [NAME ...] [--write FILE]`` prints one line per run with its
@@ -54,6 +55,25 @@ def kept_margin(clearance_m: float, margin_m: float, tol: float = MARGIN_TOL_M) 
     """Did a run whose minimum clearance is ``clearance_m`` keep the safety margin ``margin_m``
     (within ``tol``)?  Always with no margin."""
     return margin_m <= 0.0 or clearance_m >= margin_m - tol
+
+
+def refine_near_margin(clear_at, z: np.ndarray, ts: float, interval_min: np.ndarray,
+                       move: np.ndarray, margin_m: float, max_gap: float,
+                       fine_gap: float = MARGIN_TOL_M) -> float:
+    """The least clearance over the intervals between records ``k, k + 1`` whose sampled
+    clearance (``interval_min[k]``, checks ``max_gap`` apart) comes within ``max_gap`` of the
+    margin, resampled so that nothing moves more than ``fine_gap`` between two checks (the
+    sampled clearance is then within ``fine_gap / 2`` of the continuous one: a distance moves at
+    most as fast as the chassis and the points); ``clear_at(pose, t)`` is one check's clearance,
+    ``move[k]`` the farthest anything moves in interval ``k``.  Infinity where none comes near."""
+    best = math.inf
+    for k in np.nonzero(interval_min < margin_m + max_gap)[0]:
+        nsub = max(1, int(math.ceil(move[k] / fine_gap)))
+        for j in range(nsub + 1):
+            f = j / nsub
+            pose = (1 - f) * z[k, :3] + f * z[k + 1, :3]
+            best = min(best, clear_at(pose, (k + f) * ts))
+    return best
 
 
 @dataclass
@@ -112,8 +132,11 @@ def _chassis_reach(vp: VehicleParams) -> float:
 
 def verify_steps(sc: Scenario, df: pd.DataFrame, ts: float = 0.1,
                  tol: Tolerances = Tolerances(), claimed_success: bool | None = None,
-                 max_gap: float = 0.05) -> tuple[bool, float, list[str]]:
-    """(re-derived success, min clearance, problems) for one run's step records."""
+                 max_gap: float = 0.05, margin_m: float = 0.0) -> tuple[bool, float, list[str]]:
+    """(re-derived success, min clearance, problems) for one run's step records.  With a safety
+    margin ``margin_m > 0`` the clearance is refined where it comes near the margin
+    (:func:`refine_near_margin`, to 1 mm), so that :func:`kept_margin` judges it to 0.5 mm;
+    without one it is the checks' ``max_gap`` apart, as always."""
     vp = sc.vehicle
     problems: list[str] = []
     z = df[["x", "y", "phi", "v"]].to_numpy(float)
@@ -132,7 +155,7 @@ def verify_steps(sc: Scenario, df: pd.DataFrame, ts: float = 0.1,
         if err > 1e-6:
             problems.append(f"states do not follow the model (max error {err:.2e})")
     if sc.world is not None:  # CommonRoad: its goal test, real shapes, the drivability checker
-        success, min_clear, geo = sc.world.verify(z, vp, ts, max_gap)
+        success, min_clear, geo = sc.world.verify(z, vp, ts, max_gap, margin_m=margin_m)
         if claimed_success is not None and bool(claimed_success) != success:
             problems.append(f"claimed success={claimed_success} but GoalRegion.is_reached says "
                             f"{success}")
@@ -152,10 +175,13 @@ def verify_steps(sc: Scenario, df: pd.DataFrame, ts: float = 0.1,
     bounds = road_lines(sc)
     min_clear = math.inf
     nothing = not len(sc.points_at(0.0, hidden=True)) and not bounds
+    at = np.full(len(z), math.inf)  # each interval's least sampled clearance (with its start)
+    moves = np.zeros(len(z))
     for k in range(0 if nothing else len(z)):
         nsub = 1
         if k + 1 < len(z):
             move = np.hypot(*(z[k + 1, :2] - z[k, :2])) + abs(z[k + 1, 2] - z[k, 2]) * reach_r
+            moves[k] = move
             nsub = max(1, int(math.ceil(move / max_gap)))
         for j in range(nsub if k + 1 < len(z) else 1):
             f = j / nsub
@@ -163,10 +189,18 @@ def verify_steps(sc: Scenario, df: pd.DataFrame, ts: float = 0.1,
             t = (k + f) * ts
             clear, point_hit, bound_hit = chassis_contact(sc, pose, t, bounds)
             min_clear = min(min_clear, clear)
+            at[k] = min(at[k], clear)
             if point_hit:
                 problems.append(f"collision with an obstacle point at t = {t:.2f} s")
             if bound_hit:
                 problems.append(f"crosses a road bound at t = {t:.2f} s")
+    if margin_m > 0 and len(z) > 1 and not nothing:
+        interval = np.minimum(at[:-1], at[1:])  # an interval ends at the next record
+        pts = sc.points_at(0.0, hidden=True)
+        vmax = float(np.abs(pts[:, 3]).max()) if len(pts) else 0.0  # the points move too
+        min_clear = min(min_clear, refine_near_margin(
+            lambda pose, t: chassis_contact(sc, pose, t, bounds)[0], z, ts, interval,
+            moves[:-1] + vmax * ts, margin_m, max_gap))
     # keep the first few problems only
     uniq = list(dict.fromkeys(problems))
     return success, min_clear, uniq[:5] + ([f"... {len(uniq) - 5} more"] if len(uniq) > 5 else [])
@@ -184,7 +218,8 @@ def verify_dir(dirpath: Path) -> list[Verdict]:
     for js in sorted((dirpath / "seeds").glob("seed_*.json"), key=lambda p: int(p.stem[5:])):
         row = json.loads(js.read_text())
         df = pd.read_csv(js.with_suffix(".csv"))
-        success, clear, problems = verify_steps(sc, df, ts, claimed_success=row["success"])
+        success, clear, problems = verify_steps(sc, df, ts, claimed_success=row["success"],
+                                                margin_m=margin)
         out.append(Verdict(name, int(row["seed"]), not problems, success, clear, problems,
                            margin))
     return out
