@@ -255,3 +255,48 @@ def test_margin_verdict_is_refined_between_the_checks():
     refined = verify.verify_steps(sc, df, margin_m=0.015)[1]
     assert sampled > 0.018 and refined == pytest.approx(0.01, abs=verify.MARGIN_TOL_M / 2)
     assert verify.kept_margin(sampled, 0.015) and not verify.kept_margin(refined, 0.015)
+
+
+# ------------------------------------------------------------------ issue 31's U-turn
+def uturn_7m() -> ns.Scenario:
+    """Issue 31's U-turn: a road 7 m wide (y in [-3.5, 3.5]) between walls of static points
+    every 1 m (x in [-20, 30]); from rest in the right lane heading +x to rest in the left lane
+    heading -x, 60 s.  With today's default (n = 20480, seed 0) the run ends unsolved at the
+    time limit (601 records), its plans FREE at every step, passing wall point (0, 3.5) at
+    7.05e-7 m (step 448)."""
+    xs = np.arange(-20.0, 30.0 + 1e-9, 1.0)
+    pts = [[x, y, 0.0, 0.0] for y in (-3.5, 3.5) for x in xs]
+    return ns.Scenario("uturn-7m", ns.Mission([0.0, -1.75, 0.0, 0.0], [[0.0, 1.75, math.pi, 0.0]]),
+                       obstacle_points=np.array(pts), time_limit_s=60.0)
+
+
+#: the run's closest record (step 448 of today's default at n = 20480, seed 0), float64 as stored
+UTURN_CLOSEST = np.array([0.0006605900591527313, 1.6966952236642971, 1.5106174908516894,
+                          -0.00044426162360153894])
+
+
+def test_uturn_closest_pose_is_a_near_miss_not_a_contact(ti_cpu):
+    """The U-turn's clearance of 0.000 m is a near-miss: the front bumper stops 0.7 micrometres
+    short of wall point (0, 3.5) (shapely, float64), no point is inside the chassis, and the
+    planner's checks (the kernel's float32 start-pose check, the twin's) agree; a margin of
+    1 mm would have counted it as a collision."""
+    import shapely
+    from shapely.geometry import Polygon
+
+    from nnsample.world.model import chassis_world
+
+    sc = uturn_7m()
+    pts = sc.obstacle_points
+    poly = Polygon(chassis_world(UTURN_CLOSEST, VP))
+    d = shapely.distance(poly, shapely.points(pts[:, :2]))
+    assert 5e-7 < d.min() < 1e-6 and np.argmin(d) == list(map(tuple, pts[:, :2])).index((0.0, 3.5))
+    assert not shapely.contains_properly(poly, shapely.points(pts[:, :2])).any()
+    c = ns.PlannerConfig(n=8)
+    theta = np.zeros((8, 18))
+    t = rollout_taichi(theta, UTURN_CLOSEST, 1.0, sc.mission.waypoints[0], pts, c)
+    n = rollout_numpy(theta, UTURN_CLOSEST, 1.0, sc.mission.waypoints[0], pts, vp=VP,
+                      **c.twin_kwargs())
+    for r in (t, n):  # the start pose is free by both (a contact would mark every candidate)
+        assert not np.all((r.status == COLLIDED) & (r.steps == 0))
+    hp, _ = checked_chassis(VP.chassis, 1e-3)
+    assert collides(UTURN_CLOSEST[:3], pts[:, :2], hp).any()
