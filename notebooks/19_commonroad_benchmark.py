@@ -117,8 +117,9 @@ with pd.option_context("display.width", 200, "display.max_columns", 20):
 # the table is the runs': every run is in exactly one outcome class, and solved means all three
 assert (OUTCOMES.sum(axis=1).to_numpy() == SOLVED["runs"].to_numpy()).all()
 assert (OUTCOMES["solved"].to_numpy() == SOLVED["solved"].to_numpy()).all()
-ran = RESULTS[RESULTS["seed"] >= 0]
+ran = scores.stored(RESULTS)
 assert (ran["solved"] == (ran["goal_reached"] & ran["collision_free"] & ran["on_road"] & ran["feasible"])).all()
+assert not RESULTS.loc[~RESULTS.index.isin(ran.index), "solved"].astype(bool).any()  # refused or crashed
 
 # %%
 fig = plotting.outcomes_figure(OUTCOMES, f"CommonRoad benchmark: {len(CHOSEN)} scenes, outcome of each run "
@@ -143,7 +144,7 @@ fig = plotting.clearance_figure(RESULTS, f"CommonRoad benchmark: least clearance
                                 f"checker, real shapes)\n{STAMP}", margin_m=bench.MARGIN_M)
 plotting.savefig(fig, "benchmark_clearance", FIG_DIR)
 display(fig)
-margin = RESULTS[(RESULTS["variant"] == f"nn-margin-{bench.MARGIN_M:g}") & (RESULTS["seed"] >= 0)]
+margin = scores.stored(RESULTS)[lambda r: r["variant"] == f"nn-margin-{bench.MARGIN_M:g}"]
 kept = margin[margin["collision_free"].astype(bool)]
 print(f"margin variant: {int(kept['margin_kept'].sum())} of {len(kept)} collision-free runs keep "
       f"{bench.MARGIN_M} m of clearance")
@@ -157,7 +158,7 @@ print(f"margin variant: {int(kept['margin_kept'].sum())} of {len(kept)} collisio
 CLASSED = RESULTS.assign(outcome=RESULTS.apply(scores.outcome, axis=1))
 by_scene = {s.name: s for s in CHOSEN}
 for cls in scores.OUTCOMES:
-    if cls in ("solved", "not set up"):
+    if cls in ("solved", "not set up", "crashed"):  # the last two have no path to draw
         continue
     rows = CLASSED[CLASSED["outcome"] == cls].groupby("variant", sort=False).head(1)
     for r in rows.itertuples():

@@ -42,6 +42,17 @@ def test_a_scene_the_loader_refuses_is_a_row_that_says_why(tmp_path):
     assert len(res) == 1 and scores.outcome(res.iloc[0]) == "not set up" and not res.iloc[0]["solved"]
 
 
+def test_a_crashed_seed_is_a_row_of_its_own(tmp_path):
+    scenes = bench.select(bench.load_manifest(), ["ZAM_Tutorial-1_1_T-1"])
+    d = tmp_path / "reactive" / scenes[0].name
+    d.mkdir(parents=True)
+    (d / "crashed.json").write_text('{"0": "planner crashed (killed by signal 11)"}')
+    assert bench.crashes(d) == {0: "planner crashed (killed by signal 11)"}
+    res = scores.score(tmp_path, scenes, bench.variants(["reactive"]))
+    assert len(res) == 1 and scores.outcome(res.iloc[0]) == "crashed"
+    assert scores.stored(res).empty and scores.solved_table(res).loc[0, "solved"] == 0
+
+
 def test_bad_manifest_and_names_are_refused(tmp_path):
     with pytest.raises(ValueError, match="does not exist"):
         bench.load_manifest(tmp_path / "none.csv")

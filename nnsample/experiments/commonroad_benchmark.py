@@ -21,6 +21,7 @@ that cannot be set up (the loader refuses it) is not skipped: it is a row that s
 from __future__ import annotations
 
 import csv
+import json
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -164,5 +165,48 @@ def run(scenes: list[str] | None = None, planners: list[str] | None = None, seed
                                              if quick else OUT)
     plans, failed = prepare(chosen, variants(planners), seeds, quick, out, force,
                             here=scheduler is None)
-    runner.execute(plans, scheduler=scheduler, progress=progress, desc="benchmark commonroad")
+    own = [p for p in plans if registry.get(p.planner).taichi]
+    foreign = [p for p in plans if not registry.get(p.planner).taichi]
+    runner.execute(own, scheduler=scheduler, progress=progress, desc="benchmark commonroad")
+    if scheduler is not None:
+        runner.execute(foreign, scheduler=scheduler, progress=progress, desc="benchmark commonroad")
+    else:
+        for plan in foreign:
+            for k in plan.todo:
+                run_isolated(plan, k)
     return out, failed
+
+
+def _run_and_store(plan: store.RunPlan, k: int) -> None:
+    store.store_seed(plan, *store.run_seed(plan, k))
+
+
+def run_isolated(plan: store.RunPlan, k: int) -> int:
+    """Seed ``k`` of a peer whose native code may crash the process (the reactive planner's
+    curvilinear frame and collision checker are C++): run in a child process; a crash is
+    recorded in the run's ``crashed.json`` (seed -> how it ended), not fatal to the benchmark.
+    Returns the child's exit code."""
+    import multiprocessing as mp
+
+    proc = mp.get_context("spawn").Process(target=_run_and_store, args=(plan, k))
+    proc.start()
+    proc.join()
+    path = plan.dirpath / "crashed.json"
+    crashed = json.loads(path.read_text()) if path.exists() else {}
+    if proc.exitcode != 0:
+        how = (f"killed by signal {-proc.exitcode}" if proc.exitcode < 0
+               else f"exit code {proc.exitcode}")
+        crashed[str(k)] = f"planner crashed ({how})"
+    else:
+        crashed.pop(str(k), None)
+    if crashed:
+        path.write_text(json.dumps(crashed, indent=1) + "\n")
+    elif path.exists():
+        path.unlink()
+    return proc.exitcode
+
+
+def crashes(dirpath: Path) -> dict[int, str]:
+    """The seeds of a run whose planner crashed (:func:`run_isolated`), with how."""
+    path = Path(dirpath) / "crashed.json"
+    return {int(k): v for k, v in json.loads(path.read_text()).items()} if path.exists() else {}

@@ -106,6 +106,10 @@ def score(out: Path, scenes: list[bench.Scene], chosen: list[bench.Variant],
             d = Path(out) / v.label / sc.name
             if (d / "summary.csv").exists():
                 rows.extend(score_run(d, v, sc.name, solutions))
+            for seed, how in bench.crashes(d).items():
+                rows.append(dict(variant=v.label, planner=v.planner, scene=sc.name, seed=seed,
+                                 solved=False, goal_reached=False, margin_m=v.margin_m,
+                                 reason=how))
     for f in failed or []:
         v = bench.VARIANTS[f["variant"]]
         rows.append(dict(variant=v.label, planner=v.planner, scene=f["scene"], seed=-1,
@@ -115,15 +119,23 @@ def score(out: Path, scenes: list[bench.Scene], chosen: list[bench.Variant],
 
 
 #: the outcome classes of a run, in the order :func:`outcome` tests them
-OUTCOMES = ("not set up", "collision", "off the road", "goal not reached", "infeasible", "solved")
+OUTCOMES = ("not set up", "crashed", "collision", "off the road", "goal not reached", "infeasible",
+            "solved")
+
+
+def stored(results: pd.DataFrame) -> pd.DataFrame:
+    """The rows of runs that were stored and verified (not a scene refused, not a crash)."""
+    return results[results["steps"].notna() & (results["seed"] >= 0)]
 
 
 def outcome(row: Any) -> str:
     """A run's one outcome class (:data:`OUTCOMES`): the first failure in the order a driver
-    would weigh them (the scene refused; a collision; leaving the road; missing the goal; a
-    trajectory CommonRoad's vehicle model cannot drive), else solved."""
+    would weigh them (the scene refused; the planner's process crashed; a collision; leaving the
+    road; missing the goal; a trajectory CommonRoad's vehicle model cannot drive), else solved."""
     if row["seed"] < 0:
         return "not set up"
+    if str(row["reason"]).startswith("planner crashed"):
+        return "crashed"
     if not row["collision_free"]:
         return "collision"
     if not row["on_road"]:
@@ -148,7 +160,7 @@ def solved_table(results: pd.DataFrame) -> pd.DataFrame:
     runs; the clearance's 5th percentile and median; the mean SM1 cost of the solved runs."""
     rows = []
     for label, g in results.groupby("variant", sort=False):
-        ran = g[g["seed"] >= 0]
+        ran = stored(g)
         solved = g[g["solved"].astype(bool)]
         rows.append(dict(
             variant=label, scenes=int(g["scene"].nunique()), runs=int(len(g)),
@@ -171,7 +183,7 @@ def failed_checks(results: pd.DataFrame) -> pd.DataFrame:
     acceleration or friction-circle limit: model differences; ``tolerance``: a state the model
     cannot reach): runs and transitions per cause."""
     rows = []
-    for label, g in results[results["seed"] >= 0].groupby("variant", sort=False):
+    for label, g in stored(results).groupby("variant", sort=False):
         names = [c for s in g["failed_checks"].fillna("") for c in str(s).split(";") if c]
         for check, n in pd.Series(names, dtype=object).value_counts().items():
             rows.append(dict(variant=label, check=check, cause="", runs=int(n), transitions=np.nan))
