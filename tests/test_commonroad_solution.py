@@ -16,7 +16,6 @@ from commonroad.common.solution import CommonRoadSolutionReader  # noqa: E402
 
 import nnsample as ns  # noqa: E402
 from nnsample.common.paths import REPO  # noqa: E402
-from nnsample.experiments.store import load_run  # noqa: E402
 from nnsample.world import commonroad_solution as cs  # noqa: E402
 from nnsample.world.model import VehicleParams, step  # noqa: E402
 
@@ -29,11 +28,18 @@ def zam():
     return ns.scenarios.get(ZAM)
 
 
+#: the step tables of seeds 0 and 2 of data/commonroad-ZAM_Tutorial-1_1_T-1 as committed at 41f0a65
+#: (the runs issue 31 read; the committed runs have since been rerun with the new goal mapping)
+ZAM_RUNS = REPO / "tests" / "data" / "zam_runs_41f0a65"
+
+
+def _zam_run(seed):
+    return pd.read_csv(ZAM_RUNS / f"seed_{seed}.csv")
+
+
 @pytest.fixture(scope="module")
 def zam_seed0():
-    _, tr, meta = load_run(REPO / "data" / "commonroad-ZAM_Tutorial-1_1_T-1")
-    assert meta["settings"]["scenario"] == ZAM
-    return tr[tr.seed == 0].drop(columns="seed").reset_index(drop=True)
+    return _zam_run(0)
 
 
 def _drive(z0, controls, vp=VP, ts=0.1):
@@ -185,8 +191,7 @@ def test_committed_zam_run_read_as_euler_states_fails_on_tolerance(zam, zam_seed
 def test_committed_zam_swerve_fails_the_friction_circle_a_model_difference(zam, tmp_path):
     """Seed 2 steers 4 deg at 22 m/s: 13.7 m/s^2 sideways, over the 320i's 11.5 (the paper's
     model has no friction limit).  Named as such, with its first step; the file still written."""
-    _, tr, _ = load_run(REPO / "data" / "commonroad-ZAM_Tutorial-1_1_T-1")
-    steps = tr[tr.seed == 2].drop(columns="seed").reset_index(drop=True)
+    steps = _zam_run(2)
     r = cs.evaluate(zam, steps)
     assert not r["feasible"] and r["failed_checks"] == "trajectory_feasibility"
     assert r["causes"] == "friction_circle:9" and r["model_difference"]
