@@ -96,6 +96,13 @@ STAMP = f"runs at {', '.join(commits)} on {', '.join(machines)}"
 print(f"{len(RESULTS)} runs; {STAMP}")
 for f in FAILED:
     print(f"not set up: {f['variant']} / {f['scene']}: {f['reason']}")
+# which scenes each planner ran (a scene a variant has not run yet is listed, not hidden)
+COVERAGE = pd.DataFrame([dict(variant=v.label, scenes_run=int(RESULTS.loc[RESULTS.variant == v.label, "scene"].nunique()),
+                              not_run=", ".join(sorted({s.name for s in CHOSEN}
+                                                       - set(RESULTS.loc[RESULTS.variant == v.label, "scene"]))))
+                         for v in bench.variants(None)])
+with pd.option_context("display.max_colwidth", 200):
+    display(COVERAGE)
 
 # %% [markdown]
 # ## Solved, per planner
@@ -122,7 +129,7 @@ assert (ran["solved"] == (ran["goal_reached"] & ran["collision_free"] & ran["on_
 assert not RESULTS.loc[~RESULTS.index.isin(ran.index), "solved"].astype(bool).any()  # refused or crashed
 
 # %%
-fig = plotting.outcomes_figure(OUTCOMES, f"CommonRoad benchmark: {len(CHOSEN)} scenes, outcome of each run "
+fig = plotting.outcomes_figure(OUTCOMES, f"CommonRoad benchmark: {RESULTS.scene.nunique()} scenes, outcome of each run "
                                f"(first failure: collision, road, goal, feasibility)\n{STAMP}")
 plotting.savefig(fig, "benchmark_outcomes", FIG_DIR)
 display(fig)
