@@ -14,6 +14,7 @@ pytestmark = pytest.mark.filterwarnings("ignore::DeprecationWarning")
 from commonroad.common.solution import CommonRoadSolutionReader  # noqa: E402
 
 from nnsample.cli import main as cli_main  # noqa: E402
+from nnsample.common.paths import REPO  # noqa: E402
 from nnsample.experiments import commonroad_benchmark as bench  # noqa: E402
 from nnsample.studies import commonroad_benchmark as scores  # noqa: E402
 
@@ -91,7 +92,8 @@ def test_quick_benchmark_scores_every_run(quick_results):
         failed = set(str(r.failed_checks).split(";")) if isinstance(r.failed_checks, str) else set()
         assert bool(r.feasible) == (not failed & set(scores.TRAJECTORY_CHECKS))
         assert r.min_clearance_m >= 0.0 and r.steps > 0 and r.points_per_step_mean > 0
-        sol = CommonRoadSolutionReader.open(r.solution_file)  # the solution file reads back
+        path = r.solution_file if r.solution_file.startswith("/") else str(REPO / r.solution_file)
+        sol = CommonRoadSolutionReader.open(path)  # the solution file reads back
         assert len(sol.planning_problem_solutions) == 1
         assert r.cost_SM1 > 0.0
     # the stored runs are the store's, resumable: a second call runs nothing new

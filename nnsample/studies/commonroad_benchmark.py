@@ -26,6 +26,7 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
+from nnsample.common.paths import REPO
 from nnsample.experiments import commonroad_benchmark as bench
 from nnsample.experiments import store
 from nnsample.studies.commonroad import point_counts
@@ -51,6 +52,14 @@ def _kind(problem: str) -> str:
     if "road" in problem:
         return "road"
     return "other"
+
+
+def _relative(path: str | None) -> str:
+    """A solution file's path relative to the repository where it lies inside it."""
+    if not path:
+        return ""
+    p = Path(path).resolve()
+    return str(p.relative_to(REPO)) if p.is_relative_to(REPO) else str(p)
 
 
 def score_run(dirpath: Path, variant: bench.Variant, scene: str,
@@ -90,7 +99,7 @@ def score_run(dirpath: Path, variant: bench.Variant, scene: str,
             tau_a_max_s=float(np.nanmax(tau)) if np.isfinite(tau).any() else np.nan,
             steps=int(len(df) - 1), points_per_step_mean=float(c.mean()) if len(c) else np.nan,
             reason=str(srow.reason), problems=" | ".join(v.problems),
-            solution_file=ev.get("solution_path") or ""))
+            solution_file=_relative(ev.get("solution_path"))))
         rows[-1]["solved"] = bool(rows[-1]["goal_reached"] and collision_free and on_road
                                   and rows[-1]["feasible"])
     return rows
