@@ -17,8 +17,10 @@ DATA = REPO / "data" / "rrt"
 
 #: sha256 and rows of the tables the records were converted from (d4e9589)
 OLD = {
+    # exp1 was rerun from a clean clone at d705b9f: the same 120 paths byte for byte, its own
+    # summary (the plan times, three max_steer_rate_ratio values of order 1e-12)
     "exp1": ("065b703807d4630864c06d1689c5fdd8eb5846aefc22f336a41750b0021449f9", 106776,
-             "b72e6beca642c8c3bbafce848c0751240deefe3e5aadd301637b7ead6eadc4da"),
+             "91d3a802820f24fcda8d3041db8446320a7b80307184cef4379dd68195333d0f"),
     "exp5-3wp": ("18c9d8903a47526cb5769da1b6580bc623be5961a3029824806cb0d912ab9b0c", 235178,
                  "336ed303869dc7a3537430b9ddfe83cd82476654ef51a947bed9686297ed954c"),
     "exp5-2wp": ("a4abe702c86219dcb56d159b4a5c201865d75b59951cff54a3fd9ac158548396", 173426,
