@@ -79,8 +79,13 @@ def score_run(dirpath: Path, variant: bench.Variant, scene: str,
         v = verdicts[seed]
         kinds = [_kind(p) for p in v.problems]
         out_dir = None if solutions is None else Path(solutions) / variant.label
-        ev = commonroad_solution.evaluate(sc, df, out_dir=out_dir,
-                                          name=f"{scene}_seed{seed}")
+        try:
+            ev = commonroad_solution.evaluate(sc, df, out_dir=out_dir,
+                                              name=f"{scene}_seed{seed}")
+        except ValueError as exc:  # nothing to export (a run that ended at its start)
+            ev = dict(feasible=False, failed_checks=f"not exported: {exc}", causes="",
+                      model_difference=False, first_infeasible_step=None, cost_SM1=np.nan,
+                      cost_JB1=np.nan, euler_dev_max_m=np.nan, solution_path=None)
         collision_free = "collision" not in kinds
         on_road = "road" not in kinds
         tau = df["tau_a_s"].to_numpy(float)
