@@ -93,7 +93,8 @@ def score_run(dirpath: Path, variant: bench.Variant, scene: str,
         rows.append(dict(
             variant=variant.label, planner=variant.planner, scene=scene, seed=seed,
             goal_reached=bool(v.success), collision_free=collision_free, on_road=on_road,
-            feasible=not set(str(ev["failed_checks"]).split(";")) & set(TRAJECTORY_CHECKS),
+            feasible=(not set(str(ev["failed_checks"]).split(";")) & set(TRAJECTORY_CHECKS)
+                      and not str(ev["failed_checks"]).startswith("not exported")),
             failed_checks=ev["failed_checks"],
             causes=ev["causes"], model_difference=bool(ev["model_difference"]),
             first_infeasible_step=ev["first_infeasible_step"], cost_SM1=ev["cost_SM1"],
