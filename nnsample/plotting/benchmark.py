@@ -9,6 +9,7 @@ import pandas as pd
 from matplotlib.figure import Figure
 
 from nnsample.plotting.core import plt_figure
+from nnsample.studies.commonroad_benchmark import stored
 
 #: a colour per outcome class (nnsample.studies.commonroad_benchmark.OUTCOMES)
 OUTCOME_COLORS = {"solved": "tab:green", "infeasible": "khaki", "goal not reached": "tab:orange",
@@ -66,7 +67,7 @@ def costs_figure(results: pd.DataFrame, title: str, cost: str = "cost_SM1") -> F
 def clearance_figure(results: pd.DataFrame, title: str, margin_m: float = 0.3) -> Figure:
     """The share of each variant's runs whose least clearance to an obstacle's shape (the
     drivability checker's) is at most d, against d; the margin variant's margin dotted."""
-    ran = results[results["steps"].notna() & (results["seed"] >= 0)]
+    ran = stored(results)
     fig, ax = plt_figure(figsize=(6.0, 3.0))
     for i, (label, g) in enumerate(ran.groupby("variant", sort=False)):
         d = np.sort(g["min_clearance_m"].to_numpy(float))
