@@ -98,13 +98,13 @@ def _bench_parser(sub) -> None:
     pr.add_argument("--threads", type=_pos)
     pr.add_argument("--out", type=Path)
     pr.add_argument("--per-step", action="store_true", help="one row per control step")
-    co = bs.add_parser("compile", help="cold compile seconds of a kernel variant under Taichi's "
-                       "defaults and each compile option, and whether its results stay identical")
+    co = bs.add_parser("compile", help="cold compile seconds of a kernel variant under nnsample's "
+                       "Taichi options and others, and whether its results stay identical")
     co.add_argument("--nn", choices=list(NETS), default="522")
     co.add_argument("--lanes", type=_pos, default=None)
     co.add_argument("--collision", choices=["swept", "samples"], default="swept")
-    co.add_argument("--strict", action="store_true",
-                    help="the options without fast math (compared with fast_math=0 alone)")
+    co.add_argument("--fast-math", action="store_true",
+                    help="Taichi's defaults (fast math), with and without its optimisation passes")
     co.add_argument("--arch", choices=["cpu"])
     co.add_argument("--threads", type=_pos)
     co.add_argument("--out", type=Path)

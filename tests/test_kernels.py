@@ -74,6 +74,23 @@ def test_sincos_pi_branch_free_polynomials(ti_cpu):
     assert np.abs(sn - np.sin(xd)).max() < 1e-6 and np.abs(cn - np.cos(xd)).max() < 1e-6
 
 
+def test_exp_fast_is_expf_to_float32(ti_cpu):
+    """The call-free exp of the sigma draws (and its NumPy mirror), over the range it serves
+    (log-uniform sigma in [1e-4, 1e4]) and beyond."""
+    x = np.linspace(-20.0, 20.0, 40001).astype(np.float32)
+    out = np.zeros_like(x)
+
+    @ti.kernel
+    def k(x: ti.types.ndarray(), out: ti.types.ndarray()):
+        for i in x:
+            out[i] = fastmath.exp_fast(x[i])
+
+    k(x, out)
+    ref = np.exp(x.astype(np.float64))
+    assert np.max(np.abs(out - ref) / ref) < 3e-7  # about 2 float32 ulps
+    assert np.max(np.abs(fastmath.exp_fast_np(x) - ref) / ref) < 1e-7
+
+
 @given(st.integers(0, 2**32 - 1), st.integers(0, 10**6), st.integers(0, 100), st.integers(0, 9))
 def test_step_key_scalar_path_equals_the_array_mix(seed, step, restart, iteration):
     h = rng.C6

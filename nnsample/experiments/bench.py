@@ -419,7 +419,7 @@ def compile_bench(args, info) -> list[dict]:
     fields = dict(layers=NETS[args.nn], collision=args.collision)
     if args.lanes:
         fields["lanes"] = args.lanes
-    opts = compile_time.STRICT_OPTIONS if args.strict else compile_time.OPTIONS
+    opts = compile_time.FAST_OPTIONS if args.fast_math else compile_time.OPTIONS
     return [_meta(info, bench="compile", **r) for r in compile_time.measure(fields, opts)]
 
 

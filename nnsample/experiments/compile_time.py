@@ -22,11 +22,12 @@ from pathlib import Path
 import numpy as np
 
 #: Taichi CompileConfig fields tried (environment variables TI_<FIELD>; several joined by "+"),
-#: "" for the defaults; the first is the reference the others are compared with
-OPTIONS = ("", "advanced_optimization=0", "cfg_optimization=0")
-#: the same without fast math (no contraction into FMAs, no reassociation): is the float result
-#: then independent of Taichi's optimisation passes?
-STRICT_OPTIONS = ("fast_math=0", "fast_math=0+advanced_optimization=0")
+#: "" for nnsample's own (IEEE float32, no advanced optimisation: nnsample.nn.runtime.TAICHI_OPTIONS);
+#: the first is the reference the others are compared with
+OPTIONS = ("", "advanced_optimization=1")
+#: and Taichi's defaults (fast math and every pass: nnsample's options until the switch to IEEE
+#: arithmetic), with the passes off under fast math: do the floats then depend on the passes?
+FAST_OPTIONS = ("fast_math=1+advanced_optimization=1", "fast_math=1+advanced_optimization=0")
 
 
 def probe(config) -> dict[str, np.ndarray]:
@@ -69,7 +70,8 @@ def measure(fields: dict | None = None, options=OPTIONS) -> list[dict]:
     rows, ref = [], None
     with tempfile.TemporaryDirectory() as tmp:
         for opt in options:
-            env = dict(os.environ, TI_OFFLINE_CACHE_FILE_PATH=str(Path(tmp) / f"cache{len(rows)}"))
+            env = dict(os.environ, TI_OFFLINE_CACHE_FILE_PATH=str(Path(tmp) / f"cache{len(rows)}"),
+                       NNSAMPLE_TAICHI_OPTIONS="1")
             for kv in filter(None, opt.split("+")):
                 k, v = kv.split("=")
                 env[f"TI_{k.upper()}"] = v
@@ -79,14 +81,14 @@ def measure(fields: dict | None = None, options=OPTIONS) -> list[dict]:
             r = subprocess.run([sys.executable, "-c", code, json.dumps(fields), out], env=env,
                                capture_output=True, text=True, check=False)
             if r.returncode != 0:
-                raise RuntimeError(f"bench compile: option {opt or 'defaults'!r} failed:\n"
+                raise RuntimeError(f"bench compile: option {opt or 'nnsample'!r} failed:\n"
                                    f"{r.stderr[-2000:]}")
             d = dict(np.load(out))
             seconds = float(d.pop("seconds"))
             ref = d if ref is None else ref
             diff = {k: int(np.sum(d[k] != ref[k])) for k in d}
-            rows.append(dict(variant=json.dumps(fields, sort_keys=True), option=opt or "defaults",
-                             reference=options[0] or "defaults", cold_compile_s=seconds,
+            rows.append(dict(variant=json.dumps(fields, sort_keys=True), option=opt or "nnsample",
+                             reference=options[0] or "nnsample", cold_compile_s=seconds,
                              identical=all(v == 0 for v in diff.values()),
                              **{f"differ_{k}": v for k, v in diff.items()}))
     return rows

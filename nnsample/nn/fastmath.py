@@ -12,7 +12,12 @@ ulps on the ranges used and contain only arithmetic, selects and one division:
   is at most 40 deg = 0.698 rad);
 * ``sincos_pi``: branch-free sin and cos on [-pi, pi] (least-squares polynomials of degree 13
   and 14 fitted on Chebyshev nodes; at most 6e-7 from sin/cos in float32), for the random angles
-  of Box-Muller, where the quadrant selects of ``sincos_fast`` mispredict.
+  of Box-Muller, where the quadrant selects of ``sincos_fast`` mispredict;
+* ``log_fast`` and ``exp_fast``: cephes ``logf`` and ``expf``.
+
+The kernels use nothing else (no libm call): with Taichi's IEEE float32 arithmetic
+(``fast_math`` off, :func:`nnsample.nn.runtime.init`) every result is then fixed by the
+operations as written, the same on every x86-64 CPU and on CUDA.
 """
 
 
@@ -129,6 +134,28 @@ def log_fast(x):
     return f + y + ti.cast(e, ti.f32) * LN2
 
 
+_EXP = (1.9875691500e-4, 1.3981999507e-3, 8.3334519073e-3, 4.1665795894e-2, 1.6666665459e-1,
+        5.0000001201e-1)
+EXP_C1 = 0.693359375
+EXP_C2 = -2.12194440e-4
+LOG2E = 1.44269504088896341
+EXP_LO = -87.0  # exp_fast is for arguments in [EXP_LO, EXP_HI] (clamped; normal results)
+EXP_HI = 88.0
+
+
+@ti.func
+def exp_fast(x):
+    """e**x for x in [EXP_LO, EXP_HI] (clamped outside; cephes expf, call-free)."""
+    x = ti.min(ti.max(x, EXP_LO), EXP_HI)
+    k = ti.round(x * LOG2E)
+    r = (x - k * EXP_C1) - k * EXP_C2
+    p = _EXP[0]
+    for i in ti.static(range(1, 6)):
+        p = p * r + _EXP[i]
+    y = (p * (r * r) + r) + 1.0
+    return y * ti.bit_cast((ti.cast(k, ti.i32) + 127) << 23, ti.f32)
+
+
 @ti.func
 def wrap_pi(d):
     """Wrap to (-pi, pi]."""
@@ -154,6 +181,13 @@ def log_fast_np(x: np.ndarray) -> np.ndarray:
     y = np.polyval(_LOG, f)
     y = y * f * z - 0.5 * z
     return f + y + e * LN2
+
+
+def exp_fast_np(x: np.ndarray) -> np.ndarray:
+    x = np.clip(np.asarray(x, dtype=np.float64), EXP_LO, EXP_HI)
+    k = np.round(x * LOG2E)
+    r = (x - k * EXP_C1) - k * EXP_C2
+    return (np.polyval(_EXP, r) * r * r + r + 1.0) * np.exp2(k)
 
 
 def sincos_pi_np(x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:

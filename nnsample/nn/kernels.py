@@ -35,7 +35,15 @@ from typing import Any
 import taichi as ti
 
 from nnsample.nn import network
-from nnsample.nn.fastmath import log_fast, sincos_fast, sincos_pi, tan_small, tanh_fast, wrap_pi
+from nnsample.nn.fastmath import (
+    exp_fast,
+    log_fast,
+    sincos_fast,
+    sincos_pi,
+    tan_small,
+    tanh_fast,
+    wrap_pi,
+)
 from nnsample.nn.rng import C1, C2, C3, C4, C5, sigma_word
 from nnsample.nn.rollout import (
     COLLIDED,
@@ -166,8 +174,9 @@ def build(layers: tuple[int, ...], lanes: int, hp: tuple[tuple[float, float, flo
         for j in range(m):
             obsv[j, 0] = obs[j, 0]
             obsv[j, 1] = obs[j, 1]
-            obsv[j, 2] = obs[j, 3] * ti.cos(obs[j, 2])
-            obsv[j, 3] = obs[j, 3] * ti.sin(obs[j, 2])
+            sj, cj = sincos_fast(obs[j, 2])
+            obsv[j, 2] = obs[j, 3] * cj
+            obsv[j, 3] = obs[j, 3] * sj
         for _ in range(1):  # one task; its inner loop runs serially
             s0, c0 = sincos_fast(prm[P_Z0 + 2])
             vob1 = 0.0
@@ -199,17 +208,16 @@ def build(layers: tuple[int, ...], lanes: int, hp: tuple[tuple[float, float, flo
         reductions.  The stores into ``cand`` do not qualify (every ndarray store reloads the
         array's base pointer, which the store may alias), so only the hashes were vectorised and
         the logarithm, square root and sin/cos ran lane by lane.  The sum of the group's draws,
-        tested against a bound no float32 draw reaches, is a reduction that seeds the vectoriser:
-        the whole Box-Muller chain then runs as 8-wide vectors (the draws agree with the lane-by-
-        lane code to 1 ulp, the difference being where fused multiply-adds are formed)."""
-        lo = ti.log(prm[P_SMIN])
-        hi = ti.log(prm[P_SMAX])
+        tested against a bound no float32 draw reaches, was a reduction that seeded the vectoriser
+        under fast math; with IEEE arithmetic an integer reduction of the draws' bits does it."""
+        lo = log_fast(prm[P_SMIN])
+        hi = log_fast(prm[P_SMAX])
         base = g * GL
         sig = ti.Vector([0.0 for _ in ti.static(range(GL))])
         hc = ti.Vector([ti.u32(0) for _ in ti.static(range(GL))])
         for l in ti.static(range(GL)):
             hc[l] = _mix(key, ti.cast(base + l, ti.u32))
-            sig[l] = ti.exp(lo + _uniform_h(hc[l], SIGW) * (hi - lo))
+            sig[l] = exp_fast(lo + _uniform_h(hc[l], SIGW) * (hi - lo))
         for q in range(NPAIR):
             t0 = theta_inc[2 * q]
             t1 = theta_inc[ti.min(2 * q + 1, P - 1)]
@@ -222,8 +230,12 @@ def build(layers: tuple[int, ...], lanes: int, hp: tuple[tuple[float, float, flo
                 s, c = sincos_pi(2.0 * math.pi * u2 - math.pi)
                 e0[l] = t0 + sig[l] * (r * c)
                 e1[l] = t1 + sig[l] * (r * s)
-            # the vectoriser's seed; harmless even if true, as column 0 is overwritten afterwards
-            if ti.abs(e0.sum() + e1.sum()) > 3.0e38:
+            # the vectoriser's seed, an integer reduction (IEEE float sums cannot be reordered,
+            # so they seed nothing); harmless even if true, as column 0 is overwritten afterwards
+            allb = ti.u32(0xFFFFFFFF)
+            for l in ti.static(range(GL)):
+                allb &= ti.bit_cast(e0[l], ti.u32) & ti.bit_cast(e1[l], ti.u32)
+            if allb == ti.u32(0xFFFFFFFF):
                 cand[0, 0] = 0.0
             for l in ti.static(range(GL)):
                 cand[2 * q, base + l] = e0[l]

@@ -6,6 +6,12 @@
   so the caller's choice is what runs, and report which arch is in use and why.
 * ``arch="cuda"`` on a machine without a usable CUDA device raises :class:`BackendUnavailable`
   (Taichi's ``enable_fallback`` is off: no silent CPU run).
+* Taichi's ``fast_math`` is off: float32 arithmetic is IEEE, so a kernel's results are fixed by
+  its operations as written and do not depend on the CPU LLVM compiles for (under fast math the
+  committed runs replayed on one AMD EPYC and not on another; docs/performance.md).  Its
+  ``advanced_optimization`` passes are off too: they change no float then, and cost most of
+  the compile time.  ``TI_FAST_MATH``/``TI_ADVANCED_OPTIMIZATION`` in the environment are
+  overridden (Taichi warns), except under ``NNSAMPLE_TAICHI_OPTIONS=1`` (``bench compile``).
 """
 
 from __future__ import annotations
@@ -17,6 +23,8 @@ import platform
 from dataclasses import dataclass
 
 _ARCHES = ("cpu", "cuda")
+#: Taichi's compile options as nnsample sets them (module docstring)
+TAICHI_OPTIONS = {"fast_math": False, "advanced_optimization": False}
 
 
 class BackendUnavailable(RuntimeError):
@@ -86,10 +94,13 @@ def init(arch: str | None = None, threads: int | None = None, debug: bool = Fals
         if arch != "cpu":
             raise ValueError(f"threads applies to the CPU backend only, got threads={threads!r} "
                              f"with arch={arch!r}")
+    options = dict(TAICHI_OPTIONS)
+    if os.environ.get("NNSAMPLE_TAICHI_OPTIONS") == "1":  # bench compile: the environment's own
+        options = {k: v for k, v in options.items() if not os.environ.get(f"TI_{k.upper()}")}
     if _state["info"] is not None:
         reset()
     kwargs = dict(arch=ti.cpu if arch == "cpu" else ti.cuda, enable_fallback=False,
-                  debug=debug, random_seed=0)
+                  debug=debug, random_seed=0, **options)
     if quiet:
         kwargs["log_level"] = ti.WARN
     if threads is not None:
