@@ -216,24 +216,24 @@ if kernel is not None:
 # ## The first plan waits for the compiler
 #
 # A first use compiles the rollout kernels (later runs load them from Taichi's offline cache, in
-# seconds). `python -m nnsample bench compile [--strict]` compiles the default variant in fresh
-# processes, each with an empty cache of its own, under Taichi's defaults and with its
-# optimisation passes off, and compares the kernel's results on 4096 fixed random candidates, with
-# and without obstacle points, element by element. 90 % of the default compile is one Taichi pass
-# (store-to-load forwarding); without the passes the kernel compiles in a tenth of the time, but
-# under Taichi's default fast math its float32 rounding changes (LLVM forms other fused
-# multiply-adds), and the committed runs no longer replay. Without fast math (`--strict`) the
-# passes change nothing, to the last bit. Not in quick mode: the bench compiles the default
-# kernel several times (minutes).
+# seconds). `python -m nnsample bench compile [--fast-math]` compiles the default variant in fresh
+# processes, each with an empty cache of its own, and compares the kernel's results on 4096 fixed
+# random candidates, with and without obstacle points, element by element. nnsample runs Taichi
+# with IEEE float32 and without its advanced optimisation passes (`nnsample.nn.runtime.
+# TAICHI_OPTIONS`, since d814e82): the passes then change no result, to the last bit, and cost
+# most of the compile time. Under Taichi's default fast math (`--fast-math`, nnsample's options
+# until d814e82) the passes do change the float32 rounding, and so does the CPU LLVM compiles for
+# (docs/reproducibility.md). Not in quick mode: the bench compiles the default kernel several
+# times (minutes).
 
 # %%
 comp = None if QUICK else _read("compile.csv")
 if comp is not None:
     display(comp[["commit", "device", "option", "reference", "cold_compile_s", "identical",
                   "differ_free_length", "differ_points_length"]])
-    strict = comp[comp["reference"] == "fast_math=0"]
-    # without fast math the optimisation passes leave every result bit-identical
-    assert strict["identical"].astype(str).eq("True").all()
+    ieee = comp[comp["reference"] == "nnsample"]
+    # with IEEE float32 the optimisation passes leave every result bit-identical
+    assert len(ieee) >= 2 and ieee["identical"].astype(str).eq("True").all()
 
 # %% [markdown]
 # ## Our $\bar\tau_a$ beside the paper's, per experiment

@@ -132,11 +132,15 @@ def test_closed_loop_with_primitives_numpy():
     assert res.success and res.steps["reached_in_prediction"].iloc[:-1].all()
 
 
-def test_committed_sweep_run_replays_with_the_library(ti_cpu):
-    """A stored closed loop with primitives="library" at the paper's n replays bit for bit from
-    its run.json (the committed library is the one it ran with)."""
-    from nnsample.experiments import replay
+def test_a_stored_library_run_replays(ti_cpu, tmp_path):
+    """A closed loop with primitives="library" at the paper's n, stored and replayed bit for bit
+    from its run.json (the committed library both times).  The committed sweep under
+    ``data/primitives/runs/`` was recorded before the kernels went IEEE (fast math: its replay
+    depends on the CPU; docs/reproducibility.md), so the run here is recorded afresh."""
+    from nnsample.experiments import replay, runner
 
-    d = P.DATA / "runs" / "exp2-nn522--n_restarts-3--primitives-library"
-    ok, msg = replay.replay(d, 0, steps=5)
+    d = runner.run_experiment("exp2-nn522", seeds=1, out=tmp_path, progress=False,
+                              overrides=dict(n_restarts=3, primitives="library"),
+                              time_limit_s=0.5)
+    ok, msg = replay.replay(d, 0)
     assert ok, msg

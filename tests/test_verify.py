@@ -155,3 +155,12 @@ def test_runs_made_before_the_collision_field(tmp_path, ti_cpu, name, accepted):
     else:
         with pytest.raises(ValueError, match="other settings"):
             runner.run_experiment(name, seeds=10, out=tmp_path, progress=False)
+
+
+def test_fast_math_recordings_are_told_apart_by_commit():
+    """A run recorded before the kernels went IEEE (fast math: its rounding depends on the CPU)
+    is named as such when its replay differs; one recorded from that commit on is not."""
+    assert replay.fast_math_recording({"git_commit": "a35f739"}) is True
+    assert replay.fast_math_recording({"git_commit": replay.IEEE_SINCE + "+dirty"}) is False
+    assert replay.fast_math_recording({"git_commit": "0000000"}) is None
+    assert replay.fast_math_recording({}) is None

@@ -412,8 +412,9 @@ def profile(args, info) -> list[dict]:
 
 
 def compile_bench(args, info) -> list[dict]:
-    """Cold compile seconds of one kernel variant under Taichi's defaults and each option of
-    :data:`nnsample.experiments.compile_time.OPTIONS`, and whether its results stay identical."""
+    """Cold compile seconds of one kernel variant under each option of
+    :data:`nnsample.experiments.compile_time.OPTIONS` (nnsample's first; ``--fast-math``:
+    ``FAST_OPTIONS``), and whether its results stay identical to the first option's."""
     from nnsample.experiments import compile_time
 
     fields = dict(layers=NETS[args.nn], collision=args.collision)

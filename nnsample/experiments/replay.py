@@ -4,7 +4,9 @@ The settings in ``run.json`` rebuild the scenario and the planner configuration;
 states and controls are compared bit for bit with the stored step records (CSV floats round-trip
 exactly when read with ``float_precision="round_trip"``).  On the CPU backend a replay is
 bit-identical; it reports the first differing step otherwise, and names the CPU that recorded the
-run and this one.  Both online planners replay (``nn``, ``mppi``).
+run and this one.  Both online planners replay (``nn``, ``mppi``).  The NN sampler's kernels run
+with IEEE float32 since :data:`IEEE_SINCE`; a run recorded before it (Taichi's fast math, whose
+rounding depends on the CPU) is said to be so when it differs.
 """
 
 from __future__ import annotations
@@ -23,6 +25,26 @@ from nnsample.nn.runtime import cpu_model
 from nnsample.world import scenarios
 
 COLS = ["x", "y", "phi", "v", "a0", "a1", "waypoint"]
+#: the commit from which Taichi runs without fast math (nnsample.nn.runtime.TAICHI_OPTIONS)
+IEEE_SINCE = "d814e82"
+
+
+def fast_math_recording(meta: dict) -> bool | None:
+    """Was this run recorded before :data:`IEEE_SINCE`, under Taichi's fast math?  None where git
+    cannot tell (no repository, an unknown commit)."""
+    import subprocess
+
+    from nnsample.common.paths import REPO
+
+    commit = str(meta.get("git_commit") or "").removesuffix("+dirty")
+    if not commit:
+        return None
+    try:
+        r = subprocess.run(["git", "-C", str(REPO), "merge-base", "--is-ancestor", IEEE_SINCE,
+                            commit], capture_output=True, check=False, timeout=30)
+    except (OSError, subprocess.SubprocessError):
+        return None
+    return {0: False, 1: True}.get(r.returncode)
 
 
 def config_from_dict(d: dict, planner: str = "nn") -> Any:
@@ -69,7 +91,10 @@ def replay(dirpath: Path, seed: int, steps: int | None = None) -> tuple[bool, st
     return False, (f"seed {seed}: differs from step {first} (t = {first * res.ts:.1f} s), max "
                    f"|difference| {diff:.3g}; stored {len(old)} records, replay "
                    f"{len(res.steps)}; recorded on {recorded_on(meta)}, replayed on "
-                   f"{cpu_model()}")
+                   f"{cpu_model()}" + (f"; recorded at {meta.get('git_commit')}, before "
+                                       f"{IEEE_SINCE}, under Taichi's fast math (CPU-dependent "
+                                       "rounding)" if registry.get(name).taichi
+                                       and fast_math_recording(meta) else ""))
 
 
 def recorded_on(meta: dict) -> str:
