@@ -47,7 +47,8 @@ def test_bad_margins_refused(bad):
 
 def test_default_and_legacy_runs_have_no_margin():
     assert ns.PlannerConfig().safety_margin_m == 0.0 and LEGACY_FIELDS["safety_margin_m"] == 0.0
-    old = json.loads((REPO / "data" / "exp1" / "run.json").read_text())["settings"]["config"]
+    legacy = REPO / "data" / "default-stage3" / "exp1" / "run.json"  # recorded before the field
+    old = json.loads(legacy.read_text())["settings"]["config"]
     assert "safety_margin_m" not in old  # a run.json from before the field
     assert registry.get("nn").config_from_dict(old).safety_margin_m == 0.0
 

@@ -75,6 +75,8 @@ def replay(dirpath: Path, seed: int, steps: int | None = None) -> tuple[bool, st
         init(arch=backend.get("arch", "cpu"), threads=backend.get("threads"))
     planner = registry.make(name, config_from_dict(st["config"], name))
     sc = scenarios.get(st["scenario"])
+    if st.get("time_limit_s") is not None:  # the run's own cap (store.prepare_run's time_limit_s)
+        sc = sc.with_(time_limit_s=float(st["time_limit_s"]))
     old = read_records(stored.read_text())
     if steps is not None and (isinstance(steps, bool) or not isinstance(steps, int) or steps < 1):
         raise ValueError(f"replay: steps must be a positive integer, got {steps!r}")
