@@ -76,37 +76,44 @@ print(f"target: {target.numbers_agree} of {target.numbers} printed numbers agree
 
 # %% [markdown]
 # **Measured on the committed runs** (10 seeds per scenario, the default of stage 6 of notebook
-# 04's study): the calibration set agrees in 18 of 23 numbers and 7 of 9 claims, the test set in
-# 23 of 30 numbers and 10 of 10 claims, 41 of 53 numbers (77 %) and 17 of 19 claims in all.
-# The target (at least 80 %) names the paper's printed numbers: speeds, path lengths, $|y|_\max$
-# and the seed-0 times to goal. Those are 49 of the 53; the other four are the shares of
-# saturated controls in experiment 5, which the paper does not print: they come from its
-# controls figure data (the fidelity issue's table listed the two $|a[1]|$ shares, the score
-# declared in notebook 18 added the two $|a[0]|$ shares). On the 49, **41 agree (84 %)**: the
-# row `target` above (the stage-3 default's runs: 34, 69 %; the pre-study runs: 22, 45 %). None
-# of the four shares agrees (next paragraph): our controls saturate far less often than the
-# paper's. With the stage-3 default (e379ffd's runs, now `data/default-stage3`): 15 of 23
-# and 8 of 9, 19 of 30 and 6 of 10, 34 of 53. Before the study (99ffceb's runs, scored by the same
-# rule): 7 of 23 and 6 of 9, 15 of 30 and 8 of 10, 22 of 53. The test set, never used to choose a
-# reading, gained most: experiment 4 now drives both ways in every seed with the paper's path
-# lengths (73–136 m against 74–110 m), experiment 5's third waypoint makes its paths more
-# consistent (13.8–15.5 m against 13.5–16.2 m with two; the paper 13.8–15.2 and 12.5–17.8),
-# its steering saturates, and the obstacle points raise $\bar\tau_a$.
+# 04's study, rerun at d814e82 when the kernels' float32 became IEEE): the calibration set agrees
+# in 19 of 23 numbers and 7 of 9 claims, the test set in 24 of 30 numbers and 10 of 10 claims,
+# 43 of 53 numbers (81 %) and 17 of 19 claims in all. The target (at least 80 %) names the
+# paper's printed numbers: speeds, path lengths, $|y|_\max$ and the seed-0 times to goal. Those
+# are 49 of the 53; the other four are the shares of saturated controls in experiment 5, which
+# the paper does not print: they come from its controls figure data (the fidelity issue's table
+# listed the two $|a[1]|$ shares, the score declared in notebook 18 added the two $|a[0]|$
+# shares). On the 49, **43 agree (88 %)**: the row `target` above. None of the four shares
+# agrees (below): our controls saturate far less often than the paper's.
+#
+# The same default's fast-math recording (e5112bd and 6928f99, before d814e82) scored 18 of 23
+# and 7 of 9, 23 of 30 and 10 of 10, 41 of 53 (41 of the 49, 84 %): the same planner with other
+# float32 rounding moves the score by two numbers, a measure of how much ten seeds decide. With
+# the stage-3 default (e379ffd's runs, now `data/default-stage3`): 15 of 23 and 8 of 9, 19 of
+# 30 and 6 of 10, 34 of 53. Before the study (99ffceb's runs, scored by the same rule): 7 of 23
+# and 6 of 9, 15 of 30 and 8 of 10, 22 of 53. The test set, never used to choose a reading,
+# gained most: experiment 4 drives both ways in every seed with the paper's path lengths (67–120 m
+# against 74–110 m), experiment 5's third waypoint makes its paths more consistent (13.6–15.5 m
+# against 13.2–16.3 m with two; the paper 13.8–15.2 and 12.5–17.8), its steering saturates, and
+# the obstacle points raise $\bar\tau_a$.
 #
 # What does not reproduce, with the evidence above and in `data/fidelity_study.csv`:
-# * **3-point turns** in 6 of 10 seeds (the paper: 9); three of the six start in reverse; of
-#   the other four seeds, three turn with no reversal at all and one reverses three times. The
-#   stage-3 default also had 6 of 10. Over 100 seeds (notebook 05) today's default makes 62 of
-#   100 (`data/seeds100/stage6/exp1`, Wilson 95 % interval 0.52–0.71), the stage-3 default 30 of
-#   100 (`data/seeds100/exp1`, 0.22–0.40): the paper's 9 of 10 is outside both. Experiment 1's
-#   shortest path is 14.1 m (the paper 21.6 m).
-# * **Larger networks, smaller $|y|_\max$**: ours is flat (0.30, 0.31, 0.30 m), the paper's
-#   0.51, 0.29, 0.26 m, so NN-[5,2,2]'s 0.30 m is also below its tolerance.
-# * **Experiment 2's and 3(a)'s slow seeds.** No seed of experiment 2 slows below 40 km/h, none
-#   of 3(a) below 39.8 km/h (the paper's slowest: 28–38 km/h and 28.2 km/h).
-# * **Experiment 5's saturated $a[1]$ and its times.** $|a[1]| = 1$ in 15 % and 32 % of the steps
-#   (the paper's seed 0: 51 % and 79 %), $|a[0]| = 1$ in 19 % and 18 % (37 % and 34 %); seed 0
-#   reaches the bay in 10.8 s and 6.5 s (the paper's 15.8 s and 11.0 s).
+# * **3-point turns** in 5 of 10 seeds (the paper: 9); of the other five, three turn with no
+#   reversal at all and two reverse once. The fast-math recording of the same default had 6 of
+#   10, the stage-3 default also 6. Over 100 seeds (notebook 05) today's default made 62 of 100
+#   (`data/seeds100/stage6/exp1`, fast math, Wilson 95 % interval 0.52–0.71), the stage-3
+#   default 30 of 100 (`data/seeds100/exp1`, 0.22–0.40): the paper's 9 of 10 is outside both.
+#   Experiment 1's shortest path is 13.7 m (the paper 21.6 m).
+# * **Larger networks, smaller $|y|_\max$**: ours is 0.40, 0.35, 0.37 m, the paper's 0.51,
+#   0.29, 0.26 m: NN-[5,2,2] and NN-[5,10,2] agree, NN-[5,10,10,2] does not, and the ordering
+#   fails (the fast-math recording was flat: 0.30, 0.31, 0.30 m).
+# * **Experiment 2's slow seeds.** No seed of NN-[5,10,2] slows below 43.6 km/h, none of
+#   NN-[5,10,10,2] below 39.3 km/h (the paper's slowest: 28.0 and 30.2 km/h); NN-[5,2,2]
+#   (38.9 against 33.5) and experiment 3(a) (34.3 against 28.2) now agree.
+# * **Experiment 4's fastest reverse**: −47.4 km/h against the paper's −37.1.
+# * **Experiment 5's saturated controls and its times.** $|a[1]| = 1$ in 19 % and 26 % of seed
+#   0's steps (the paper's seed 0: 51 % and 79 %), $|a[0]| = 1$ in 20 % and 17 % (37 % and
+#   34 %); seed 0 reaches the bay in 12.2 s and 6.5 s (the paper's 15.8 s and 11.0 s).
 
 # %% [markdown]
 # ## Every printed number, with its verdict

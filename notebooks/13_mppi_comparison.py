@@ -284,15 +284,16 @@ display(WINS[["experiment", "budget", "winner", "smoother"]
              + [f"{m}_{p}" for m in comparison.WIN_MEASURES for p in ("nn", "mppi")]].round(3))
 
 # %% [markdown]
-# **What the committed numbers show** (asserted below in full mode): every run of both planners
+# **What the committed numbers show** (asserted below in full mode; the NN runs as rerun at
+# d814e82, IEEE float32): every run of both planners
 # completed its mission without collision (10 of 10 seeds per cell). The tuned MPPI wins
 # experiments 1 and 2 at both budgets: the same success, a shorter time to complete (experiment
-# 1: 10.4 s and 11.4 s against the NN sampler's 12.2 s). The NN sampler wins experiments 4 and 5
+# 1: 10.4 s and 11.4 s against the NN sampler's 12.8 s). The NN sampler wins experiments 4 and 5
 # (both missions) at both budgets: the same success, a shorter time to complete (experiment 5
-# with three waypoints: 8.9 s against 12.5 s and 14.7 s). MPPI drove the shorter paths on
+# with three waypoints: 9.0 s against 12.5 s and 14.7 s). MPPI drove the shorter paths on
 # experiment 4 (83 m against 94 m); the NN sampler's controls are the smoother (Σ|Δa| per metre)
 # everywhere except on experiment 2, where today's default's speed is close to bang-bang, as the
-# paper's is (0.21 per metre against MPPI's 0.08 and 0.11).
+# paper's is (0.23 per metre against MPPI's 0.08 and 0.11).
 #
 # With the stage-3 default as the NN side (the comparison as committed at aab887a, its NN runs
 # in `data/default-stage3/`), the NN sampler had also won experiment 1 (9.9 s) and been the
