@@ -140,10 +140,10 @@ for key in (("exp5-3wp", "rules"), ("exp5-2wp", "rules")):
                                     [0.0, 0.0, math.pi / 2, 0.0], atol=1e-12)
 
 # %% [markdown]
-# On experiment 5 the rules recover the hand-set pose up to rounding (its x is
-# 5 cos(π/2) ≈ 3e-16 m instead of 0), and the closed loops follow the hand-set mission's: the
-# largest difference of any state or control over all seeds is printed (TSHC, in float32, picks
-# the same parameters; the float64 host arithmetic carries the rounding).
+# On experiment 5 the rules recover the hand-set pose exactly (the derived position is rounded
+# to the nanometre: 5 cos(π/2) ≈ 3e-16 m is a float32 of its own, which the IEEE kernels would
+# plan towards instead of 0), and the closed loops follow the hand-set mission's: the largest
+# difference of any state or control over all seeds is printed.
 
 # %%
 def states(d) -> pd.DataFrame:

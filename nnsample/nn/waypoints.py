@@ -175,6 +175,9 @@ def bay_pose(goal: np.ndarray, static_xy: np.ndarray, vehicle: VehicleParams = V
         if depth + edge[d] >= free[d]:  # no room in front of the mouth
             continue
         pose = np.array([g[0] + d * depth * u[0], g[1] + d * depth * u[1], g[2], g[3]])
+        # to the nanometre (+ 0.0: no -0.0): 5 cos(pi/2) = 3e-16 m is a float32 of its own, and
+        # the IEEE kernels would plan towards it, not towards the geometry's 0
+        pose[:2] = np.round(pose[:2], 9) + 0.0
         if collides(pose[:3], xy, halfplanes(vehicle.chassis)).any():
             return None
         return pose
