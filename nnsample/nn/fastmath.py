@@ -17,7 +17,8 @@ ulps on the ranges used and contain only arithmetic, selects and one division:
 
 The kernels use nothing else (no libm call): with Taichi's IEEE float32 arithmetic
 (``fast_math`` off, :func:`nnsample.nn.runtime.init`) every result is then fixed by the
-operations as written, the same on every x86-64 CPU and on CUDA.
+operations as written: the same on every x86-64 CPU (CUDA, which also rounds basic
+operations by IEEE when fast math is off, is not yet tested against it).
 """
 
 

@@ -8,7 +8,7 @@
   (Taichi's ``enable_fallback`` is off: no silent CPU run).
 * Taichi's ``fast_math`` is off: float32 arithmetic is IEEE, so a kernel's results are fixed by
   its operations as written and do not depend on the CPU LLVM compiles for (under fast math the
-  committed runs replayed on one AMD EPYC and not on another; docs/performance.md).  Its
+  committed runs replayed on one AMD EPYC and not on another; docs/reproducibility.md).  Its
   ``advanced_optimization`` passes are off too: they change no float then, and cost most of
   the compile time.  ``TI_FAST_MATH``/``TI_ADVANCED_OPTIMIZATION`` in the environment are
   overridden (Taichi warns), except under ``NNSAMPLE_TAICHI_OPTIONS=1`` (``bench compile``).
