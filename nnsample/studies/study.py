@@ -113,6 +113,19 @@ READINGS: dict[str, dict[str, Any]] = {
     "vv1-binned20-length-sigma10-clip-invparams": _on_stage3(reach_tie="length", sigma_max=10.0,
                                                               output="clip",
                                                               sigma_scale="inv_params"),
+    # stage 8: the stage-6 default (today's) under IEEE float32, aimed at the claims that still
+    # fail.  A looser virtual velocity constraint (kappa 1.5 and 2 1/s: the speed may stray
+    # further from the goal's while the goal is far) for experiment 2's lowest speeds and
+    # experiment 1's faster reversing; drift (a new candidate that ties the incumbent's bin and
+    # length replaces it) for the paper's saturated, chattering controls; goal deviations in the
+    # rollout's start frame, so that eta is the world-lateral offset the paper's paths settle back
+    # from (experiment 2's goal is on the x axis)
+    "vv1.5-binned20-length-sigma10": _on_stage3(v_virtual=1.5, reach_tie="length", sigma_max=10.0),
+    "vv2-binned20-length-sigma10": _on_stage3(v_virtual=2.0, reach_tie="length", sigma_max=10.0),
+    "vv1-binned20-length-sigma10-drift": _on_stage3(reach_tie="length", sigma_max=10.0,
+                                                     incumbent="ties_to_new"),
+    "vv1-binned20-length-sigma10-start-frame": _on_stage3(reach_tie="length", sigma_max=10.0,
+                                                           feature_frame="start"),
 }
 STAGE_1B = ("vv0.75", "vv1-binned20", "vv1-sigma10", "vv1-independent", "vv1-binned20-sigma10")
 STAGE_4 = ("vv1-binned20-start-frame+scaled", "vv1-binned20-clip+scaled")
@@ -128,6 +141,9 @@ STAGE_7 = ("vv1-binned40-length-sigma10+scaled", "vv1-binned30-length-sigma10+sc
            "vv1-any-length-sigma10+scaled", "vv1-binned20-length-sigma30+scaled",
            "vv1-binned20-length-sigma100+scaled")
 STAGE_7C = ("vv1-binned20-length-sigma10-invparams", "vv1-binned20-length-sigma10-clip-invparams")
+#: stage 8's readings, each run with "+scaled" (the stage-6 default's sigma scaling)
+STAGE_8 = ("vv1.5-binned20-length-sigma10+scaled", "vv2-binned20-length-sigma10+scaled",
+           "vv1-binned20-length-sigma10-drift+scaled", "vv1-binned20-length-sigma10-start-frame+scaled")
 STUDY_COLUMNS = ["stage", "reading", "overrides", "experiment", "seeds", "solved", "collisions",
                  "v_min_kmh", "v_mean_kmh", "v_max_kmh", "P_min_m", "P_mean_m", "P_max_m",
                  "y_abs_max_m", "seed0_time_s", "three_point_turns", "tau_a_mean_s",
