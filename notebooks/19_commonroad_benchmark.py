@@ -128,6 +128,26 @@ ran = scores.stored(RESULTS)
 assert (ran["solved"] == (ran["goal_reached"] & ran["collision_free"] & ran["on_road"] & ran["feasible"])).all()
 assert not RESULTS.loc[~RESULTS.index.isin(ran.index), "solved"].astype(bool).any()  # refused or crashed
 
+# %% [markdown]
+# ## On the same scenes
+# The solved rates above are over the scenes each planner ran. Here two planners are compared on
+# the scenes both ran (a stored run of each): the NN sampler against the reactive planner, and
+# the NN sampler without and with the 0.3 m margin. A scene one of them has not run, or that the
+# loader refused, is left out of that pair.
+
+# %%
+PAIRED = pd.concat([scores.paired(RESULTS, "nn", "reactive"),
+                    scores.paired(RESULTS, "nn", f"nn-margin-{bench.MARGIN_M:g}")], ignore_index=True)
+if not QUICK:
+    PAIRED.round(4).to_csv(BENCH / "paired.csv", index=False)
+with pd.option_context("display.width", 200, "display.max_columns", 20):
+    display(PAIRED.round(3))
+for r in PAIRED.itertuples():
+    assert r.both + r.only_a + r.only_b + r.neither == r.scenes
+    print(f"{r.a} vs {r.b} on the {r.scenes} scenes both ran: solved {r.solved_a} and {r.solved_b} "
+          f"(both {r.both}, only {r.a} {r.only_a}, only {r.b} {r.only_b}); median least clearance "
+          f"{r.clearance_median_a_m:.3f} m and {r.clearance_median_b_m:.3f} m")
+
 # %%
 fig = plotting.outcomes_figure(OUTCOMES, f"CommonRoad benchmark: {RESULTS.scene.nunique()} scenes, outcome of each run "
                                f"(first failure: collision, road, goal, feasibility)\n{STAMP}")

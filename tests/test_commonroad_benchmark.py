@@ -117,3 +117,25 @@ def test_outcome_classes_partition_the_runs(quick_results):
                field: False}
         assert scores.outcome(bad) == cls
     assert scores.outcome({**row, "seed": -1}) == "not set up"
+
+
+def test_a_partial_rerun_adds_to_the_table(quick_results):
+    out, _res = quick_results
+    assert cli_main(["benchmark", "commonroad", "--quick", "--scenes", "ZAM_Tutorial-1_1_T-1",
+                     "--planners", "reactive", "--out", str(out)]) == 0
+    res = pd.read_csv(out / "results.csv", keep_default_na=False, na_values=[""])
+    assert sorted(res["variant"]) == ["nn", "reactive"]  # the nn run is still scored
+
+
+def test_paired_compares_on_the_scenes_both_ran():
+    def row(variant, scene, solved, clearance, seed=0, steps=10.0):
+        return dict(variant=variant, scene=scene, seed=seed, solved=solved, steps=steps,
+                    min_clearance_m=clearance)
+    res = pd.DataFrame([row("nn", "A", True, 0.1), row("nn", "B", False, 0.0), row("nn", "C", True, 0.2),
+                        row("m", "A", True, 0.5), row("m", "B", True, 0.4),
+                        row("m", "D", True, 0.9),  # only m ran D
+                        row("m", "C", False, None, seed=-1, steps=None)])  # C not set up for m
+    t = scores.paired(res, "nn", "m").iloc[0]
+    assert t["scenes"] == 2 and t["solved_a"] == 1 and t["solved_b"] == 2
+    assert (t["both"], t["only_a"], t["only_b"], t["neither"]) == (1, 0, 1, 0)
+    assert t["clearance_median_a_m"] == pytest.approx(0.05) and t["clearance_median_b_m"] == pytest.approx(0.45)

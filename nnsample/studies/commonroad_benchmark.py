@@ -192,6 +192,29 @@ def solved_table(results: pd.DataFrame) -> pd.DataFrame:
     return pd.DataFrame(rows)
 
 
+def paired(results: pd.DataFrame, a: str, b: str) -> pd.DataFrame:
+    """Two variants on the scenes both ran (a stored run each, seed 0): how many scenes each
+    solved, both, only one or neither, and the least clearance of each (median and 5th
+    percentile over those scenes), so that solved rates are compared on the same scenes."""
+    ran = stored(results)
+    ran = ran[ran["seed"] == ran["seed"].min()] if len(ran) else ran
+    sa = ran[ran["variant"] == a].set_index("scene")
+    sb = ran[ran["variant"] == b].set_index("scene")
+    common = sorted(set(sa.index) & set(sb.index))
+    ok_a = sa.loc[common, "solved"].astype(bool).to_numpy()
+    ok_b = sb.loc[common, "solved"].astype(bool).to_numpy()
+    ca = sa.loc[common, "min_clearance_m"].astype(float)
+    cb = sb.loc[common, "min_clearance_m"].astype(float)
+    return pd.DataFrame([dict(
+        a=a, b=b, scenes=len(common), solved_a=int(ok_a.sum()), solved_b=int(ok_b.sum()),
+        both=int((ok_a & ok_b).sum()), only_a=int((ok_a & ~ok_b).sum()),
+        only_b=int((~ok_a & ok_b).sum()), neither=int((~ok_a & ~ok_b).sum()),
+        clearance_median_a_m=float(ca.median()) if common else np.nan,
+        clearance_median_b_m=float(cb.median()) if common else np.nan,
+        clearance_p5_a_m=float(ca.quantile(0.05)) if common else np.nan,
+        clearance_p5_b_m=float(cb.quantile(0.05)) if common else np.nan)])
+
+
 def failed_checks(results: pd.DataFrame) -> pd.DataFrame:
     """How often each of CommonRoad's solution checks failed, per variant (runs that ran), and
     for ``trajectory_feasibility`` the cause of its failed transitions (the 320i's steering,
@@ -219,16 +242,23 @@ def main(scenes: list[str] | None = None, planners: list[str] | None = None, see
          scheduler: str | None = None, write: Path | None = None) -> int:
     """``benchmark commonroad``: run what is left, score every run, write ``results.csv`` (and
     the solution files under ``solutions/``) into the benchmark's folder, print the solved
-    table."""
+    table.  Every stored run of the folder is scored, not only those of ``scenes`` and
+    ``planners``: a partial run adds to the table rather than replacing it (``not_set_up.json``
+    keeps the refusals of the scenes and variants not run now)."""
     out, failed = bench.run(scenes, planners, seeds, quick, out, force, scheduler)
-    all_scenes = bench.select(bench.load_manifest(),
-                              scenes or (list(bench.QUICK_SCENES) if quick else None))
-    results = score(out, all_scenes, bench.variants(planners), failed,
-                    solutions=out / "solutions")
+    chosen_scenes = bench.select(bench.load_manifest(),
+                                 scenes or (list(bench.QUICK_SCENES) if quick else None))
+    all_scenes = bench.load_manifest() if not quick else chosen_scenes
+    path_ns = out / "not_set_up.json"
+    now = {(v.label, s.name) for v in bench.variants(planners) for s in chosen_scenes}
+    kept = [f for f in (json.loads(path_ns.read_text()) if path_ns.exists() else [])
+            if (f["variant"], f["scene"]) not in now]
+    failed = kept + failed
+    results = score(out, all_scenes, bench.variants(None), failed, solutions=out / "solutions")
     path = Path(write) if write is not None else out / "results.csv"
     path.parent.mkdir(parents=True, exist_ok=True)
     results.to_csv(path, index=False)
-    (out / "not_set_up.json").write_text(json.dumps(failed, indent=1) + "\n")
+    path_ns.write_text(json.dumps(failed, indent=1) + "\n")
     with pd.option_context("display.width", 200, "display.max_columns", 20):
         print(solved_table(results).to_string(index=False))
     print(f"per run: {path}")
