@@ -19,6 +19,33 @@ For every candidate theta, starting from the measured state ``z_t`` and the last
 
 The start pose (h = 0) is checked for collision too: if it collides, every candidate does.
 
+The rollout kernel (:func:`nnsample.nn.kernels.build`) runs the same loop, one lane vector of
+candidates at a time, as ``@ti.func`` stages named after this twin's steps
+(:func:`nnsample.nn.kernels.make_stages`; compared stage by stage in
+``tests/test_kernel_stages.py``)::
+
+    kernel stage          twin step
+    group                 vp, tol, norm and the options (kernel_params' prm)
+    deviations            nnsample.world.features.deviations
+    features              features
+    forward               nnsample.nn.network.forward
+    rate_limit_steering   nnsample.world.model.rate_limit_steering
+    step                  nnsample.world.model.step, and path_length
+    within_tolerance      nnsample.world.features.within_tolerance
+    goal_distance         nnsample.world.features.goal_distance
+    collides              nnsample.world.collision.collides / collides_swept, of which
+      swept_margin          nnsample.world.collision.swept_margin
+      point_hits            nnsample.world.collision.collides (one point, every lane)
+      swept_hits            nnsample.world.collision.collides_swept's chord test
+      group_box, first_lane, lane_boxes, grid_cells, union_cells
+                            (none: the exact prefilter, docs/collision-grid.md)
+    virtual_velocity      virtual_velocity
+    speed_bounds          speed_bounds
+    record_start/_step    record=True: traj, ctrl
+    update_status         update_status
+    cannot_reach          cannot_reach (with speed_sum_bound)
+    pack_key              pack_key
+
 Ranking (lexicographic, the paper's sparse-reward principle): REACHED < FREE < COLLIDED; among
 REACHED the earlier step wins, among FREE the smaller distance, among COLLIDED the later
 collision; ties go to the lower candidate index (the incumbent is index 0).  The key packs this
@@ -97,7 +124,8 @@ LEN_MAX = (1 << LEN_BITS) - 1  # path lengths of more units tie
 def pack_key(status: np.ndarray, value: np.ndarray, index: np.ndarray,
              reach_quantum: int = 1, length: np.ndarray | None = None,
              length_quantum: float = 0.01) -> np.ndarray:
-    """int64 ranking key: smaller is better; exact lexicographic order with index tie-break.
+    """int64 ranking key: smaller is better; exact lexicographic order with index tie-break
+    (kernel stage ``pack_key``, one candidate at a time).
 
     REACHED candidates rank by ``reach step // reach_quantum``: 1 is the earliest arrival,
     :data:`ANY_QUANTUM` makes every REACHED candidate tie (the sparse reading: reaching is all
@@ -125,7 +153,8 @@ def cannot_reach(
     dxy2: np.ndarray, dev: np.ndarray, v: np.ndarray, m: np.ndarray, vp: VehicleParams,
     tol: Tolerances, ts: float,
 ) -> np.ndarray:
-    """Conservative test: the goal cannot be reached within ``m`` more steps.
+    """Conservative test: the goal cannot be reached within ``m`` more steps (kernel stage
+    ``cannot_reach``).
 
     Over ``m`` steps the speed changes by at most ``m T u_max`` (``u_max = max|u_v|``), the CoG
     moves at most ``T sec(beta_max) S`` and the heading turns at most ``T tan(delta_max) / L S``,
@@ -145,7 +174,8 @@ def cannot_reach(
 
 def speed_sum_bound(a: np.ndarray, b: np.ndarray | float, m: int, du: float) -> np.ndarray:
     """Upper bound of ``sum_{k=0}^{m-1} |v_k|`` for a rollout that reaches the goal within ``m``
-    more steps, with ``a = |v_0|`` now, ``b = |v_goal| + tol_v`` and ``du = T u_max``.
+    more steps, with ``a = |v_0|`` now, ``b = |v_goal| + tol_v`` and ``du = T u_max`` (kernel
+    stage ``speed_sum_bound``).
 
     The speed grows by at most ``du`` per step from now (``|v_k| <= a + k du``) and, since at the
     reach step ``j <= m`` the speed is within ``b`` of zero, ``|v_k| <= b + (j - k) du <= b +
@@ -159,6 +189,49 @@ def speed_sum_bound(a: np.ndarray, b: np.ndarray | float, m: int, du: float) -> 
     k = np.clip(np.ceil((b - a + du * m) / (2.0 * du)), 0.0, m)
     r = m - k
     return k * a + du * k * (k - 1.0) / 2.0 + r * b + du * r * (r + 1.0) / 2.0
+
+
+def features(dev: np.ndarray, ap: np.ndarray, scale: np.ndarray) -> np.ndarray:
+    """Eq. (2): the deviations normalised, and the last steering a[0] (kernel stage
+    ``features``; :func:`nnsample.world.features.feature_vector` for one state)."""
+    return np.concatenate([dev * scale, ap[:, None]], axis=1)
+
+
+def path_length(z0: np.ndarray, z1: np.ndarray) -> np.ndarray:
+    """The planar distance of each step from ``z0`` to ``z1`` (the kernel's ``step`` returns it
+    as ``|v| T sec(beta)``, the same length)."""
+    return np.hypot(z1[:, 0] - z0[:, 0], z1[:, 1] - z0[:, 1])
+
+
+def virtual_velocity(z: np.ndarray, goal: np.ndarray, dev: np.ndarray, tol: Tolerances,
+                     kappa: float) -> np.ndarray:
+    """The virtual velocity constraint (kernel stage ``virtual_velocity``): True where
+    ``|v_goal - v| > eps_v + kappa d``, ``d`` the planar distance to the goal."""
+    dgoal = np.hypot(goal[0] - z[:, 0], goal[1] - z[:, 1])
+    return np.abs(dev[:, 3]) > tol.v + kappa * dgoal
+
+
+def speed_bounds(v: np.ndarray, v_bounds: tuple[float, float]) -> np.ndarray:
+    """True where the speed leaves ``v_bounds`` (checked :data:`VB_MARGIN` inside; kernel stage
+    ``speed_bounds``, whose bounds ``kernel_params`` moves inside by the same margin)."""
+    return (v < v_bounds[0] + VB_MARGIN) | (v > v_bounds[1] - VB_MARGIN)
+
+
+def update_status(status: np.ndarray, value: np.ndarray, active: np.ndarray, hit: np.ndarray,
+                  out: np.ndarray, reach: np.ndarray, d: np.ndarray, h: int) -> np.ndarray:
+    """After step ``h`` (kernel stage ``update_status``): an active candidate that collided
+    (``hit``, which includes leaving the speed bounds, ``out``: ranked at step ``h``) stops
+    COLLIDED, one that reached stops REACHED, the others keep their least distance ``d``.
+    ``status`` and ``value`` change in place; returns the candidates still active."""
+    new_hit = active & hit
+    status[new_hit] = COLLIDED
+    value[new_hit] = h + 1 - out[new_hit]
+    new_reach = active & ~hit & reach
+    status[new_reach] = REACHED
+    value[new_reach] = h + 1
+    cont = active & ~hit & ~reach
+    value[cont] = np.minimum(value[cont], d[cont])
+    return cont
 
 
 @dataclass
@@ -237,7 +310,7 @@ def rollout_numpy(
     for h in range(last):
         if not active.any():
             break
-        s = np.concatenate([dev * scale, ap[:, None]], axis=1)
+        s = features(dev, ap, scale)
         o = network.forward(s, theta, layers, output)
         a0 = rate_limit_steering(o[:, 0], ap, rate)
         a = np.stack([a0, o[:, 1]], 1)
@@ -247,7 +320,7 @@ def rollout_numpy(
         z[idx] = znew[idx]
         ap[idx] = a0[idx]
         steps[idx] += 1
-        length[idx] += np.hypot(znew[idx, 0] - zprev[idx, 0], znew[idx, 1] - zprev[idx, 1])
+        length[idx] += path_length(zprev[idx], znew[idx])
         if record:
             traj[idx, h + 1] = z[idx]
             ctrl[idx, h] = a[idx]
@@ -262,23 +335,14 @@ def rollout_numpy(
         else:
             hit = np.zeros(n, dtype=bool)
         if v_virtual > 0.0:  # the virtual velocity constraint: discarded like a collision
-            dgoal = np.hypot(goal[0] - z[:, 0], goal[1] - z[:, 1])
-            hit = hit | (np.abs(dev[:, 3]) > tol.v + v_virtual * dgoal)
+            hit = hit | virtual_velocity(z, goal, dev, tol, v_virtual)
         out = np.zeros(n, dtype=bool)
         if v_bounds is not None:  # the speed bounds: discarded at the last step within them
-            out = (z[:, 3] < v_bounds[0] + VB_MARGIN) | (z[:, 3] > v_bounds[1] - VB_MARGIN)
+            out = speed_bounds(z[:, 3], v_bounds)
             hit = hit | out
         reach = within_tolerance(dev, tol)
         d = goal_distance(dev, norm)
-        new_hit = active & hit
-        status[new_hit] = COLLIDED
-        value[new_hit] = h + 1 - out[new_hit]
-        new_reach = active & ~hit & reach
-        status[new_reach] = REACHED
-        value[new_reach] = h + 1
-        cont = active & ~hit & ~reach
-        value[cont] = np.minimum(value[cont], d[cont])
-        active = cont
+        active = update_status(status, value, active, hit, out, reach, d, h)
         if bound is not None:
             m = last - (h + 1)
             dxy2 = (goal[0] - z[:, 0]) ** 2 + (goal[1] - z[:, 1]) ** 2
