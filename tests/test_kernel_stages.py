@@ -15,8 +15,8 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 import nnsample as ns
-from nnsample.nn import kernels as K
 from nnsample.nn import network
+from nnsample.nn import stages as ST
 from nnsample.nn.engine import kernel_params
 from nnsample.nn.fastmath import sincos_fast
 from nnsample.nn.rollout import (
@@ -51,7 +51,7 @@ class Harness:
 
     def __init__(self, layers=(5, 2, 2), lanes=8, margin=0.0, swept=True):
         hp, radius = checked_chassis(VP.chassis, margin)
-        S = K.make_stages(layers, lanes, hp, swept)
+        S = ST.make_stages(layers, lanes, hp, swept)
         L = lanes
         self.S, self.L, self.hp, self.radius, self.layers = S, L, hp, radius, layers
 
@@ -95,7 +95,7 @@ class Harness:
                 k = S.group(prm, aux, 0, 1, 1)
                 x, y, ph, v = col(z, g, 0), col(z, g, 1), col(z, g, 2), col(z, g, 3)
                 s, c = sincos_fast(ph)
-                ph0 = ti.Vector([prm[K.P_Z0 + 2] for _ in ti.static(range(L))])
+                ph0 = ti.Vector([prm[ST.P_Z0 + 2] for _ in ti.static(range(L))])
                 s0, c0 = sincos_fast(ph0)
                 dxg = k.xg - x
                 dyg = k.yg - y
@@ -249,7 +249,7 @@ def test_deviations_tolerance_distance_and_discards(h8, seed, frame, kappa):
     z0, goal = _states(r, 2)
     cfg = ns.PlannerConfig(feature_frame=frame, v_virtual=kappa, v_bounds=(-1.0, 8.0))
     prm = _prm(cfg, z0, 0.0, goal)
-    goal32, z032 = prm[K.P_GOAL:K.P_GOAL + 4].astype(float), prm[K.P_Z0:K.P_Z0 + 4].astype(float)
+    goal32, z032 = prm[ST.P_GOAL:ST.P_GOAL + 4].astype(float), prm[ST.P_Z0:ST.P_Z0 + 4].astype(float)
     z = _states(r, n)
     z[: n // 2, :2] = goal32[:2] + r.uniform(-0.8, 0.8, (n // 2, 2))  # near the goal: some reach
     z[: n // 2, 2] = goal32[2] + r.uniform(-0.3, 0.3, n // 2)

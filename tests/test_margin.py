@@ -77,13 +77,13 @@ def test_inflated_polygon_is_the_mitred_offset(poly):
 def test_engine_compiles_and_parametrises_the_inflated_chassis(cfg):
     """The kernel's half-planes and its radius (the swept margin's r_c, the grid's reach) are
     the inflated chassis'; at m = 0 the chassis' own."""
-    from nnsample.nn import kernels as K
+    from nnsample.nn import stages as ST
     from nnsample.nn.engine import kernel_params
 
     hp, r = checked_chassis(VP.chassis, MARGIN)
     args = (VP, np.zeros(4), 0.0, np.ones(4))
-    assert kernel_params(cfg, *args)[K.P_RC] == np.float32(r)
-    assert kernel_params(cfg.with_(safety_margin_m=0.0), *args)[K.P_RC] == np.float32(
+    assert kernel_params(cfg, *args)[ST.P_RC] == np.float32(r)
+    assert kernel_params(cfg.with_(safety_margin_m=0.0), *args)[ST.P_RC] == np.float32(
         chassis_radius(VP.chassis))
     assert r > chassis_radius(VP.chassis) + MARGIN  # the mitred corner, beyond a disk's reach
 

@@ -14,6 +14,7 @@ import numpy as np
 
 from nnsample.nn import kernels as K
 from nnsample.nn import runtime
+from nnsample.nn import stages as S
 from nnsample.nn.rollout import VB_MARGIN
 from nnsample.world.collision import MOVING_MIN, checked_chassis, moving_grid, point_grid
 from nnsample.world.model import VehicleParams
@@ -21,43 +22,43 @@ from nnsample.world.model import VehicleParams
 
 def kernel_params(config, vehicle: VehicleParams, z: np.ndarray, a0_prev: float,
                   goal: np.ndarray) -> np.ndarray:
-    """The kernels' parameter vector (``kernels.P_*``) for one control step; the point grid's
+    """The kernels' parameter vector (``stages.P_*``) for one control step; the point grid's
     fields are set by :meth:`RolloutEngine.upload_points`."""
     cfg, vp = config, vehicle
     tol, nm = cfg.tolerances, cfg.normalisation
-    p = np.zeros(K.N_PRM, dtype=np.float32)
-    p[K.P_Z0 : K.P_Z0 + 4] = z
-    p[K.P_AP] = a0_prev
-    p[K.P_GOAL : K.P_GOAL + 4] = goal
-    p[K.P_TS] = cfg.ts
-    p[K.P_L] = vp.wheelbase
-    p[K.P_KR] = vp.lr / vp.wheelbase
-    p[K.P_DMAX] = vp.delta_max
-    p[K.P_RATE] = vp.rate_limit(cfg.ts)
-    p[K.P_UVMIN] = vp.uv_min
-    p[K.P_UVMAX] = vp.uv_max
-    p[K.P_TOL : K.P_TOL + 4] = (tol.xi, tol.eta, tol.phi, tol.v)
-    p[K.P_INORM : K.P_INORM + 4] = (1 / nm.xi, 1 / nm.eta, 1 / nm.phi, 1 / nm.v)
-    p[K.P_SMIN], p[K.P_SMAX] = cfg.sigma_bounds
-    p[K.P_SECB] = vp.max_sec_beta
-    p[K.P_TDMAX] = math.tan(vp.delta_max)
-    p[K.P_RANK] = cfg.reach_quantum
-    p[K.P_VV] = cfg.v_virtual
-    p[K.P_FF] = 1.0 if cfg.feature_frame == "start" else 0.0
-    p[K.P_OUT] = 1.0 if cfg.output == "clip" else 0.0
-    p[K.P_LT] = 1.0 / cfg.length_quantum if cfg.reach_tie == "length" else 0.0
-    p[K.P_RC] = checked_chassis(vp.chassis, cfg.safety_margin_m)[1]  # the inflated chassis' radius
+    p = np.zeros(S.N_PRM, dtype=np.float32)
+    p[S.P_Z0 : S.P_Z0 + 4] = z
+    p[S.P_AP] = a0_prev
+    p[S.P_GOAL : S.P_GOAL + 4] = goal
+    p[S.P_TS] = cfg.ts
+    p[S.P_L] = vp.wheelbase
+    p[S.P_KR] = vp.lr / vp.wheelbase
+    p[S.P_DMAX] = vp.delta_max
+    p[S.P_RATE] = vp.rate_limit(cfg.ts)
+    p[S.P_UVMIN] = vp.uv_min
+    p[S.P_UVMAX] = vp.uv_max
+    p[S.P_TOL : S.P_TOL + 4] = (tol.xi, tol.eta, tol.phi, tol.v)
+    p[S.P_INORM : S.P_INORM + 4] = (1 / nm.xi, 1 / nm.eta, 1 / nm.phi, 1 / nm.v)
+    p[S.P_SMIN], p[S.P_SMAX] = cfg.sigma_bounds
+    p[S.P_SECB] = vp.max_sec_beta
+    p[S.P_TDMAX] = math.tan(vp.delta_max)
+    p[S.P_RANK] = cfg.reach_quantum
+    p[S.P_VV] = cfg.v_virtual
+    p[S.P_FF] = 1.0 if cfg.feature_frame == "start" else 0.0
+    p[S.P_OUT] = 1.0 if cfg.output == "clip" else 0.0
+    p[S.P_LT] = 1.0 / cfg.length_quantum if cfg.reach_tie == "length" else 0.0
+    p[S.P_RC] = checked_chassis(vp.chassis, cfg.safety_margin_m)[1]  # the inflated chassis' radius
     if cfg.v_bounds is not None:
-        p[K.P_VBON] = 1.0
-        p[K.P_VLO], p[K.P_VHI] = cfg.v_bounds[0] + VB_MARGIN, cfg.v_bounds[1] - VB_MARGIN
-    p[K.P_GIC] = p[K.P_GNX] = p[K.P_GNY] = 1.0  # one empty cell until upload_points
+        p[S.P_VBON] = 1.0
+        p[S.P_VLO], p[S.P_VHI] = cfg.v_bounds[0] + VB_MARGIN, cfg.v_bounds[1] - VB_MARGIN
+    p[S.P_GIC] = p[S.P_GNX] = p[S.P_GNY] = 1.0  # one empty cell until upload_points
     return p
 
 
 def set_grid_prm(prm: np.ndarray, grid) -> None:
     """The point grid's fields of the kernel parameters (:func:`nnsample.world.collision.point_grid`)."""
-    prm[K.P_GX0], prm[K.P_GY0], prm[K.P_GIC] = grid.x0, grid.y0, grid.inv
-    prm[K.P_GNX], prm[K.P_GNY], prm[K.P_GNM] = grid.nx, grid.ny, grid.n_moving
+    prm[S.P_GX0], prm[S.P_GY0], prm[S.P_GIC] = grid.x0, grid.y0, grid.inv
+    prm[S.P_GNX], prm[S.P_GNY], prm[S.P_GNM] = grid.nx, grid.ny, grid.n_moving
 
 
 def set_moving_prm(prm: np.ndarray, mg, moff: int, ioff: int) -> None:
@@ -66,9 +67,9 @@ def set_moving_prm(prm: np.ndarray, mg, moff: int, ioff: int) -> None:
     if ioff + len(mg.idx) >= 1 << 24:
         raise ValueError(f"too many obstacle points for the kernel's grid: {ioff + len(mg.idx)} "
                          f"cell entries (at most {1 << 24})")
-    prm[K.P_MX0], prm[K.P_MY0], prm[K.P_MIC] = mg.x0, mg.y0, mg.inv
-    prm[K.P_MNX], prm[K.P_MNY], prm[K.P_MWIN], prm[K.P_MEXT] = mg.nx, mg.ny, mg.window, mg.ext
-    prm[K.P_MOFF], prm[K.P_IOFF] = moff, ioff
+    prm[S.P_MX0], prm[S.P_MY0], prm[S.P_MIC] = mg.x0, mg.y0, mg.inv
+    prm[S.P_MNX], prm[S.P_MNY], prm[S.P_MWIN], prm[S.P_MEXT] = mg.nx, mg.ny, mg.window, mg.ext
+    prm[S.P_MOFF], prm[S.P_IOFF] = moff, ioff
 
 
 #: a warm-up longer than this (s) is announced on stderr: a compile takes minutes
