@@ -6,7 +6,9 @@ store, made exactly as ``python -m nnsample run commonroad:FILE --planner P [--s
 under ``OUT/<variant>/<scene>/``: resumable per scene and seed, one Dask task per seed with
 ``--scheduler``.  The variants:
 
-* ``nn``: the NN sampler at the paper's hyperparameters (the paper's chassis check, no margin);
+* ``nn``: the NN sampler at the paper's hyperparameters (the paper's chassis check, no margin)
+  with the stage-6 default's virtual velocity constraint, kappa = 1/s (:data:`NN_PINNED`): the
+  benchmark was run with it, before stage 8 of the fidelity study raised the default to 2/s;
 * ``nn-margin-0.3``: the same with ``safety_margin_m = 0.3`` (the chassis inflated by 0.3 m);
 * ``reactive``: CommonRoad's reactive planner (``commonroad-reactive-planner``).
 
@@ -54,9 +56,12 @@ class Variant:
         return float(dict(self.overrides).get("safety_margin_m", 0.0))
 
 
+#: what the NN variants fix beyond the default: the stage-6 default's kappa, with which every
+#: stored run of theirs was made (drop it, and rerun with --force, to benchmark today's default)
+NN_PINNED = (("v_virtual", 1.0),)
 VARIANTS: dict[str, Variant] = {v.label: v for v in (
-    Variant("nn", "nn"),
-    Variant(f"nn-margin-{MARGIN_M:g}", "nn", (("safety_margin_m", MARGIN_M),)),
+    Variant("nn", "nn", NN_PINNED),
+    Variant(f"nn-margin-{MARGIN_M:g}", "nn", (("safety_margin_m", MARGIN_M),) + NN_PINNED),
     Variant("reactive", "reactive"),
 )}
 

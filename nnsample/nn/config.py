@@ -66,8 +66,9 @@ class PlannerConfig:
     # incumbent first)
     reach_tie: str = "length"
     length_quantum: float = 0.01  # m: reach_tie="length" ranks path lengths in these units
-    # the virtual velocity constraint kappa (1/s; 0: off): |v_goal - v| <= eps_v + kappa d
-    v_virtual: float = 1.0
+    # the virtual velocity constraint kappa (1/s; 0: off): |v_goal - v| <= eps_v + kappa d; 2/s
+    # chosen by stage 8 of the fidelity study (1/s before it)
+    v_virtual: float = 2.0
     # speed bounds (v_lo, v_hi) in m/s, None: off; a candidate whose speed leaves them is
     # discarded like a collision, at its last step within them (nnsample.nn.rollout)
     v_bounds: tuple[float, float] | None = None

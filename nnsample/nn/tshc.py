@@ -6,7 +6,7 @@ Per control step, for ``restart = 1 .. N_restarts`` and ``iteration = 1 .. N_ite
 ``theta + sigma_i eps_i`` with ``eps_i ~ N(0, I)`` and ``sigma_i`` log-uniform in
 ``[sigma_min, sigma_max] * sqrt(18 / |theta|)``, by default [0.01, 10]), roll them all out, and
 make the best (lexicographic key, see :mod:`nnsample.nn.rollout`: arrivals ranked in 2 s bins, the
-virtual velocity constraint with kappa = 1 / s; of the arrivals in the same bin the shortest path
+virtual velocity constraint with kappa = 2 / s; of the arrivals in the same bin the shortest path
 wins, ``reach_tie="length"``, paths within 1 cm alike, then the lower index) the incumbent.
 These defaults were chosen by the fidelity study (notebook 18, docs/fidelity.md); every
 alternative it tried is a ``PlannerConfig`` option.
