@@ -134,9 +134,9 @@ if QUICK:  # real properties, even at n = 512
 # ## 100 seeds: how sure is "3-point turn in 9 of 10"?
 #
 # Ten seeds carry wide uncertainty. Full mode reads two 100-seed runs at the paper's
-# hyperparameters (`python -m nnsample run exp1 --seeds 100 --out DIR`): today's default,
-# `data/seeds100/stage6/exp1` (recorded under Taichi's fast math, before the kernels went IEEE at
-# d814e82: its seeds 0–9 were the runs above until they were rerun), and the stage-3 default of
+# hyperparameters (`python -m nnsample run exp1 --seeds 100 --out DIR`): the stage-6 default
+# (κ = 1/s, before stage 8 of notebook 18 raised it to today's 2/s), `data/seeds100/stage6/exp1`
+# (recorded under Taichi's fast math, before the kernels went IEEE at d814e82), and the stage-3 default of
 # notebook 18 (ties to the index, σ up to 1), `data/seeds100/exp1`, whose seeds 0–9 are that
 # default's runs in `data/default-stage3/exp1` (notebook 17 reads it with the other stage-3
 # 100-seed runs). Each gives the 3-point-turn rate with its Wilson 95 % interval and the mean
@@ -173,13 +173,15 @@ if QUICK:
     rows100 = hundred_seeds(summary, traj, "quick")
 else:
     s6, t6, m6 = store.load_run(ctx.repo / "data" / "seeds100" / "stage6" / "exp1")
-    if fast_math_recording(m6) == fast_math_recording(meta):
+    same_default = seedstats.which_default(m6, "exp1") == seedstats.which_default(meta, "exp1")
+    if same_default and fast_math_recording(m6) == fast_math_recording(meta):
         assert seedstats.same_first_seeds(t6, traj), "seeds 0-9 are the committed runs above"
-    else:  # the same default, recorded under the other float32 arithmetic (docs/reproducibility.md)
-        print(f"data/seeds100/stage6/exp1 was recorded at {m6['git_commit']} under Taichi's fast "
-              f"math, the runs above at {meta['git_commit']} with IEEE float32: the same default, "
-              "other float32 rounding, so its seeds 0-9 are not these ten")
+    else:  # another default, or the other float32 arithmetic (docs/reproducibility.md)
+        print(f"data/seeds100/stage6/exp1: the {seedstats.which_default(m6, 'exp1')} at "
+              f"{m6['git_commit']} ({'fast math' if fast_math_recording(m6) else 'IEEE float32'}); "
+              f"the runs above: the {seedstats.which_default(meta, 'exp1')} at {meta['git_commit']}"
+              " (IEEE float32): its seeds 0-9 are not these ten")
     s3, t3, _m3 = store.load_run(ctx.repo / "data" / "seeds100" / "exp1")
-    rows100 = hundred_seeds(s6, t6, "today's (stage 6)") + \
+    rows100 = hundred_seeds(s6, t6, "stage 6") + \
         hundred_seeds(s3, t3, "stage 3")
 display(pd.DataFrame(rows100))

@@ -15,7 +15,7 @@
 # $t = 0$, how restarts are initialised and more (FACTS.md, "Silent in the paper"). Each choice
 # is a `PlannerConfig` field (the table at the end of notebook 04, which runs TSHC step by
 # step). This notebook is the log of the study that chose the defaults: a score declared before
-# it ran, the procedure, and what each stage (1 to 7) found. Full mode reads the committed
+# it ran, the procedure, and what each stage (1 to 8) found. Full mode reads the committed
 # `data/fidelity_study.csv` (made by `python -m nnsample study` at the paper's
 # hyperparameters); it runs no planner.
 
@@ -126,9 +126,10 @@ display(totals[["stage", "reading", "overrides", "numbers_agree", "numbers", "cl
 per_exp = fs[fs["experiment"] != "(claims)"]
 display(per_exp.pivot_table(index=["stage", "reading"], columns="experiment",
                             values="numbers_agree", aggfunc="first"))
-# stage 3 made the first decision; stages 4 and 5 checked readings against that default, and
-# stage 6b (10 seeds) made the second: its winner is today's default
-final_stage = "6b" if not QUICK else str(totals["stage"].astype(str).max())
+# stage 3 made the first decision; stages 4 and 5 checked readings against that default, stage
+# 6b (10 seeds) made the second, stage 7 changed nothing, and stage 8b (10 seeds) made the third:
+# its winner is today's default
+final_stage = "8b" if not QUICK else str(totals["stage"].astype(str).max())
 fin = totals[totals["stage"].astype(str) == final_stage]
 best = fin.sort_values("score", ascending=False).iloc[0]
 print(f"stage {final_stage}: best reading {best['reading']} ({best['overrides']}), score "
@@ -266,12 +267,41 @@ if not QUICK:  # the default is the winner
 #   default's 6. With the clipped output: 0.50 and
 #   0.41 m, 4 of 8.
 #   No reading beat the default, which stays.
+# * **Stage 8** (a later session, under IEEE float32 since d814e82, 5 seeds, each on top of the
+#   stage-6 default, on the AMD EPYC; the default's own seeds 0–4 from `data/<scenario>`
+#   rescored beside them, 25): readings aimed at the claims that still failed. (a) A looser
+#   virtual velocity constraint, $\kappa$ = 1.5/s and 2/s (`v_virtual`), for experiment 1's
+#   reversing speed and experiment 2's slow seeds. Experiment 2 does not change at all: its 40
+#   seeds are identical, state for state, to the default's (the constraint never decides there;
+#   the goal speed is the start speed). Experiment 1 drives faster: with 2/s at −29.5…23.2 km/h
+#   (the paper −29…26; the default −17.4…25.3) on paths of 16.7–32.7 m (the paper 21.6–33.4;
+#   the default 14.0–33.4), 7 of its 7 numbers agreeing, 3-point turns still in 3 of 5: **27**;
+#   with 1.5/s 3-point turns in 4 of 5 but paths up to 49.7 m and 33 km/h: 25. (b) Drift
+#   (`incumbent="ties_to_new"`), for the paper's saturated, chattering controls: NN-[5,10,10,2]
+#   swerves 0.49 m, 3-point turns in 2 of 5: 23. (c) Goal deviations in the rollout's start
+#   frame (`feature_frame="start"`), so that $\eta$ is the world-lateral offset the paper's
+#   experiment-2 paths settle back from: experiment 1 loops (paths up to 79 m, two seeds
+#   unsolved within the time limit): 21. The replacing incumbent stayed aside: it disables the
+#   exact pruning bound (candidates run the whole horizon), and at today's $\bar\tau_a$ a
+#   reading of it would cost hours.
+# * **Stage 8b** (10 seeds, the two readings within one point of the default): $\kappa$ = 2/s
+#   scored **27** (20 of 23 numbers, 7 of 9 claims), 1.5/s 24 (17, 7), the stage-6 default 26
+#   (19, 7; its committed runs). By the declared rule $\kappa$ = 2/s is the winner and today's
+#   default (`v_virtual=2.0`); its calibration runs are the stage-8b runs themselves (the same
+#   settings as `run NAME --seeds 10` with the new default), the test set and the CommonRoad
+#   scenes were rerun with it. The margin, one point, is within the seed-to-seed spread; it
+#   comes from experiment 1's shortest path (16.7 m, the paper 21.6 m: now within 25 %), while
+#   3-point turns stay at 5 of 10 and the network-size ordering still fails.
 #
-# **What no reading reproduced** (the stage-6 default, `data/<scenario>`). 3-point turns come in
-#   6 of 10 seeds of experiment 1 (the paper: 9; the claim asks 8), three of them starting in
-#   reverse; the stage-3 default also had 6 of 10, and 30 of 100 over 100 seeds (notebook 05).
-#   The larger networks' smaller $|y|_\max$: ours is flat at 0.30, 0.31, 0.30 m; the readings
-#   that keep the ordering (the stage-3 default) swerve 1.3–2.1 m. Experiment 2's slowest seeds:
-#   ours stay at 40 km/h or faster, the paper's dip to 28–38 km/h (its seeds 8 and 9 brake to
-#   35 km/h and arrive at 4.1 s, a bin later than any of ours). Notebook 11 scores the test set
+# **What no reading reproduced** (today's default, the winner of stage 8b, `data/<scenario>`).
+#   3-point turns come in 5 of 10 seeds of experiment 1 (the paper: 9; the claim asks 8), all
+#   five with the paper's pattern, forward, reverse, forward (seed 0: +9.2, −7.3, +4.6 m; the
+#   paper's +10.3, −7.9, +3.7); the other five drive forward 9–12 m, then reverse 19–24 m into
+#   the goal pose. The stage-6 default had 5 of 10 under IEEE float32 (6 of 10 under fast math,
+#   three starting in reverse), the stage-3 default 6 of 10 and 30 of 100 over 100 seeds
+#   (notebook 05). The larger networks' smaller $|y|_\max$: ours is 0.40, 0.35, 0.37 m (under
+#   fast math a flat 0.30, 0.31, 0.30); the readings that keep the ordering (the stage-3 default)
+#   swerve 1.3–2.1 m. Experiment 2's slowest seeds: ours stay at 38.9 km/h or faster, the paper's
+#   dip to 28–38 km/h (its seeds 8 and 9 brake to 35 km/h and arrive at 4.1 s, a bin later than
+#   any of ours); no reading of stage 8 moved them. Notebook 11 scores the test set
 #   (experiments 3 to 5), run only with the chosen reading.

@@ -114,8 +114,12 @@ def test_which_default_names_the_committed_runs_default():
     for name in ("exp1", "exp2-nn522"):
         today = json.loads((REPO / "data" / name / "run.json").read_text())
         stage3 = json.loads((REPO / "data" / "default-stage3" / name / "run.json").read_text())
-        assert seedstats.which_default(today, name) == "today's default (stage 6)"
+        assert seedstats.which_default(today, name) == "today's default (stage 8)"
         assert seedstats.which_default(stage3, name) == "stage-3 default"
+        stage6 = json.loads(json.dumps(today))
+        stage6["settings"]["config"]["v_virtual"] = 1.0
+        del stage6["settings"]["config"]["safety_margin_m"]  # a run.json that predates the field
+        assert seedstats.which_default(stage6, name) == "stage-6 default"
         other = json.loads(json.dumps(today))
         other["settings"]["config"]["n"] = 7
         assert seedstats.which_default(other, name) == "another configuration"

@@ -32,6 +32,7 @@ import pandas as pd
 
 from nnsample.common.paths import REPO, STAGE3_RUNS
 from nnsample.experiments import store
+from nnsample.nn.config import LEGACY_FIELDS
 from nnsample.planning import metrics
 from nnsample.studies import fidelity
 from nnsample.studies import paper as _paper
@@ -243,18 +244,34 @@ def table(parts: list[pd.DataFrame]) -> pd.DataFrame:
     return t.reindex(columns=list(TABLE_COLUMNS))
 
 
+#: the stage-6 default of notebook 18's study: today's (stage 8b's) but for the virtual velocity
+#: constraint
+STAGE6 = dict(v_virtual=1.0)
+
+
+def _config(meta: dict[str, Any]) -> dict[str, Any]:
+    """A run's planner config, with the values of the fields its ``run.json`` predates."""
+    return {**LEGACY_FIELDS, **meta["settings"]["config"]}
+
+
 def which_default(meta: dict[str, Any], name: str, repo: Path | None = None) -> str:
     """Which planner default a run was made with, in words, from its ``run.json`` (``meta``):
-    ``"today's default (stage 6)"`` when its planner settings are those of the committed run
-    ``data/<name>/``, ``"stage-3 default"`` when they are those of ``data/default-stage3/<name>/``
+    ``"today's default (stage 8)"`` when its planner settings are those of the committed run
+    ``data/<name>/``, ``"stage-6 default"`` when they are those but for :data:`STAGE6`,
+    ``"stage-3 default"`` when they are those of ``data/default-stage3/<name>/``
     (:data:`nnsample.common.paths.STAGE3_RUNS`), else ``"another configuration"``."""
     root = Path(repo) if repo is not None else REPO
-    config = meta["settings"]["config"]
-    for label, ref in (("today's default (stage 6)", root / "data" / name),
-                       ("stage-3 default", root / STAGE3_RUNS.relative_to(REPO) / name)):
-        p = ref / "run.json"
-        if p.exists() and json.loads(p.read_text())["settings"]["config"] == config:
-            return label
+    config = _config(meta)
+    today = root / "data" / name / "run.json"
+    if today.exists():
+        ref = _config(json.loads(today.read_text()))
+        if config == ref:
+            return "today's default (stage 8)"
+        if config == {**ref, **STAGE6}:
+            return "stage-6 default"
+    stage3 = root / STAGE3_RUNS.relative_to(REPO) / name / "run.json"
+    if stage3.exists() and _config(json.loads(stage3.read_text())) == config:
+        return "stage-3 default"
     return "another configuration"
 
 
