@@ -36,9 +36,9 @@
 #   iterations, so they are seeded and reproducible; the calibration itself is a timing of this
 #   machine and would give other iteration budgets elsewhere (CPU time rather than wall time,
 #   because the machine is shared with other jobs). The budget is the control RRT's own and does
-#   not depend on the NN sampler's cost per control step, so the fidelity study's new default
-#   (stage 6, notebook 18) left it unchanged and the RRT runs were not rerun; the NN rows below are
-#   today's default's runs;
+#   not depend on the NN sampler's cost per control step, so the fidelity study's new defaults
+#   (stages 6 and 8b, notebook 18) left it unchanged and the RRT runs were not rerun; the NN rows
+#   below are today's default's runs;
 # * validity = the project's collision check (chassis polygon, the 20 obstacle points), budgets in
 #   iterations, OMPL's RNG seeded with seed + 1 (SST: NumPy's with the seed): every number below
 #   is reproducible.  Every result is verified afterwards: the collision check at every Euler

@@ -16,12 +16,14 @@
 # control sequence itself: 2 × H numbers per candidate. This notebook compares the NN sampler with
 # the best MPPI the maintained library `pytorch-mppi` (0.9.1, CPU torch) gives here, tuned with the
 # library's own tuner, behind the same planning contract and closed loop
-# (`nnsample.baselines.mppi`). Its NN side is today's default (stage 6 of notebook 18's study,
+# (`nnsample.baselines.mppi`). Its NN side is today's default (stage 8b of notebook 18's study,
 # `data/<scenario>/`). MPPI was tuned while the stage-3 default was the NN side (the tuner's time
 # cap, twice the NN sampler's mean time to complete, is that default's); the equal-time budgets
-# were recalibrated against today's default, which costs more per control step, and the
-# equal-time half rerun (the equal-steps budgets do not depend on the NN sampler and came out
-# unchanged, so those runs stand):
+# were recalibrated against the stage-6 default's $\bar\tau_a$ (its fast-math recording,
+# 5ebae4e), which costs more per control step, and the equal-time half rerun (the equal-steps
+# budgets do not depend on the NN sampler and came out unchanged, so those runs stand). Stage 8b
+# changed only the virtual velocity constraint (κ = 2/s); the budgets were not recalibrated
+# against it:
 #
 # * the same plant (`nnsample.world.model.step`, float64 forward Euler at T_s = 0.1 s), the same
 #   perception (`scenario.perceive`), waypoint switching (`features.reached`) and time limits;

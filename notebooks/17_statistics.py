@@ -52,13 +52,13 @@ OUT = os.environ.get("NNSAMPLE_OUT")
 # `nnsample.studies.statistics.SCENARIOS`, so the table is the same on every run.
 #
 # **Which default.** These 100-seed runs were made with the **stage-3 default** of notebook 18's
-# study (ties within an arrival bin to the index, σ up to 1), not today's (stage 6: ties to the
-# shorter path, σ up to 10), at commits e4b3eb8 (experiment 1) and 0d66524 (the others); their
+# study (ties within an arrival bin to the index, σ up to 1), not today's (stage 8b: ties to the
+# shorter path, σ up to 10, κ = 2/s), at commits e4b3eb8 (experiment 1) and 0d66524 (the others); their
 # seeds 0–9 are that default's runs, kept in `data/default-stage3/`. So every number, figure and
 # verdict below is the stage-3 default's, not today's planner's: for experiment 1, for instance,
-# the stage-3 default made a 3-point turn in 30 of 100 seeds with a mean path of 35.9 m, today's
-# default 62 of 100 (`data/seeds100/stage6/exp1`, notebook 05) with 20.8 m (computed below). Rerunning all of
-# `data/seeds100/` with today's default is still to do. The table of runs below says, for each
+# the stage-3 default made a 3-point turn in 30 of 100 seeds with a mean path of 35.9 m, the stage-6
+# default (κ = 1/s) 62 of 100 (`data/seeds100/stage6/exp1`, notebook 05, fast math) with 20.8 m
+# (computed below). Rerunning all of `data/seeds100/` with today's default is still to do. The table of runs below says, for each
 # scenario, which default its `run.json` holds (`nnsample.studies.statistics.which_default`:
 # its planner settings compared with those of `data/<scenario>/` and `data/default-stage3/<scenario>/`),
 # and each figure's title repeats it.
@@ -109,7 +109,7 @@ for name in seedstats.SCENARIOS:
                       seeds_0_9_as_committed=same))
 assert "exp1" in runs, f"no 100-seed run of exp1 under {SEEDS100}"
 display(pd.DataFrame(lines))
-today = seedstats.load(SEEDS100 / "stage6" / "exp1")  # experiment 1 with today's default
+today = seedstats.load(SEEDS100 / "stage6" / "exp1")  # experiment 1 with the stage-6 default
 for label, r in (("data/seeds100/exp1", runs["exp1"]), ("data/seeds100/stage6/exp1", today)):
     if r is not None:
         st = fidelity.stats(r[0], r[1])

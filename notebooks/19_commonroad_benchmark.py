@@ -31,7 +31,10 @@
 # Three planners run every scene, one seed each (the reactive planner draws nothing at random):
 # the NN sampler at the paper's hyperparameters with the paper's chassis check (`nn`), the same
 # with the chassis inflated by 0.3 m (`nn-margin-0.3`, `PlannerConfig.safety_margin_m`), and the
-# reactive planner at its package's defaults (`reactive`). For context only, not as a
+# reactive planner at its package's defaults (`reactive`). Both NN variants run the stage-6
+# default of notebook 18, with the virtual velocity constraint at κ = 1/s
+# (`commonroad_benchmark.NN_PINNED`): the benchmark was run with it, before stage 8b raised
+# today's default to 2/s. For context only, not as a
 # comparison: Frenetix, the reactive planner's successor, reports 88 % success over 1,750
 # CommonRoad scenarios.
 
