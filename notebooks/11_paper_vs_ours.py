@@ -75,6 +75,20 @@ print(f"target: {target.numbers_agree} of {target.numbers} printed numbers agree
       f"({target.numbers_agree / target.numbers:.0%}; the target {fidelity.TARGET_SHARE:.0%})")
 
 # %% [markdown]
+# **Before and after stage 8b.** `data/fidelity_defaults.csv` holds the score of each default on
+# its own committed runs, per set: the stage-6 default's runs (d814e82) left `data/` when stage 8b
+# of notebook 18 replaced it. Today's rows must be the score computed above.
+
+# %%
+DEFAULTS = pd.read_csv(fidelity.DEFAULTS_TABLE)
+display(DEFAULTS)
+if not QUICK:
+    today = DEFAULTS[DEFAULTS["default"].str.startswith("today")].set_index("set")
+    for r in score.itertuples():
+        assert (today.loc[r.set, "numbers_agree"], today.loc[r.set, "claims_hold"]) == (
+            r.numbers_agree, r.claims_hold), (r.set, "data/fidelity_defaults.csv is stale")
+
+# %% [markdown]
 # **Measured on the committed runs** (10 seeds per scenario, the default of stage 6 of notebook
 # 04's study, rerun at d814e82 when the kernels' float32 became IEEE): the calibration set agrees
 # in 19 of 23 numbers and 7 of 9 claims, the test set in 24 of 30 numbers and 10 of 10 claims,

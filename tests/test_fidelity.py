@@ -239,3 +239,15 @@ def test_wilson_and_bootstrap_intervals():
     lo, hi = metrics.bootstrap_interval(v, n_boot=2000)
     assert lo < 49.5 < hi and hi - lo < 15
     assert metrics.bootstrap_interval(v, n_boot=500) == metrics.bootstrap_interval(v, n_boot=500)
+
+
+def test_defaults_table_holds_todays_score_on_the_committed_runs():
+    table = pd.read_csv(fidelity.DEFAULTS_TABLE)
+    assert set(table["set"]) == {"calibration", "test", "all", "target"}
+    today = table[table["default"].str.startswith("today")].set_index("set")
+    score, commits = fidelity.score_runs(REPO / "data")
+    for r in score.itertuples():
+        assert (today.loc[r.set, "numbers_agree"], today.loc[r.set, "numbers"],
+                today.loc[r.set, "claims_hold"], today.loc[r.set, "claims"]) == (
+            r.numbers_agree, r.numbers, r.claims_hold, r.claims)
+    assert set(today["runs_at"].iloc[0].split()) == set(commits)

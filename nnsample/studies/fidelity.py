@@ -239,3 +239,19 @@ def closeness(num: pd.DataFrame) -> float:
     capped at 10 (a missing number counts 10); smaller is closer."""
     e = (num["ours"] - num["paper"]).abs() / num["tolerance"]
     return float(e.fillna(10.0).clip(upper=10.0).mean()) if len(num) else float("nan")
+
+
+#: the score of each default the study chose, per set, on its committed runs at the time (written
+#: when a default was replaced, since its runs then leave ``data/``; notebook 11)
+DEFAULTS_TABLE = REPO / "data" / "fidelity_defaults.csv"
+
+
+def score_runs(root: Path, names: tuple[str, ...] = CALIBRATION + TEST) -> tuple[pd.DataFrame, list[str]]:
+    """The score (:func:`score`) of the runs ``root/<name>/`` of the ten scenarios, and the
+    commits they were made at."""
+    st, commits = {}, set()
+    for name in names:
+        summary, traj, meta = store.load_run(Path(root) / name)
+        st[name] = stats(summary, traj)
+        commits.add(str(meta.get("git_commit", "?")))
+    return score(numbers(st), claims(st)), sorted(commits)
