@@ -316,7 +316,7 @@ assert indep.status == best >> 36 and (indep.status != REACHED
 # does not reach the goal (or the step falls back, section 7), and replaced by $\theta^\star$
 # when it does. `nnsample.nn.planner.NNPlanner` carries it between steps.
 #
-# The closed loop of Algorithm 1 for twelve steps, driven by hand, with the goal now 65 m ahead:
+# The closed loop of Algorithm 1 for twelve steps, driven by hand, with the goal now 77 m ahead:
 # at first beyond what 40 steps can reach, so nothing reaches and the warm start stays 0. Each
 # row: the warm start rolled out from the current state (it is candidate 0 of restart 1), what
 # TSHC returned, and whether the warm start changed. A $\theta^\star$ that reached at step $k$
@@ -325,7 +325,7 @@ assert indep.status == best >> 36 and (indep.status != REACHED
 # $\theta^\star$ that arrives later in the same 2 s bin on a shorter path (section 3).
 
 # %%
-goal_far = np.array([65.0, 0.0, 0.0, 50 / 3.6])
+goal_far = np.array([77.0, 0.0, 0.0, 50 / 3.6])
 nn = NNPlanner(cfg)
 nn.reset(SCENARIO.problem, VP, SEED)
 z, a_prev, loop = z0.copy(), np.array([0.0, VP.a_idle]), []

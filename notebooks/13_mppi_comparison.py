@@ -307,8 +307,7 @@ if not QUICK:
     wins = dict(zip(zip(WINS["experiment"], WINS["budget"], strict=True), WINS["winner"],
                     strict=True))
     assert (table["success_rate"] == 1.0).all() and (table["collisions"] == 0).all()
-    assert all(w == ("MPPI" if n in ("exp1", "exp2-nn522") else "NN")
-               for (n, _), w in wins.items()), wins
+    assert all(w == ("MPPI" if n == "exp2-nn522" else "NN") for (n, _), w in wins.items()), wins
     for name, g in table.groupby("experiment"):
         nn, ms = g.iloc[0], g.iloc[1:]
         if name == "exp2-nn522":

@@ -59,7 +59,7 @@ ctx = notebook.setup("14_motion_primitives", QUICK, OUT)
 FIG_DIR, REPO = ctx.fig_dir, ctx.repo
 DATA = REPO / "data" / "primitives"
 print(ctx.banner())
-CFG = PlannerConfig()
+CFG = PlannerConfig(v_virtual=1.0)  # the library and its certificates were made with kappa = 1/s (stages 3-6)
 
 # %% [markdown]
 # ## The task set
