@@ -143,7 +143,7 @@ for row in sigma_rows:  # log-uniform: log10 σ has mean (-2 + 1) / 2 = -0.5 (sd
 # kernel (its docstring lists every step). **Our choices:** a candidate stops when it reaches
 # the goal within all four tolerances (REACHED), and when it collides (COLLIDED); the virtual
 # velocity constraint (`v_virtual` $= \kappa = 2$/s, from the TSHC work the paper cites; stage 1
-# of notebook 18 chose 1/s, stage 8 raised it to 2/s) discards a candidate like a collision once
+# of notebook 18 chose 1/s, stage 8b raised it to 2/s) discards a candidate like a collision once
 # $|v_\text{goal} - v| > \varepsilon_v + \kappa d$. With no obstacle points here, every
 # discarded candidate broke that constraint. The rest are FREE, ranked by their least
 # normalised distance to the goal.

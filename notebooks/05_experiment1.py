@@ -67,7 +67,7 @@ display(summary[["seed", "success", "sim_time_s", "reversals", "three_point_turn
 # `data/paper/exp1_states_seed0.csv`). The paper's seed 0 is a 3-point turn that starts forward
 # (+10.3, −7.9, +3.7 m), so the states panel shows the lowest of our seeds whose moves go the
 # same directions in the same order (`metrics.matching_seed`; the lowest seed if none does). The
-# seeds' paths differ in size by a factor of three, so each grid panel has its own limits (equal
+# seeds' paths differ in size by a factor of two, so each grid panel has its own limits (equal
 # aspect, the same height/width ratio; read the scale off its ticks).
 #
 # **φ.** The paper's figure data wrap φ to [0°, 360°) (FACTS: `exp1_states_seed0.csv` jumps
@@ -135,7 +135,7 @@ if QUICK:  # real properties, even at n = 512
 #
 # Ten seeds carry wide uncertainty. Full mode reads two 100-seed runs at the paper's
 # hyperparameters (`python -m nnsample run exp1 --seeds 100 --out DIR`): the stage-6 default
-# (κ = 1/s, before stage 8 of notebook 18 raised it to today's 2/s), `data/seeds100/stage6/exp1`
+# (κ = 1/s, before stage 8b of notebook 18 raised it to today's 2/s), `data/seeds100/stage6/exp1`
 # (recorded under Taichi's fast math, before the kernels went IEEE at d814e82), and the stage-3 default of
 # notebook 18 (ties to the index, σ up to 1), `data/seeds100/exp1`, whose seeds 0–9 are that
 # default's runs in `data/default-stage3/exp1` (notebook 17 reads it with the other stage-3
@@ -177,10 +177,10 @@ else:
     if same_default and fast_math_recording(m6) == fast_math_recording(meta):
         assert seedstats.same_first_seeds(t6, traj), "seeds 0-9 are the committed runs above"
     else:  # another default, or the other float32 arithmetic (docs/reproducibility.md)
-        print(f"data/seeds100/stage6/exp1: the {seedstats.which_default(m6, 'exp1')} at "
+        print(f"data/seeds100/stage6/exp1: {seedstats.which_default(m6, 'exp1')}, "
               f"{m6['git_commit']} ({'fast math' if fast_math_recording(m6) else 'IEEE float32'}); "
-              f"the runs above: the {seedstats.which_default(meta, 'exp1')} at {meta['git_commit']}"
-              " (IEEE float32): its seeds 0-9 are not these ten")
+              f"the runs above: {seedstats.which_default(meta, 'exp1')}, {meta['git_commit']} "
+              "(IEEE float32): its seeds 0-9 are not these ten")
     s3, t3, _m3 = store.load_run(ctx.repo / "data" / "seeds100" / "exp1")
     rows100 = hundred_seeds(s6, t6, "stage 6") + \
         hundred_seeds(s3, t3, "stage 3")

@@ -89,45 +89,58 @@ if not QUICK:
             r.numbers_agree, r.claims_hold), (r.set, "data/fidelity_defaults.csv is stale")
 
 # %% [markdown]
-# **Measured on the committed runs** (10 seeds per scenario, the default of stage 6 of notebook
-# 04's study, rerun at d814e82 when the kernels' float32 became IEEE): the calibration set agrees
-# in 19 of 23 numbers and 7 of 9 claims, the test set in 24 of 30 numbers and 10 of 10 claims,
-# 43 of 53 numbers (81 %) and 17 of 19 claims in all. The target (at least 80 %) names the
-# paper's printed numbers: speeds, path lengths, $|y|_\max$ and the seed-0 times to goal. Those
-# are 49 of the 53; the other four are the shares of saturated controls in experiment 5, which
-# the paper does not print: they come from its controls figure data (the fidelity issue's table
-# listed the two $|a[1]|$ shares, the score declared in notebook 18 added the two $|a[0]|$
-# shares). On the 49, **43 agree (88 %)**: the row `target` above. None of the four shares
-# agrees (below): our controls saturate far less often than the paper's.
+# **Measured on the committed runs** (10 seeds per scenario, today's default: stage 8b of notebook
+# 18's study, κ = 2/s; experiments 1 and 2 at 56100da, 3 to 5 at 69ab3bc, IEEE float32): the
+# calibration set agrees in 20 of 23 numbers and 7 of 9 claims, the test set in 25 of 30 numbers
+# and 9 of 10 claims, 45 of 53 numbers (85 %) and 16 of 19 claims in all. The target (at least
+# 80 %) names the paper's printed numbers: speeds, path lengths, $|y|_\max$ and the seed-0 times to
+# goal. Those are 49 of the 53; the other four are the shares of saturated controls in experiment
+# 5, which the paper does not print: they come from its controls figure data (the fidelity issue's
+# table listed the two $|a[1]|$ shares, the score declared in notebook 18 added the two $|a[0]|$
+# shares). On the 49, **44 agree (90 %)**: the row `target` above. Of the four shares only one
+# agrees, the $|a[0]|$ share with two waypoints (the table of misses above): our controls saturate
+# far less often than the paper's.
 #
-# The same default's fast-math recording (e5112bd and 6928f99, before d814e82) scored 18 of 23
+# The stage-6 default (κ = 1/s, its runs at d814e82; `data/fidelity_defaults.csv` above) scored
+# 19 of 23 and 7 of 9, 24 of 30 and 10 of 10, 43 of 53 (43 of the 49, 88 %). κ = 2/s gained
+# experiment 1's shortest path (16.7 m against the paper's 21.6 m; 13.7 m before), experiment 4's
+# fastest reverse (−34.3 against −37.1 km/h; −47.4 before), experiment 5's time to goal with two
+# waypoints (8.7 against 11.0 s; 6.5 before) and its $|a[0]|$ share; it lost experiment 4's
+# longest path (144.9 against 110 m; 119.9 before), experiment 5's time with three waypoints (8.9
+# against 15.8 s; 12.2 before) and the claim that experiment 4 drives both ways in every seed.
+# The stage-6 default's fast-math recording (e5112bd and 6928f99, before d814e82) scored 18 of 23
 # and 7 of 9, 23 of 30 and 10 of 10, 41 of 53 (41 of the 49, 84 %): the same planner with other
 # float32 rounding moves the score by two numbers, a measure of how much ten seeds decide. With
 # the stage-3 default (e379ffd's runs, now `data/default-stage3`): 15 of 23 and 8 of 9, 19 of
 # 30 and 6 of 10, 34 of 53. Before the study (99ffceb's runs, scored by the same rule): 7 of 23
 # and 6 of 9, 15 of 30 and 8 of 10, 22 of 53. The test set, never used to choose a reading,
-# gained most: experiment 4 drives both ways in every seed with the paper's path lengths (67–120 m
-# against 74–110 m), experiment 5's third waypoint makes its paths more consistent (13.6–15.5 m
-# against 13.2–16.3 m with two; the paper 13.8–15.2 and 12.5–17.8), its steering saturates, and
-# the obstacle points raise $\bar\tau_a$.
+# gained most: experiment 4 reaches all four waypoints in every seed with the paper's speeds and
+# its shortest and mean path (70 and 89 m against 74 and 90 m), experiment 5's third waypoint
+# makes its paths more consistent (13.8–14.9 m against 13.3–18.3 m with two; the paper 13.8–15.2
+# and 12.5–17.8), its steering saturates, and the obstacle points raise $\bar\tau_a$.
 #
 # What does not reproduce, with the evidence above and in `data/fidelity_study.csv`:
-# * **3-point turns** in 5 of 10 seeds (the paper: 9); of the other five, three turn with no
-#   reversal at all and two reverse once. The fast-math recording of the same default had 6 of
-#   10, the stage-3 default also 6. Over 100 seeds (notebook 05) today's default made 62 of 100
-#   (`data/seeds100/stage6/exp1`, fast math, Wilson 95 % interval 0.52–0.71), the stage-3
-#   default 30 of 100 (`data/seeds100/exp1`, 0.22–0.40): the paper's 9 of 10 is outside both.
-#   Experiment 1's shortest path is 13.7 m (the paper 21.6 m).
+# * **3-point turns** in 5 of 10 seeds (the paper: 9). All five go forward, reverse, forward, as
+#   the paper's seed 0 does (our seed 0: +9.2, −7.3, +4.6 m; the paper's +10.3, −7.9, +3.7); the
+#   other five drive forward 9–12 m, then reverse 19–24 m into the goal pose. The stage-6 default
+#   also had 5 of 10 (its fast-math recording 6), the stage-3 default 6. Over 100 seeds (notebook
+#   05) the stage-6 default made 62 of 100 (`data/seeds100/stage6/exp1`, fast math, Wilson 95 %
+#   interval 0.52–0.71), the stage-3 default 30 of 100 (`data/seeds100/exp1`, 0.22–0.40): the
+#   paper's 9 of 10 is outside both. Today's default has no 100-seed run.
 # * **Larger networks, smaller $|y|_\max$**: ours is 0.40, 0.35, 0.37 m, the paper's 0.51,
 #   0.29, 0.26 m: NN-[5,2,2] and NN-[5,10,2] agree, NN-[5,10,10,2] does not, and the ordering
-#   fails (the fast-math recording was flat: 0.30, 0.31, 0.30 m).
+#   fails (the fast-math recording was flat: 0.30, 0.31, 0.30 m). κ does not change experiment 2:
+#   its runs are state for state the stage-6 default's.
 # * **Experiment 2's slow seeds.** No seed of NN-[5,10,2] slows below 43.6 km/h, none of
 #   NN-[5,10,10,2] below 39.3 km/h (the paper's slowest: 28.0 and 30.2 km/h); NN-[5,2,2]
-#   (38.9 against 33.5) and experiment 3(a) (34.3 against 28.2) now agree.
-# * **Experiment 4's fastest reverse**: −47.4 km/h against the paper's −37.1.
-# * **Experiment 5's saturated controls and its times.** $|a[1]| = 1$ in 19 % and 26 % of seed
-#   0's steps (the paper's seed 0: 51 % and 79 %), $|a[0]| = 1$ in 20 % and 17 % (37 % and
-#   34 %); seed 0 reaches the bay in 12.2 s and 6.5 s (the paper's 15.8 s and 11.0 s).
+#   (38.9 against 33.5) and experiment 3(a) (31.3 against 28.2) agree.
+# * **Experiment 4's directions and its longest path.** Seed 5 drives the square forward only, so
+#   forward and reverse alternate in 9 of 10 seeds, not in every one; seed 3's path, 144.9 m, is
+#   far above the paper's longest (110 m).
+# * **Experiment 5's saturated controls and its time with three waypoints.** $|a[1]| = 1$ in 27 %
+#   and 25 % of our steps (all seeds; the paper's seed 0: 51 % and 79 %), $|a[0]| = 1$ in 20 % and
+#   19 % (37 % and 34 %: only the second agrees); seed 0 reaches the bay in 8.9 s with three
+#   waypoints against the paper's 15.8 s (with two, 8.7 s against 11.0 s agrees).
 
 # %% [markdown]
 # ## Every printed number, with its verdict

@@ -160,11 +160,13 @@ display(budget_cmp)
 # %% [markdown]
 # ## Budget calibration: what one control step costs here
 # `protocol.calibrate_tuned` takes the NN sampler's τ̄_a from its committed runs (all ten seeds,
-# whole missions, weighted by their steps; recorded on this CPU; the NN row of the table below
-# gives the plain mean over seeds). It times the tuned MPPI on the first 30 control steps of each
-# experiment at three K for a fit a + b K (the equal-steps estimate and a first guess), then over
-# whole missions (seed 0) from that guess, scaling or interpolating K between the whole-mission
-# measurements. Whole missions, because MPPI's step is not linear in K and costs more near
+# whole missions, weighted by their steps; recorded on this CPU): those of the stage-6 default as
+# first recorded (`nn_source`: 5ebae4e for experiments 1 and 2, 6928f99 for 4 and 5, fast math),
+# since replaced, so the NN row of the results table below (today's runs, the plain mean over
+# seeds) is not the τ̄_a the budgets aimed at. It times the tuned MPPI on the first 30 control
+# steps of each experiment at three K for a fit a + b K (the equal-steps estimate and a first
+# guess), then over whole missions (seed 0) from that guess, scaling or interpolating K between
+# the whole-mission measurements. Whole missions, because MPPI's step is not linear in K and costs more near
 # obstacles (more samples pass its nearest-point filter): the first calibration (the fit alone,
 # against the NN's seed 0) gave experiment 5 with three waypoints K = 17184, whose closed loops
 # then cost 0.73 s per step against the 0.29 s aimed at (seed 0 of that run, stopped and not
@@ -286,21 +288,23 @@ display(WINS[["experiment", "budget", "winner", "smoother"]
              + [f"{m}_{p}" for m in comparison.WIN_MEASURES for p in ("nn", "mppi")]].round(3))
 
 # %% [markdown]
-# **What the committed numbers show** (asserted below in full mode; the NN runs as rerun at
-# d814e82, IEEE float32): every run of both planners
-# completed its mission without collision (10 of 10 seeds per cell). The tuned MPPI wins
-# experiments 1 and 2 at both budgets: the same success, a shorter time to complete (experiment
-# 1: 10.4 s and 11.4 s against the NN sampler's 12.8 s). The NN sampler wins experiments 4 and 5
-# (both missions) at both budgets: the same success, a shorter time to complete (experiment 5
-# with three waypoints: 9.0 s against 12.5 s and 14.7 s). MPPI drove the shorter paths on
-# experiment 4 (83 m against 94 m); the NN sampler's controls are the smoother (Σ|Δa| per metre)
-# everywhere except on experiment 2, where today's default's speed is close to bang-bang, as the
-# paper's is (0.23 per metre against MPPI's 0.08 and 0.11).
+# **What the committed numbers show** (asserted below in full mode; the NN runs are today's
+# default's, experiments 1 and 2 at 56100da, 4 and 5 at 69ab3bc, IEEE float32): every run of both
+# planners completed its mission without collision (10 of 10 seeds per cell). The tuned MPPI wins
+# experiment 2 at both budgets: the same success, a shorter time to complete (2.9 s at both
+# budgets against the NN sampler's 3.4 s). The NN sampler wins experiments 1, 4 and 5 (both
+# missions) at both budgets: the same success, a shorter time to complete (experiment 1: 9.3 s
+# against 10.4 s and 11.4 s; experiment 5 with three waypoints: 8.8 s against 12.5 s and 14.7 s).
+# MPPI drove the shorter paths on experiments 1 and 4 (20 and 22 m against 26 m; 83 m against
+# 89 m); the NN sampler's controls are the smoother (Σ|Δa| per metre) everywhere except on
+# experiment 2, where today's default's speed is close to bang-bang, as the paper's is (0.23 per
+# metre against MPPI's 0.08 and 0.11).
 #
-# With the stage-3 default as the NN side (the comparison as committed at aab887a, its NN runs
-# in `data/default-stage3/`), the NN sampler had also won experiment 1 (9.9 s) and been the
-# smoother on experiment 2 as well: today's default ranks arrivals within a 2 s bin by path
-# length, so it no longer races to the goal.
+# With the stage-6 default as the NN side (κ = 1/s, its runs at d814e82), MPPI had won experiment
+# 1 as well (the NN sampler's 12.8 s against 10.4 s and 11.4 s). With the stage-3 default
+# (the comparison as committed at aab887a, its NN runs in `data/default-stage3/`), the NN sampler
+# had won experiment 1 (9.9 s), as today's does, and been the smoother on experiment 2: since stage 6
+# the default ranks arrivals within a 2 s bin by path length, so it no longer races to the goal.
 
 # %%
 if not QUICK:

@@ -171,8 +171,10 @@ if not QUICK:
 # %% [markdown]
 # ## The N_restarts sweep, with and without primitives
 #
-# Experiments 1-5 at the paper's hyperparameters (n = 20480, 10 seeds), N_restarts in
-# {15, 5, 3, 1}, the paper's warm start (`off`) and the library's (`library`):
+# Experiments 1-5 at the paper's hyperparameters (n = 20480, 10 seeds) with the stage-3 default
+# of notebook 18 (ties to the index, σ up to 1, κ = 1/s; the sweep predates stages 6 and 8b, and
+# its N_restarts = 15 runs without primitives are that default's, `data/default-stage3/`),
+# N_restarts in {15, 5, 3, 1}, the paper's warm start (`off`) and the library's (`library`):
 # `python -m nnsample primitives sweep` (per seed resumable). Quick mode: two experiments,
 # N_restarts 1 and 3, n = 512, two seeds. `figures/primitives_sweep.png`: seeds solved (of 10, a
 # whole number), mean τ_a and rollout-steps per control step against N_restarts, per experiment,
@@ -226,8 +228,8 @@ if not QUICK:
 display(fig)
 
 # %% [markdown]
-# **The target**: N_restarts = 3 with primitives matches the N_restarts = 15 default without
-# them (10 of 10 seeds everywhere, the fidelity score no worse), at about a fifth of the work
+# **The target**: N_restarts = 3 with primitives matches the (stage-3) default at N_restarts = 15
+# without them (10 of 10 seeds everywhere, the fidelity score no worse), at about a fifth of the work
 # per control step. Computed from the table:
 
 # %%

@@ -28,7 +28,8 @@
 #   traffic; setpoints only on the road, the left lane only while overtaking).
 #
 # The rules are general (no scenario names or coordinates); the module docstring states them in
-# full. Each experiment is measured three ways, 10 seeds at the paper's hyperparameters:
+# full. Each experiment is measured three ways, 10 seeds at the paper's hyperparameters, all with
+# the stage-3 default of notebook 18 (ties to the index, σ up to 1, κ = 1/s; not rerun since):
 # **hand-set** (the paper's missions: `exp3-auxiliary`, `exp5-3wp`, `exp5-2wp`), **none** (the
 # missions without the hand-set setpoint: `exp3-explicit`, whose car is perceived,
 # `exp5-3wp-noaux`, `exp5-2wp-noaux`) and **rules** (the same missions with selection on).
@@ -43,7 +44,8 @@ OUT = os.environ.get("NNSAMPLE_OUT")
 
 # %% [markdown]
 # **Data flow.** Full mode reads the committed runs: the hand-set and explicit ones under
-# `data/<scenario>/`, the others under `data/waypoints/` (made by
+# `data/default-stage3/<scenario>/` (that default's runs of the paper's scenarios; today's
+# `data/<scenario>/` are stage 8b's), the others under `data/waypoints/` (made by
 # `python -m nnsample run NAME --seeds 10 [--set waypoint_selection=rules] --out data/waypoints`),
 # verifies every seed with the independent verifier and writes `data/waypoints/comparison.csv`,
 # `data/waypoints/verification.csv` and `figures/waypoints_*`. Quick mode (`NNSAMPLE_QUICK=1`,

@@ -199,17 +199,21 @@ else:
 # MPPI's dashed in orange, each with its final chassis; the limits hold the start, the goal and
 # the seeds' paths, 4 m around.
 #
-# **The NN sampler's paths in ZAM_Tutorial-1_1 and 1_2 are identical** (every seed, states and
-# controls bit for bit; computed below). The two files share the road, the planning problem
-# (start, goal region, time interval) and the car 42 that changes into the EV's lane behind it;
-# 1_2 adds two obstacles, and our loader reads both (the planner perceives 85 points at the start
-# in 1_2, 67 in 1_1): the parked car 43 in the left lane at (30, 3.5) m, and the car 44 ahead in
-# the EV's lane, which starts 35 m ahead (centre to centre) at 22 m/s, the EV's speed, and so
-# stays about that far ahead until the EV reaches the goal at 3.5 s. Neither comes near the winner's prediction at any step:
-# extra obstacles can only turn candidates into collisions, so where the winner of 1_1 stays
-# collision-free in 1_2 it is still the best candidate, θ* is the same at every step, and so is
-# the path. (MPPI's paths do differ between the two scenes: its control is a weighted mean over
-# all its rollouts, so rollouts that now collide change it.)
+# **The NN sampler's paths in ZAM_Tutorial-1_1 and 1_2 are identical in 9 of 10 seeds** (states
+# and controls bit for bit; computed below: `False` for all ten together, and the seeds that differ). The two
+# files share the road, the planning problem (start, goal region, time interval) and the car 42
+# that changes into the EV's lane behind it; 1_2 adds two obstacles, and our loader reads both
+# (the planner perceives 85 points at the start in 1_2, 67 in 1_1): the parked car 43 in the left
+# lane at (30, 3.5) m, and the car 44 ahead in the EV's lane, which starts 35 m ahead (centre to
+# centre) at 22 m/s, the EV's speed, and so stays about that far ahead until the EV reaches the
+# goal at 3.5 s. Extra obstacles can only turn candidates into collisions, so where the winner of
+# 1_1 stays collision-free in 1_2 it is still the best candidate, θ* is the same, and so is the
+# path. That holds at every step of nine seeds and of seed 0 up to its last control step
+# (t = 3.4 s): there TSHC returns another θ* in 1_2, whose acceleration differs by 4·10⁻¹⁰ (1
+# against 0.9999999996), and the final speed by 2·10⁻¹⁰ m/s; everything else is the same. Seed 0
+# is one of the eight seeds per scene that κ = 2/s left unchanged: the stage-6 default's runs
+# (d814e82) differed in the same step. (MPPI's paths do differ between the two scenes: its control
+# is a weighted mean over all its rollouts, so rollouts that now collide change it.)
 
 # %%
 ZAM = ["ZAM_Tutorial-1_1_T-1", "ZAM_Tutorial-1_2_T-1"]
@@ -218,13 +222,17 @@ NOTES = {}
 if all((f, "NN sampler") in LOADED for f in ZAM):  # quick mode runs one scene only
     zam_nn = [LOADED[(f, "NN sampler")][1][STATE_COLS].reset_index(drop=True) for f in ZAM]
     SAME_NN = zam_nn[0].equals(zam_nn[1])
-    print(f"NN sampler, {ZAM[0]} vs {ZAM[1]}: identical states and controls in every seed: {SAME_NN}")
+    same_seed = {int(k): g.reset_index(drop=True).equals(
+        zam_nn[1][zam_nn[1]["seed"] == k].reset_index(drop=True)) for k, g in zam_nn[0].groupby("seed")}
+    N_SAME = sum(same_seed.values())
+    print(f"NN sampler, {ZAM[0]} vs {ZAM[1]}: identical states and controls in every seed: {SAME_NN}; "
+          f"in {N_SAME} of {len(same_seed)} seeds (differ: {[k for k, s in same_seed.items() if not s]})")
     for f in ZAM:
         sc = SCENES[f]
         print(f"{f}: obstacles {[o.obstacle_id for o in sc.world.obstacles]}, "
               f"{len(sc.world.perceive(sc.mission.start, 0.0))} points perceived at the start")
-    NOTES = {f: (f"NN sampler: the same paths as in {other} ({ZAM[1]}'s added obstacles never "
-                 "touch a winning prediction)" if SAME_NN else "")
+    NOTES = {f: (f"NN sampler: the same paths as in {other} in {N_SAME} of {len(same_seed)} seeds "
+                 f"({ZAM[1]}'s added obstacles never touch a winning prediction there)" if N_SAME else "")
              for f, other in zip(ZAM, ZAM[::-1], strict=True)}
 
 # %%

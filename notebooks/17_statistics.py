@@ -86,7 +86,8 @@ print(f"reading {SEEDS100}; {N_BOOT} bootstrap resamples per scenario, seed {see
 #
 # One line per scenario: the seeds read (checked against what its `run.json` asked for), the
 # commit and machine it ran on, how many seeds solved the mission without collision, and
-# whether its seeds 0–9 are record for record the committed 10-seed run `data/<scenario>/`.
+# whether its seeds 0–9 are record for record the stage-3 default's committed 10-seed run
+# `data/default-stage3/<scenario>/`.
 
 # %%
 runs, lines = {}, []
@@ -172,7 +173,8 @@ for name, ps in per_seed.items():
 # `figures/statistics_rates.png`: the share of seeds that solved the mission (every scenario)
 # and of 3-point turns (experiment 1), ours over 100 seeds (blue) and the paper's over 10 (grey),
 # each with its Wilson 95 % interval; its title names the default and commits of our runs (the
-# stage-3 default: today's makes 62 of 100 3-point turns in experiment 1, not 30).
+# stage-3 default: the stage-6 default made 62 of 100 3-point turns in experiment 1, not 30;
+# today's has no 100-seed run).
 
 # %%
 rates = table[table["rate"].notna()].reset_index(drop=True)

@@ -114,7 +114,7 @@ def test_which_default_names_the_committed_runs_default():
     for name in ("exp1", "exp2-nn522"):
         today = json.loads((REPO / "data" / name / "run.json").read_text())
         stage3 = json.loads((REPO / "data" / "default-stage3" / name / "run.json").read_text())
-        assert seedstats.which_default(today, name) == "today's default (stage 8)"
+        assert seedstats.which_default(today, name) == "today's default (stage 8b)"
         assert seedstats.which_default(stage3, name) == "stage-3 default"
         stage6 = json.loads(json.dumps(today))
         stage6["settings"]["config"]["v_virtual"] = 1.0

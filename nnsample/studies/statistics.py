@@ -256,7 +256,7 @@ def _config(meta: dict[str, Any]) -> dict[str, Any]:
 
 def which_default(meta: dict[str, Any], name: str, repo: Path | None = None) -> str:
     """Which planner default a run was made with, in words, from its ``run.json`` (``meta``):
-    ``"today's default (stage 8)"`` when its planner settings are those of the committed run
+    ``"today's default (stage 8b)"`` when its planner settings are those of the committed run
     ``data/<name>/``, ``"stage-6 default"`` when they are those but for :data:`STAGE6`,
     ``"stage-3 default"`` when they are those of ``data/default-stage3/<name>/``
     (:data:`nnsample.common.paths.STAGE3_RUNS`), else ``"another configuration"``."""
@@ -266,7 +266,7 @@ def which_default(meta: dict[str, Any], name: str, repo: Path | None = None) -> 
     if today.exists():
         ref = _config(json.loads(today.read_text()))
         if config == ref:
-            return "today's default (stage 8)"
+            return "today's default (stage 8b)"
         if config == {**ref, **STAGE6}:
             return "stage-6 default"
     stage3 = root / STAGE3_RUNS.relative_to(REPO) / name / "run.json"
