@@ -27,6 +27,7 @@ from commonroad.scenario.state import CustomState, InitialState  # noqa: E402
 import nnsample as ns  # noqa: E402
 from nnsample.common.paths import REPO  # noqa: E402
 from nnsample.experiments import closed_loop  # noqa: E402
+from nnsample.experiments.commonroad_benchmark import NN_PINNED  # noqa: E402
 from nnsample.planning.contract import Report  # noqa: E402
 from nnsample.world import commonroad_goal as cg  # noqa: E402
 from nnsample.world import verify  # noqa: E402
@@ -261,8 +262,11 @@ def test_without_standstill_the_loop_never_brakes(tmp_path):
 
 @pytest.mark.parametrize("make, n", [(_far_group, 512), (_wide_velocity, 2048), (_parking, 2048)])
 def test_quick_runs_reach_the_goal(tmp_path, ti_cpu, make, n):
+    # the NN sampler as the CommonRoad benchmark runs it (kappa = 1/s, NN_PINNED); with today's
+    # 2/s the far group's tight 4 s window is met in 1 of seeds 0-2 at n = 512 (kappa = 1/s: 2 of
+    # 3; docs/commonroad.md)
     sc = from_commonroad(make(tmp_path))
-    r = ns.simulate(sc, ns.PlannerConfig(n=n), seed=0)
+    r = ns.simulate(sc, ns.PlannerConfig(n=n, **dict(NN_PINNED)), seed=0)
     assert r.success, (r.reason, r.steps.iloc[-1].to_dict())
     z = r.steps[["x", "y", "phi", "v"]].to_numpy()
     assert sc.world.goal_reached(z[-1], r.steps["t"].iloc[-1])

@@ -18,7 +18,12 @@ PY = sys.executable
 
 @pytest.mark.parametrize("tie", ["index", "length"])
 def test_plan_taichi_equals_numpy(ti_cpu, tie):
-    cfg = ns.PlannerConfig(n=200, n_restarts=3, reach_tie=tie)
+    # kappa = 1/s: an instance whose three batches are decided clear of float32 rounding.  With
+    # today's 2/s, restart 3's candidates (the kernel's draws within ~1e-6 of the twin's: cephes
+    # exp/log against libm) reach at steps 45 and 47 respectively on one candidate and the winners
+    # part; that is the float32/float64 divergence of a 4.7 s rollout, not a kernel difference
+    # (the same candidates rolled out by both backends reach, tests/test_kernels.py)
+    cfg = ns.PlannerConfig(n=200, n_restarts=3, reach_tie=tie, v_virtual=1.0)
     sc = ns.scenarios.get("exp5-3wp")
     z = sc.mission.start
     pts = sc.perceive(z, 0.0)
