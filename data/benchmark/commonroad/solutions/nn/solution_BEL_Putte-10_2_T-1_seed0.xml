@@ -1,5 +1,5 @@
 <?xml version="1.0" ?>
-<CommonRoadSolution benchmark_id="KS2:SM1:BEL_Putte-10_2_T-1:2020a" date="2026-12-25T03:17:24">
+<CommonRoadSolution benchmark_id="KS2:SM1:BEL_Putte-10_2_T-1:2020a" date="2026-12-25T04:06:30">
   <ksTrajectory planningProblem="1">
     <ksState>
       <x>65.64060621543052</x>

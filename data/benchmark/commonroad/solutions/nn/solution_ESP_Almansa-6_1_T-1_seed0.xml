@@ -1,5 +1,5 @@
 <?xml version="1.0" ?>
-<CommonRoadSolution benchmark_id="KS2:SM1:ESP_Almansa-6_1_T-1:2020a" date="2026-12-25T03:17:24">
+<CommonRoadSolution benchmark_id="KS2:SM1:ESP_Almansa-6_1_T-1:2020a" date="2026-12-25T04:06:30">
   <ksTrajectory planningProblem="1">
     <ksState>
       <x>-1008.6348128835004</x>

@@ -1,5 +1,5 @@
 <?xml version="1.0" ?>
-<CommonRoadSolution benchmark_id="KS2:SM1:ZAM_Urban-3_1:2020a" date="2026-12-25T03:17:24">
+<CommonRoadSolution benchmark_id="KS2:SM1:ZAM_Urban-3_1:2020a" date="2026-12-25T04:06:30">
   <ksTrajectory planningProblem="11">
     <ksState>
       <x>60.02271255033273</x>

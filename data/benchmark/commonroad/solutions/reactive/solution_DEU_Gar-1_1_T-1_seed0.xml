@@ -1,5 +1,5 @@
 <?xml version="1.0" ?>
-<CommonRoadSolution benchmark_id="KS2:SM1:DEU_Gar-1_1_T-1:2018b" date="2026-12-25T03:17:24">
+<CommonRoadSolution benchmark_id="KS2:SM1:DEU_Gar-1_1_T-1:2018b" date="2026-12-25T04:06:30">
   <ksTrajectory planningProblem="800">
     <ksState>
       <x>0.02271709360000007</x>

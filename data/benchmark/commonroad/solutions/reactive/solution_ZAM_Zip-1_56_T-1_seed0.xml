@@ -1,5 +1,5 @@
 <?xml version="1.0" ?>
-<CommonRoadSolution benchmark_id="KS2:SM1:ZAM_Zip-1_56_T-1:2018b" date="2026-12-25T03:17:24">
+<CommonRoadSolution benchmark_id="KS2:SM1:ZAM_Zip-1_56_T-1:2018b" date="2026-12-25T04:06:30">
   <ksTrajectory planningProblem="29">
     <ksState>
       <x>-120.40004295825852</x>
