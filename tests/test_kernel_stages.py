@@ -25,7 +25,9 @@ from nnsample.nn.rollout import (
     PRUNED,
     REACHED,
     cannot_reach,
+    cannot_win,
     features,
+    incumbent_length,
     pack_key,
     path_length,
     speed_bounds,
@@ -81,7 +83,7 @@ class Harness:
         @ti.kernel
         def motion(prm: nd(1), aux: nd(1), z: nd(2), o: nd(2), ap: nd(1), out: nd(2)):
             for g in range(z.shape[0] // L):
-                k = S.group(prm, aux, 0, 1, 1)
+                k = S.group(prm, aux, 0, 1, 1, ti.i64((1 << 63) - 1))
                 x, y, ph, v = col(z, g, 0), col(z, g, 1), col(z, g, 2), col(z, g, 3)
                 a0 = S.rate_limit_steering(col(o, g, 0), vec(ap, g), k.rate)
                 s, c = sincos_fast(ph)
@@ -92,7 +94,7 @@ class Harness:
         @ti.kernel
         def goal(prm: nd(1), aux: nd(1), z: nd(2), dev: nd(2), m: ti.f32, out: nd(2)):
             for g in range(z.shape[0] // L):
-                k = S.group(prm, aux, 0, 1, 1)
+                k = S.group(prm, aux, 0, 1, 1, ti.i64((1 << 63) - 1))
                 x, y, ph, v = col(z, g, 0), col(z, g, 1), col(z, g, 2), col(z, g, 3)
                 s, c = sincos_fast(ph)
                 ph0 = ti.Vector([prm[ST.P_Z0 + 2] for _ in ti.static(range(L))])
@@ -155,11 +157,38 @@ class Harness:
         def keys(prm: nd(1), aux: nd(1), st_: nd(1, ti.i32), val: nd(1), plen: nd(1),
                  idx: nd(1, ti.i32), out: nd(1, ti.i64)):
             for i in range(st_.shape[0]):
-                k = S.group(prm, aux, 0, 1, 1)
+                k = S.group(prm, aux, 0, 1, 1, ti.i64((1 << 63) - 1))
                 out[i] = S.pack_key(k, st_[i], val[i], plen[i], idx[i])
+
+        @ti.kernel
+        def incumbent(keys_: nd(1, ti.i64), lscale: ti.f32, rank: ti.f32, bounded: ti.i32,
+                      out: nd(2, ti.i32)):
+            for i in range(keys_.shape[0]):
+                on, bq, lqinc = S.incumbent(keys_[i], lscale, rank, bounded)
+                out[i, 0] = ti.cast(on, ti.i32)
+                out[i, 1] = bq
+                out[i, 2] = ti.cast(lqinc, ti.i32)
+
+        @ti.kernel
+        def win(prm: nd(1), aux: nd(1), z: nd(2), dev: nd(2), plen: nd(1), act: nd(1, ti.i32),
+                h: ti.i32, init_key: ti.i64, out: nd(1, ti.i32), inc: nd(1)):
+            for g in range(z.shape[0] // L):
+                k = S.group(prm, aux, 0, 1, 2, init_key)  # bounded (bound 1 < horizon 2)
+                x, y, v = col(z, g, 0), col(z, g, 1), col(z, g, 3)
+                dxg = k.xg - x
+                dyg = k.yg - y
+                dead = S.cannot_win(k, h, vec(plen, g), x, y, dxg, dyg, col(dev, g, 2),
+                                    col(dev, g, 3), v, vec(act, g))
+                for l in ti.static(range(L)):
+                    out[g * L + l] = dead[l]
+                if g == 0:
+                    inc[0] = ti.cast(k.lpr, ti.f32)
+                    inc[1] = ti.cast(k.bq, ti.f32)
+                    inc[2] = k.lqinc
 
         self.forward, self.motion, self.goal, self.points = forward, motion, goal, points
         self.margin, self.status, self.keys = margin_k, status, keys
+        self.incumbent, self.win = incumbent, win
 
 
 @pytest.fixture(scope="module")
@@ -404,3 +433,251 @@ def test_pack_key(h8, seed, rank, tie):
     ref = pack_key(sl, val, idx, cfg.reach_quantum, plen if tie == "length" else None,
                    cfg.length_quantum)
     assert np.array_equal(out, ref)
+
+
+@settings(max_examples=N_EX)
+@given(st.integers(0, 2**32 - 1), st.sampled_from(["earliest", "binned", "any"]),
+       st.sampled_from(["index", "length"]), st.booleans())
+def test_incumbent(h8, seed, rank, tie, bounded):
+    """The incumbent's key decoded for the length bound: whether it is on, the first step of its
+    bin and its length code."""
+    r = np.random.default_rng(seed)
+    n = 64
+    cfg = ns.PlannerConfig(reach_rank=rank, reach_tie=tie)
+    sl = r.choice([REACHED, FREE, COLLIDED, PRUNED], n)
+    val = np.where(sl == FREE, r.uniform(0, 5, n), np.where(sl == PRUNED, 0.0, r.integers(0, 201, n)))
+    keys = pack_key(sl, val, np.zeros(n, np.int64), cfg.reach_quantum,
+                    r.uniform(0, 200, n) if tie == "length" else None, cfg.length_quantum)
+    keys[-1] = (1 << 63) - 1  # no incumbent (KEY_MAX)
+    prm = _prm(cfg, np.zeros(4), 0.0, np.ones(4))
+    out = np.zeros((n, 3), np.int32)
+    h8.incumbent(keys, float(prm[ST.P_LT]), float(prm[ST.P_RANK]), int(bounded), out)
+    ref = np.array([incumbent_length(k, cfg.reach_quantum, tie, bounded) for k in keys], np.int64)
+    assert np.array_equal(out[:, 0], ref[:, 0])
+    on = ref[:, 0] == 1  # bq and lq_inc are used only when on
+    assert np.array_equal(out[on], ref[on])
+    assert on.any() == (bounded and tie == "length" and bool((sl[:-1] == REACHED).any()))
+
+
+def _cannot_win(h, seed, rank, me):
+    """The stage ``cannot_win`` and the twin's on one bounded batch against a REACHED incumbent
+    whose bin starts ``me + h + 2`` steps in (``me`` the steps left to reach before it); returns
+    (kernel, twin, the lanes decided clear of the thresholds, the length test, the reach test)."""
+    r = np.random.default_rng(seed)
+    n = 8 * h.L
+    cfg = ns.PlannerConfig(reach_rank=rank)  # reach_tie="length", 1 cm
+    q = cfg.reach_quantum
+    z0, goal = _states(r, 2)
+    prm = _prm(cfg, z0, 0.0, goal)
+    goal32 = prm[ST.P_GOAL:ST.P_GOAL + 4].astype(float)
+    # the incumbent reached at step s_inc (bin s_inc // q) with path length len_inc
+    s_inc = int(r.integers(1, 200))
+    len_inc = float(r.uniform(1, 80))
+    inc_key = int(pack_key(np.array([REACHED]), np.array([float(s_inc)]), np.array([0]), q,
+                           np.array([len_inc]), cfg.length_quantum)[0])
+    on, bq, lq_inc = incumbent_length(inc_key, q)
+    hstep = max(bq - 2 - me, 0)
+    # states: half near the goal (some can still reach in the steps left), half anywhere
+    z = _states(r, n)
+    z[: n // 2, :2] = goal32[:2] + r.uniform(-4, 4, (n // 2, 2))
+    z[: n // 2, 2] = goal32[2] + r.uniform(-0.3, 0.3, n // 2)
+    z[: n // 2, 3] = goal32[3] + r.uniform(-1.0, 1.0, n // 2)
+    zd = z.astype(float)
+    dev = _f32(deviations(zd, goal32, None))
+    dd = dev.astype(float)
+    dxy2 = (goal32[0] - zd[:, 0]) ** 2 + (goal32[1] - zd[:, 1]) ** 2
+    # the path so far: the lower bound on either side of the incumbent's length, for a quarter
+    # of the lanes within 3 units (3 cm) of its code
+    tol = cfg.tolerances
+    slack = 1e-2 + 5e-5 * (np.abs(zd[:, 0]) + np.abs(zd[:, 1]) + abs(goal32[0]) + abs(goal32[1]))
+    togo = np.maximum((np.sqrt(dxy2) - math.hypot(tol.xi, tol.eta)) * (1 - 1e-3) - slack, 0)
+    plen = len_inc * r.uniform(0.3, 1.3, n)
+    near = r.uniform(size=n) < 0.25
+    plen[near] = np.maximum(lq_inc / 100.0 - togo[near] + r.uniform(-0.03, 0.03, near.sum()), 0)
+    plen = _f32(plen)
+    act = (r.uniform(size=n) < 0.8).astype(np.int32)
+    out = np.zeros(n, np.int32)
+    inc = np.zeros(3, np.float32)
+    h.win(prm, np.zeros(2, np.float32), z, dev, plen, act, hstep, inc_key, out, inc)
+    assert on and np.array_equal(inc, [1, bq, lq_inc])  # group's length bound constants
+    ref = (act == 1) & cannot_win(dxy2, dd, zd, goal32, plen.astype(float), hstep, bq, lq_inc,
+                                  VP, tol, cfg.ts, cfg.length_quantum)
+    # the length test's lower bound, clear of the incumbent's code (float32: ~1e-5 m)
+    lb = plen + togo
+    longer = lb * 100.0 >= lq_inc
+    sure = np.abs(lb * 100.0 - lq_inc) > 0.02
+    # and cannot_reach in the me steps left, each of its three tests clear of its threshold
+    m = bq - (hstep + 2)
+    dead = np.ones(n, bool)
+    if m > 0:
+        dead = cannot_reach(dxy2, dd, zd[:, 3], m, VP, tol, cfg.ts)
+        amax = max(abs(VP.uv_min), VP.uv_max)
+        s = speed_sum_bound(np.abs(zd[:, 3]), np.abs(zd[:, 3] + dd[:, 3]) + tol.v, m,
+                            cfg.ts * amax)
+        cover = cfg.ts * VP.max_sec_beta * s * 1.001 + 1e-3 + math.hypot(tol.xi, tol.eta)
+        turn = cfg.ts * math.tan(VP.delta_max) / VP.wheelbase * s * 1.001 + 1e-3 + tol.phi
+        dvmax = m * cfg.ts * amax * 1.001 + 1e-3 + tol.v
+        sure &= ((np.abs(np.sqrt(dxy2) - cover) > 1e-3) & (np.abs(np.abs(dd[:, 2]) - turn) > 1e-4)
+                 & (np.abs(np.abs(dd[:, 3]) - dvmax) > 1e-4))
+    assert np.array_equal(ref, (act == 1) & longer & dead)
+    assert np.array_equal(out[sure] == 1, ref[sure]) and sure.sum() > n // 2
+    assert not out[act == 0].any()
+    return out == 1, ref, sure, longer & (act == 1), dead
+
+
+@settings(max_examples=N_EX)
+@given(st.integers(0, 2**32 - 1), st.sampled_from(["earliest", "binned", "any"]),
+       st.integers(-3, 40))
+def test_cannot_win(h8, seed, rank, me):
+    """The length bound against a reaching incumbent: the path so far and the straight line to
+    the goal's tolerance against the incumbent's length code, and, with ``me`` > 0 steps left
+    before the incumbent's bin, cannot_reach in them."""
+    _cannot_win(h8, seed, rank, me)
+
+
+def test_cannot_win_reach_decides(h8):
+    """Instances where both tests decide: lanes that are long enough yet kept (they can still
+    reach before the incumbent's bin) and lanes pruned by both."""
+    kept = pruned = short = 0
+    for seed in range(6):
+        out, ref, sure, longer, dead = _cannot_win(h8, seed, "earliest", 20)
+        kept += (sure & longer & ~dead).sum()
+        pruned += (sure & out).sum()
+        short += (sure & ~longer & dead).sum()
+    assert kept >= 3 and pruned >= 3 and short >= 3
+
+
+@pytest.fixture(scope="module", params=["binned", "earliest"])
+def exp2_batch(request):
+    """exp2-nn522's first control step: candidates around a theta that reaches (a short NumPy
+    plan), their rollouts over the whole horizon, and the planner's config (arrivals in 2 s bins,
+    the default, or the earliest arrival first) and twin arguments."""
+    from nnsample.nn import rng
+    from nnsample.nn.rollout import rollout_numpy
+    from nnsample.world import scenarios
+
+    name = "exp2-nn522"
+    sc = scenarios.get(name)
+    cfg = scenarios.nn_config(name, ns.PlannerConfig(n=256, reach_rank=request.param))
+    z, goal = np.asarray(sc.mission.start, float), np.asarray(sc.mission.waypoints[0], float)
+    pts = sc.perceive(z, 0.0)
+    plan = ns.TSHC(cfg.with_(backend="numpy", n_restarts=6)).plan(z, 0.0, goal, pts,
+                                                                 np.zeros(cfg.n_params), 0, 0)
+    assert plan.reached
+    cand = rng.candidates(rng.step_key(0, 1, 0), plan.theta, cfg.n, *cfg.sigma_bounds)
+    common = dict(z0=z, a0_prev=0.0, goal=goal, obstacles=pts, vp=VP, **cfg.twin_kwargs())
+    return cfg, cand, common, rollout_numpy(cand, **common)
+
+
+def _incumbents(status, keys, cfg):
+    """Three reaching candidates of a rollout over the whole horizon as incumbents: the best and
+    the median arrival, and the shortest path of the last arrival bin (which earlier arrivals
+    with longer paths beat: only the reach test keeps them): (candidate, its key at index 0, the
+    batch bound)."""
+    from nnsample.nn.rollout import INDEX_BITS, LEN_BITS
+    from nnsample.nn.tshc import _decode
+
+    reach = np.nonzero(status == REACHED)[0]
+    assert len(reach) >= 10
+    order = reach[np.argsort(keys[reach])]
+    bins = keys[order] >> (INDEX_BITS + LEN_BITS)
+    last = order[np.argmax(bins == bins.max())]
+    assert bins.max() > bins.min()
+    for j in (order[0], order[len(order) // 2], last):
+        key = int(keys[j]) & ~((1 << INDEX_BITS) - 1)
+        bound = cfg.batch_bound(*_decode(key)[:2])
+        assert bound is not None
+        yield int(j), key, bound
+
+
+def _check_exact(key, full_rest, plain, pruned_st, pruned_key, pruned_steps, plain_steps):
+    """The length bound only prunes candidates that could not have won and only saves steps:
+    the keys of a batch against incumbent ``key`` with it (``pruned_*``) and without it
+    (``plain``), and the same candidates' keys over the whole horizon (``full_rest``).  Returns
+    how many it stopped."""
+    from nnsample.nn.rollout import INDEX_BITS
+
+    by = pruned_steps < plain_steps  # stopped by the length bound
+    assert (pruned_steps <= plain_steps).all() and by.any()
+    assert (pruned_st[by] == PRUNED).all()
+    assert np.array_equal(pruned_key[~by], plain[~by])
+    assert (plain[by] > key).all()  # none would have beaten the incumbent, bounded ...
+    assert ((full_rest[by] >> INDEX_BITS) >= (key >> INDEX_BITS)).all()  # ... or not
+    assert min(key, int(plain.min())) == min(key, int(pruned_key.min()))  # the same winner
+    return int(by.sum())
+
+
+def test_cannot_win_is_exact_in_the_twin(exp2_batch):
+    """rollout_numpy with the incumbent's key against the same bounded batch without it."""
+    from nnsample.nn.rollout import rollout_numpy
+
+    cfg, cand, common, full = exp2_batch
+    for j, key, bound in _incumbents(full.status, full.key, cfg):
+        rest = cand[np.delete(np.arange(cfg.n), j)]
+        plain = rollout_numpy(rest, bound=bound, first_index=1, **common)
+        pr = rollout_numpy(rest, bound=bound, first_index=1, incumbent_key=key, **common)
+        assert _check_exact(key, np.delete(full.key, j), plain.key, pr.status, pr.key, pr.steps,
+                            plain.steps) >= 10
+        # off where its conditions fail: no REACHED incumbent, an unbounded batch, index ties
+        no = rollout_numpy(rest, bound=bound, first_index=1, incumbent_key=(1 << 63) - 1, **common)
+        assert np.array_equal(no.key, plain.key) and np.array_equal(no.steps, plain.steps)
+        unb = rollout_numpy(rest, first_index=1, incumbent_key=key, **common)
+        assert np.array_equal(unb.steps, np.delete(full.steps, j))
+        ix = {**common, "reach_tie": "index"}
+        assert np.array_equal(rollout_numpy(rest, bound=bound, first_index=1, **ix).steps,
+                              rollout_numpy(rest, bound=bound, first_index=1, incumbent_key=key,
+                                            **ix).steps)
+
+
+def test_cannot_win_is_exact_in_the_kernel(ti_cpu, exp2_batch):
+    """The rollout kernel with the incumbent's key as ``init_key`` (as TSHC launches it under
+    incumbent="compete") against the same bounded batch with KEY_MAX: the same best key, fewer
+    steps."""
+    from nnsample.nn.engine import RolloutEngine
+
+    cfg, cand, common, _ = exp2_batch
+    n = cfg.n
+    eng = RolloutEngine(cfg, VP, n, cand_slots=n)
+    prm = eng.params(common["z0"], 0.0, common["goal"])
+    m = eng.upload_points(np.asarray(common["obstacles"], float).reshape(-1, 4), prm)
+
+    def roll(order, bound, init):
+        eng.cand.from_numpy(np.ascontiguousarray(cand[order].T))
+        best, work = eng.roll(prm, m, 0 if bound is None else 1, n if bound is None else n - 1,
+                              cfg.horizon if bound is None else bound, init)
+        st_, va, ln = (a.to_numpy().copy() for a in (eng.status, eng.value, eng.length))
+        keys = pack_key(st_, va, np.arange(n), cfg.reach_quantum, ln, cfg.length_quantum)
+        return best, work, st_, keys, eng.steps.to_numpy().copy()
+
+    _, _, fst, fkeys, _ = roll(np.arange(n), None, eng.key_max)  # the kernel's own arrivals
+    for j, key, bound in _incumbents(fst, fkeys, cfg):
+        order = np.concatenate([[j], np.delete(np.arange(n), j)])  # the incumbent at index 0
+        b0, w0, _, k0, s0 = roll(order, bound, eng.key_max)
+        b1, w1, st1, k1, s1 = roll(order, bound, key)
+        sl = slice(1, n)  # slot 0 keeps the full run's results
+        assert _check_exact(key, fkeys[order][sl], k0[sl], st1[sl], k1[sl], s1[sl], s0[sl]) >= 10
+        assert b1 == min(key, b0) and w0 == s0[sl].sum() and w1 == s1[sl].sum() < w0
+
+
+def test_plan_taichi_equals_numpy_against_reaching_incumbents(ti_cpu, monkeypatch):
+    """TSHC on both backends where the length bound prunes (exp2-nn522: from the second batch on
+    the incumbent reaches; tests/test_sampler.py's instance never has a reaching incumbent): the
+    same batches' results and theta*, and the twin's plan is the one it makes without the bound,
+    with less work."""
+    import nnsample.nn.rollout as R
+    from nnsample.world import scenarios
+
+    name = "exp2-nn522"
+    sc = scenarios.get(name)
+    cfg = scenarios.nn_config(name, ns.PlannerConfig(n=256, n_restarts=5))
+    z = np.asarray(sc.mission.start, float)
+    args = (z, 0.0, sc.mission.waypoints[0], sc.perceive(z, 0.0), np.zeros(cfg.n_params), 1, 0)
+    a = ns.TSHC(cfg).plan(*args)
+    b = ns.TSHC(cfg.with_(backend="numpy")).plan(*args)
+    assert a.reached and b.reached
+    assert [k >> 60 for k in a.keys] == [k >> 60 for k in b.keys]
+    assert [k for k in a.keys if k >> 60 == REACHED] == [k for k in b.keys if k >> 60 == REACHED]
+    assert np.allclose(a.theta, b.theta, atol=1e-5)
+    monkeypatch.setattr(R, "cannot_win", lambda dxy2, *_: np.zeros(len(dxy2), bool))
+    c = ns.TSHC(cfg.with_(backend="numpy")).plan(*args)
+    assert c.keys == b.keys and np.array_equal(c.theta, b.theta) and b.work < c.work

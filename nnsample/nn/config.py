@@ -38,6 +38,8 @@ LEGACY_FIELDS = dict(collision="samples", incumbent="compete", reach_bin=10, v_v
                      waypoint_selection="off", reach_tie="index", length_quantum=0.01,
                      primitives="off", safety_margin_m=0.0)
 SIGMA_REF_PARAMS = 18  # NN-[5,2,2]: sigma_scale="inv_sqrt_params" leaves its draws unchanged
+#: networks up to this many parameters run at 8 lanes (NN-[5,10,2]: 82), larger ones at 2
+WIDE_LANES_MAX_PARAMS = 96
 
 
 @dataclass(frozen=True)
@@ -187,11 +189,11 @@ class PlannerConfig:
 
     @property
     def lane_count(self) -> int:
-        """Lanes of the CPU kernel: wide lanes for NN-[5,2,2]; the larger networks compile
-        (and run) better with 2 (docs/performance.md)."""
+        """Lanes of the CPU kernel: 8 (one AVX vector) up to NN-[5,10,2]'s 82 parameters; the
+        larger networks run faster, and compile far faster, with 2 (docs/performance.md)."""
         if self.lanes is not None:
             return self.lanes
-        return 8 if self.n_params <= 32 else 2
+        return 8 if self.n_params <= WIDE_LANES_MAX_PARAMS else 2
 
     def twin_kwargs(self) -> dict:
         """The settings :func:`nnsample.nn.rollout.rollout_numpy` takes from this config."""

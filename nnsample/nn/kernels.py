@@ -11,7 +11,8 @@ The rollout kernel's time loop reads like its NumPy twin's (:func:`nnsample.nn.r
 rollout_numpy`): it is made of ``@ti.func`` stages named after the twin's steps
 (:mod:`nnsample.nn.stages`: ``forward``, ``rate_limit_steering``, ``step``, ``deviations``,
 ``features``, ``within_tolerance``, ``goal_distance``, ``collides``, ``virtual_velocity``, ``speed_bounds``,
-``update_status``, ``cannot_reach``, ``pack_key``; the table in :mod:`nnsample.nn.rollout`), which
+``update_status``, ``cannot_reach``, ``cannot_win``, ``pack_key``; the table in
+:mod:`nnsample.nn.rollout`), which
 ``tests/test_kernel_stages.py`` compares with the twin one by one.  Taichi inlines them, and under
 IEEE float32 the same operations in the same order give the same bits, so the split changed no
 result (the committed runs replay identically).
@@ -28,7 +29,8 @@ has at most ``collision.GRID_MAX_CELLS`` cells (coarser cells for larger scenes)
 (``P_VBON``) discard a candidate like the virtual velocity constraint, at its last step within
 them (:mod:`nnsample.nn.rollout`).
 The winner is found with an atomic min over packed int64 keys (:func:`nnsample.nn.rollout.pack_key`),
-which is exact and independent of scheduling.
+which is exact and independent of scheduling; each lane group reduces its own lanes first, so
+that the threads contend for the accumulators once per group, not once per candidate.
 
 A group stops as soon as all its lanes are done (goal, collision, bound or prune); finished lanes
 are not refilled, which was slower (docs/performance.md).  Candidates are drawn on the device
@@ -233,7 +235,7 @@ def build(layers: tuple[int, ...], lanes: int, hp: tuple[tuple[float, float, flo
             acc[1] = ti.i64(0)
         n_groups = (count + L - 1) // L
         for g in range(n_groups):
-            k = S.group(prm, aux, n_obs, bound, horizon)
+            k = S.group(prm, aux, n_obs, bound, horizon, init_key)
             base = first + g * L
             end = first + count
             idx = ti.Vector([ti.min(base + l, end - 1) for l in ti.static(range(L))])
@@ -296,7 +298,13 @@ def build(layers: tuple[int, ...], lanes: int, hp: tuple[tuple[float, float, flo
                 if k.bounded:  # the exact pruning bound
                     m = ti.cast(k.last - (h + 1), ti.f32)
                     dead = S.cannot_reach(k, m, dxg, dyg, dph, dv, v)
+                    if k.lpr:  # the exact length bound against a reaching incumbent
+                        dead |= S.cannot_win(k, h, plen, x, y, dxg, dyg, dph, dv, v, active)
                     active &= ti.select(dead == 1, 0, 1)
+            # the group's best key and rollout-steps, then one atomic each (not one per lane:
+            # the lanes of every thread contend for the same accumulators)
+            gkey = ti.i64(KEY_MAX)
+            gsteps = ti.i64(0)
             for l in ti.static(range(L)):
                 if valid[l]:
                     i = idx[l]
@@ -306,9 +314,10 @@ def build(layers: tuple[int, ...], lanes: int, hp: tuple[tuple[float, float, flo
                     value[i] = vl
                     steps[i] = nstep[l]
                     plength[i] = plen[l]
-                    key = S.pack_key(k, sl, vl, plen[l], i)
-                    ti.atomic_min(acc[0], key)
-                    ti.atomic_add(acc[1], ti.cast(nstep[l], ti.i64))
+                    gkey = ti.min(gkey, S.pack_key(k, sl, vl, plen[l], i))
+                    gsteps += ti.cast(nstep[l], ti.i64)
+            ti.atomic_min(acc[0], gkey)
+            ti.atomic_add(acc[1], gsteps)
 
     return Kernels(setup_obstacles, generate, commit, rollout, P, GL, KEY_MAX, S)
 

@@ -44,6 +44,8 @@ candidates at a time, as ``@ti.func`` stages named after this twin's steps
     record_start/_step    record=True: traj, ctrl
     update_status         update_status
     cannot_reach          cannot_reach (with speed_sum_bound)
+    incumbent             incumbent_length (group: the length bound's constants)
+    cannot_win            cannot_win (incumbent_key; with cannot_reach)
     pack_key              pack_key
 
 Ranking (lexicographic, the paper's sparse-reward principle): REACHED < FREE < COLLIDED; among
@@ -81,7 +83,11 @@ as PRUNED (ranked last) as soon as they can no longer reach the goal in the step
 position, speed and heading that can still be covered are bounded conservatively from the
 speeds reachable from now and back from the goal speed (see :func:`cannot_reach`).  PRUNED
 candidates lose to the incumbent by construction, so the winner is the same as without early
-termination.
+termination.  Under ``reach_tie="length"`` the bound is the end of the incumbent's bin; given the
+incumbent's key (``incumbent_key``: REACHED, at a lower index) a candidate is also pruned once
+its path so far plus the straight line to the goal's tolerance already rounds to the incumbent's
+length code or more and it cannot reach in an earlier bin (:func:`cannot_win`): at best it ties
+the incumbent, and ties go to the lower index.
 """
 
 from __future__ import annotations
@@ -119,6 +125,8 @@ VB_MARGIN = 1e-3  # m/s: the speed bounds are checked this much inside (module d
 REACH_TIES = ("index", "length")
 LEN_BITS = 20  # reach_tie="length": the path length's bits below the arrival rank in the key
 LEN_MAX = (1 << LEN_BITS) - 1  # path lengths of more units tie
+# cannot_win's slack (rollout.cannot_win): relative, absolute (m) and per metre of coordinates
+LB_REL, LB_ABS, LB_POS = 1e-3, 1e-2, 5e-5
 
 
 def pack_key(status: np.ndarray, value: np.ndarray, index: np.ndarray,
@@ -170,6 +178,46 @@ def cannot_reach(
     turn = ts * np.tan(vp.delta_max) / vp.wheelbase * s * grow + PRUNE_MARGIN_ABS + tol.phi
     dvmax = m * ts * amax * grow + PRUNE_MARGIN_ABS + tol.v
     return (dxy2 > cover * cover) | (np.abs(dev[..., 2]) > turn) | (np.abs(dev[..., 3]) > dvmax)
+
+
+def incumbent_length(key: int, reach_quantum: int, reach_tie: str = "length",
+                     bounded: bool = True) -> tuple[bool, int, int]:
+    """From the incumbent's key (:func:`pack_key`), what :func:`cannot_win` needs (kernel stage
+    ``incumbent``, called by ``group``): whether the length bound is on (a ``bounded`` batch,
+    arrivals of one bin ranked by path length, and the incumbent REACHED), the first step ``bq``
+    of the incumbent's bin and its length code ``lq_inc``."""
+    key = int(key)
+    vcode = (key >> INDEX_BITS) & ((1 << (60 - INDEX_BITS)) - 1)
+    on = bool(bounded) and reach_tie == "length" and (key >> 60) == REACHED
+    return on, int(vcode >> LEN_BITS) * int(reach_quantum), int(vcode & LEN_MAX)
+
+
+def cannot_win(
+    dxy2: np.ndarray, dev: np.ndarray, z: np.ndarray, goal: np.ndarray, length: np.ndarray,
+    h: int, bq: int, lq_inc: int, vp: VehicleParams, tol: Tolerances, ts: float,
+    length_quantum: float,
+) -> np.ndarray:
+    """Exact test after step ``h``: the candidate (state ``z``, squared planar distance to the
+    goal ``dxy2``, path length so far ``length``) can no longer beat a REACHED incumbent whose
+    bin starts at step ``bq`` and whose length code is ``lq_inc`` (:func:`incumbent_length`;
+    kernel stage ``cannot_win``).
+
+    To reach, it must still come within ``r_tol = hypot(tol.xi, tol.eta)`` of the goal, so its
+    final path length is at least ``lb = length + max((d - r_tol) (1 - LB_REL) - slack, 0)``,
+    ``d`` the planar distance (the slack ``LB_ABS + LB_POS (|x| + |y| + |x_g| + |y_g|)`` covers
+    the kernel's float32 positions and lengths).  Once ``lb`` rounds to ``lq_inc`` or more,
+    reaching in the incumbent's bin at best ties it (and the incumbent's lower index wins), so it
+    can win only by reaching before step ``bq``, within ``me = bq - (h + 2)`` more steps: ruled
+    out when ``me <= 0`` or :func:`cannot_reach` in ``me`` steps."""
+    z = np.asarray(z, dtype=float)
+    r_tol = np.hypot(tol.xi, tol.eta)
+    slack = LB_ABS + LB_POS * (np.abs(z[:, 0]) + np.abs(z[:, 1]) + abs(goal[0]) + abs(goal[1]))
+    lb = length + np.maximum((np.sqrt(dxy2) - r_tol) * (1.0 - LB_REL) - slack, 0.0)
+    longer = lb * (1.0 / length_quantum) >= lq_inc
+    me = int(bq) - (int(h) + 2)  # the steps left to reach before the incumbent's bin
+    if me <= 0:
+        return longer
+    return longer & cannot_reach(dxy2, dev, z[:, 3], me, vp, tol, ts)
 
 
 def speed_sum_bound(a: np.ndarray, b: np.ndarray | float, m: int, du: float) -> np.ndarray:
@@ -269,10 +317,15 @@ def rollout_numpy(
     reach_tie: str = "index",
     length_quantum: float = 0.01,
     margin: float = 0.0,
+    incumbent_key: int | None = None,
 ) -> RolloutResult:
     """Roll out every row of ``theta`` (n x |theta|); see the module docstring.  ``margin``
     (m): every collision check uses the chassis inflated by it
-    (:func:`nnsample.world.collision.checked_chassis`, ``PlannerConfig.safety_margin_m``)."""
+    (:func:`nnsample.world.collision.checked_chassis`, ``PlannerConfig.safety_margin_m``).
+    ``incumbent_key``: the key of an incumbent at an index below ``first_index`` (the kernel's
+    ``init_key`` under ``incumbent="compete"``); in a bounded batch with ``reach_tie="length"``
+    and a REACHED incumbent, candidates that can no longer beat it are pruned too
+    (:func:`cannot_win`)."""
     if collision not in COLLISION_CHECKS:
         raise ValueError(f"collision must be one of {COLLISION_CHECKS}, got {collision!r}")
     if feature_frame not in FEATURE_FRAMES:
@@ -293,6 +346,10 @@ def rollout_numpy(
     length = np.zeros(n)
     active = np.ones(n, dtype=bool)
     last = horizon if bound is None else min(bound, horizon)
+    lpr, bq, lq_inc = False, 0, 0  # the length bound against a reaching incumbent (cannot_win)
+    if incumbent_key is not None:
+        lpr, bq, lq_inc = incumbent_length(incumbent_key, reach_quantum, reach_tie,
+                                           bound is not None)
     traj = ctrl = None
     if record:
         traj = np.full((n, horizon + 1, 4), np.nan)
@@ -347,6 +404,9 @@ def rollout_numpy(
             m = last - (h + 1)
             dxy2 = (goal[0] - z[:, 0]) ** 2 + (goal[1] - z[:, 1]) ** 2
             dead = active & cannot_reach(dxy2, dev, z[:, 3], m, vp, tol, ts)
+            if lpr:  # the exact length bound against a reaching incumbent
+                dead |= active & cannot_win(dxy2, dev, z, goal, length, h, bq, lq_inc, vp, tol,
+                                            ts, length_quantum)
             status[dead] = PRUNED
             active &= ~dead
     if bound is not None:

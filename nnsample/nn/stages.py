@@ -22,6 +22,9 @@ from nnsample.nn.rollout import (
     COLLIDED_BASE,
     FREE,
     INDEX_BITS,
+    LB_ABS,
+    LB_POS,
+    LB_REL,
     LEN_BITS,
     LEN_MAX,
     PRUNE_MARGIN_ABS,
@@ -74,6 +77,7 @@ GROUP_FIELDS = (
     ("gx0", ti.f32), ("gy0", ti.f32), ("gic", ti.f32), ("gnx", ti.i32), ("gny", ti.i32),
     ("mx0", ti.f32), ("my0", ti.f32), ("mic", ti.f32), ("mnx", ti.i32), ("mny", ti.i32),
     ("mwin", ti.i32), ("mext", ti.f32), ("moff", ti.i32), ("ioff", ti.i32),
+    ("lpr", ti.i32), ("bq", ti.i32), ("lqinc", ti.f32),
 )
 
 
@@ -86,6 +90,7 @@ class Stages:
     (``tests/test_kernel_stages.py``)."""
 
     group: Any
+    incumbent: Any
     load_w: Any
     forward: Any
     rate_limit_steering: Any
@@ -110,6 +115,7 @@ class Stages:
     update_status: Any
     speed_sum_bound: Any
     cannot_reach: Any
+    cannot_win: Any
     pack_key: Any
     lanes: int
     n_params: int
@@ -141,16 +147,28 @@ def make_stages(layers: tuple[int, ...], lanes: int, hp: tuple[tuple[float, floa
     Group = ti.types.struct(**dict(GROUP_FIELDS))
 
     @ti.func
-    def group(prm: ti.template(), aux: ti.template(), n_obs, bound, horizon):
+    def incumbent(init_key, lscale, rank, bounded):
+        """``rollout.incumbent_length``: from the incumbent's key ``init_key``, whether the
+        length bound is on (a bounded batch against a REACHED incumbent, arrivals of one bin
+        ranked by path length), the first step of the incumbent's bin and its length code."""
+        vcode = (init_key >> INDEX_BITS) & ((ti.i64(1) << (60 - INDEX_BITS)) - 1)
+        on = ((init_key >> 60) == REACHED) & (lscale > 0.0) & bounded
+        bq = ti.select(on, ti.cast(vcode >> LEN_BITS, ti.i32) * ti.cast(rank, ti.i32), 0)
+        return on, bq, ti.cast(vcode & ti.i64(LEN_MAX), ti.f32)
+
+    @ti.func
+    def group(prm: ti.template(), aux: ti.template(), n_obs, bound, horizon, init_key):
         """The group's constants from ``prm`` (:func:`nnsample.nn.engine.kernel_params`) and
         ``aux`` (``setup_obstacles``): what the twin takes from ``vp``, ``tol``, ``norm`` and its
-        options; ``last`` the steps to run (``bound`` < ``horizon``: bounded, the pruning on)."""
+        options; ``last`` the steps to run (``bound`` < ``horizon``: bounded, the pruning on);
+        from the incumbent's key ``init_key``, the length bound's (``incumbent``)."""
         uvmin = prm[P_UVMIN]
         ev = prm[P_TOL + 3]
         exi = prm[P_TOL + 0]
         eeta = prm[P_TOL + 1]
         ts = prm[P_TS]
         amax = ti.max(-uvmin, prm[P_UVMAX])
+        lpr, bq, lqinc = incumbent(init_key, prm[P_LT], prm[P_RANK], bound < horizon)
         return Group(
             ts=ts, wb=prm[P_L], kr=prm[P_KR], dmax=prm[P_DMAX], rate=prm[P_RATE], uvmin=uvmin,
             uvh=0.5 * (prm[P_UVMAX] - prm[P_UVMIN]),
@@ -173,7 +191,8 @@ def make_stages(layers: tuple[int, ...], lanes: int, hp: tuple[tuple[float, floa
             mx0=prm[P_MX0], my0=prm[P_MY0], mic=prm[P_MIC],
             mnx=ti.cast(prm[P_MNX], ti.i32), mny=ti.cast(prm[P_MNY], ti.i32),
             mwin=ti.max(ti.cast(prm[P_MWIN], ti.i32), 1), mext=prm[P_MEXT],
-            moff=ti.cast(prm[P_MOFF], ti.i32), ioff=ti.cast(prm[P_IOFF], ti.i32))
+            moff=ti.cast(prm[P_MOFF], ti.i32), ioff=ti.cast(prm[P_IOFF], ti.i32),
+            lpr=lpr, bq=bq, lqinc=lqinc)
 
     @ti.func
     def load_w(cand: ti.template(), idx):
@@ -627,6 +646,27 @@ def make_stages(layers: tuple[int, ...], lanes: int, hp: tuple[tuple[float, floa
         return dead
 
     @ti.func
+    def cannot_win(k: ti.template(), h, plen, x, y, dxg, dyg, dph, dv, v, active):
+        """``rollout.cannot_win``: 1 where an active lane after step h can no longer beat the
+        incumbent (``k.lpr``): its path length, with the straight line to the goal's tolerance
+        still to go, already rounds to the incumbent's length code or more, and it cannot reach
+        before the incumbent's bin (``cannot_reach`` in the steps left before ``k.bq``)."""
+        slack = LB_ABS + LB_POS * (ti.abs(x) + ti.abs(y) + ti.abs(k.xg) + ti.abs(k.yg))
+        dgl = ti.sqrt(dxg * dxg + dyg * dyg)
+        lb = plen + ti.max((dgl - k.rtol) * (1.0 - LB_REL) - slack, 0.0)
+        longer = ti.Vector([0 for _ in ti.static(range(L))])
+        for l in ti.static(range(L)):
+            longer[l] = ti.select((active[l] == 1) & (lb[l] * k.lscale >= k.lqinc), 1, 0)
+        out = ti.Vector([0 for _ in ti.static(range(L))])
+        if longer.sum() > 0:
+            me = k.bq - (h + 2)  # the steps left to reach before the incumbent's bin
+            early = ti.Vector([0 for _ in ti.static(range(L))])
+            if me > 0:
+                early = 1 - cannot_reach(k, ti.cast(me, ti.f32), dxg, dyg, dph, dv, v)
+            out = longer & (1 - early)
+        return out
+
+    @ti.func
     def pack_key(k: ti.template(), sl, vl, pl, i):
         """``rollout.pack_key`` of one candidate: status ``sl``, value ``vl``, path length ``pl``,
         index ``i``."""
@@ -642,8 +682,8 @@ def make_stages(layers: tuple[int, ...], lanes: int, hp: tuple[tuple[float, floa
             vcode = ti.i64(COLLIDED_BASE) - ti.cast(vl, ti.i64)
         return (ti.cast(sl, ti.i64) << 60) | (vcode << INDEX_BITS) | ti.cast(i, ti.i64)
 
-    return Stages(group, load_w, forward, rate_limit_steering, step, deviations, features,
-                  within_tolerance, goal_distance, swept_margin, group_box, first_lane, lane_boxes,
+    return Stages(group, incumbent, load_w, forward, rate_limit_steering, step, deviations,
+                  features, within_tolerance, goal_distance, swept_margin, group_box, first_lane, lane_boxes,
                   grid_cells, union_cells, point_hits, swept_hits, collides, virtual_velocity,
                   speed_bounds, record_start, record_step, update_status, speed_sum_bound,
-                  cannot_reach, pack_key, L, P)
+                  cannot_reach, cannot_win, pack_key, L, P)

@@ -209,7 +209,10 @@ class TSHC:
                 bound = cfg.batch_bound(s0, v0)
                 kb = inc_key
                 if n > 1 and (bound is None or bound > 0):
-                    res = rollout_numpy(cand[1:], bound=bound, first_index=1, **common)
+                    # the incumbent's key, as the kernel's init_key in _plan_taichi (cannot_win)
+                    init = inc_key if cfg.incumbent == "compete" else None
+                    res = rollout_numpy(cand[1:], bound=bound, first_index=1, incumbent_key=init,
+                                        **common)
                     work += int(res.steps.sum())
                     if cfg.takes_new(inc_key, int(res.key.min())):
                         kb = int(res.key.min())
