@@ -88,6 +88,8 @@ def _bench_parser(sub) -> None:
     c.add_argument("--restarts", type=_pos, default=15)
     c.add_argument("--no-early-exit", action="store_true")
     c.add_argument("--max-steps", type=_pos)
+    c.add_argument("--no-reference", action="store_true",
+                   help="skip timing the C reference before and after the closed loops")
     pr = bs.add_parser("profile", help="where tau_a goes, per control step: kernel (drawing, "
                        "rollouts), host, lane occupancy, how the rollouts end")
     pr.add_argument("--experiment", default="exp2-nn522")

@@ -246,6 +246,10 @@ def closed_loop(args, info, experiment=None, seeds=None, early_exit=None) -> lis
                         n_restarts=getattr(args, "restarts", 15), early_exit=ee,
                         layers=scenarios.nn_settings(name).get("layers", NETS[args.nn]),
                         collision=getattr(args, "collision", "swept"))
+    # the C reference (no obstacle points) timed before and after, in the same run: the machine's
+    # speed at the time, to which a tau_a can be related across sessions
+    use_ref = not getattr(args, "no_reference", True) and info.arch == "cpu"
+    ref0 = reference_c(cfg.n, cfg.horizon, False) if use_ref else None
     rows = []
     for seed in range(seeds or args.seeds):
         r = simulate(sc, cfg, seed=seed)
@@ -258,6 +262,9 @@ def closed_loop(args, info, experiment=None, seeds=None, early_exit=None) -> lis
                           tau_a_median_s=df.tau_a_s.median(), tau_a_max_s=df.tau_a_s.max(),
                           work_mean=df.work.mean(), nominal_work=cfg.nominal_work,
                           work_fraction=df.work.mean() / cfg.nominal_work))
+    ref1 = reference_c(cfg.n, cfg.horizon, False) if use_ref else None
+    for row in rows:
+        row.update(c_reference_before_steps_per_s=ref0, c_reference_after_steps_per_s=ref1)
     return rows
 
 
