@@ -30,8 +30,12 @@
 #    length; under `reach_tie="index"` the bound is $q b - 1$, the bin's start), and a
 #    candidate stops as soon as a conservative reachability bound (the speeds it can still reach,
 #    rising from now and falling back to the goal speed) shows it cannot reach the goal in the
-#    steps left. The result is identical (tested:
-#    `tests/test_sampler.py::test_early_exit_changes_nothing`).
+#    steps left. Since 7cf3fb0 a second exact bound prunes too: once a candidate's path so far
+#    plus the straight line still to go to the goal's tolerance rounds to the incumbent's length
+#    code or more, and it cannot reach before the incumbent's bin, it can at best tie, and a tie
+#    keeps the incumbent (`cannot_win`, a kernel stage beside its twin). The result is identical
+#    (tested: `tests/test_sampler.py::test_early_exit_changes_nothing`,
+#    `tests/test_kernel_stages.py::test_cannot_win_is_exact_in_the_kernel`).
 #
 # Every kernel figure is stated as a ratio to the hand-vectorised C reference
 # (`../shared/reference/roll_bench.c`, 8 samples per SIMD lane group, 2 threads) measured in the
