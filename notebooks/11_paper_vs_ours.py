@@ -90,9 +90,13 @@ if not QUICK:
 
 # %% [markdown]
 # **Measured on the committed runs** (10 seeds per scenario, today's default: stage 8b of notebook
-# 18's study, κ = 2/s; experiments 1 and 2 at 56100da, 3 to 5 at 69ab3bc, IEEE float32): the
-# calibration set agrees in 20 of 23 numbers and 7 of 9 claims, the test set in 25 of 30 numbers
-# and 9 of 10 claims, 45 of 53 numbers (85 %) and 16 of 19 claims in all. The target (at least
+# 18's study, κ = 2/s, IEEE float32; rerun at 57c7564 with the length bound, state for state the
+# stage-8b runs of 56100da and 69ab3bc): the calibration set agrees in 20 of 23 numbers and 7 of 9
+# claims, the test set in 25 of 30 numbers and 8 of 10 claims, 45 of 53 numbers (85 %) and 15 of
+# 19 claims in all. The claim lost at 57c7564 is a timing one: "obstacle points raise τ̄_a" no
+# longer holds for experiment 3(b) (0.120 s against experiment 2's 0.127 s), because the length
+# bound took a third of the work off both; on the stage-8b recordings it held (0.201 against
+# 0.155 s). The target (at least
 # 80 %) names the paper's printed numbers: speeds, path lengths, $|y|_\max$ and the seed-0 times to
 # goal. Those are 49 of the 53; the other four are the shares of saturated controls in experiment
 # 5, which the paper does not print: they come from its controls figure data (the fidelity issue's
@@ -117,7 +121,8 @@ if not QUICK:
 # gained most: experiment 4 reaches all four waypoints in every seed with the paper's speeds and
 # its shortest and mean path (70 and 89 m against 74 and 90 m), experiment 5's third waypoint
 # makes its paths more consistent (13.8–14.9 m against 13.3–18.3 m with two; the paper 13.8–15.2
-# and 12.5–17.8), its steering saturates, and the obstacle points raise $\bar\tau_a$.
+# and 12.5–17.8), its steering saturates, and the obstacle points raised $\bar\tau_a$ (until
+# 57c7564, above).
 #
 # What does not reproduce, with the evidence above and in `data/fidelity_study.csv`:
 # * **3-point turns** in 5 of 10 seeds (the paper: 9). All five go forward, reverse, forward, as
