@@ -52,14 +52,14 @@ from IPython.display import display
 from nnsample import notebook, plotting
 from nnsample.common.paths import STAGE3_RUNS
 from nnsample.nn import primitives
-from nnsample.nn.config import PlannerConfig
+from nnsample.nn.config import STAGE6, PlannerConfig
 from nnsample.studies import primitives as primitive_study
 
 ctx = notebook.setup("14_motion_primitives", QUICK, OUT)
 FIG_DIR, REPO = ctx.fig_dir, ctx.repo
 DATA = REPO / "data" / "primitives"
 print(ctx.banner())
-CFG = PlannerConfig(v_virtual=1.0)  # the library and its certificates were made with kappa = 1/s (stages 3-6)
+CFG = PlannerConfig(**STAGE6)  # the library and its certificates were made with kappa = 1/s (stages 3-6)
 
 # %% [markdown]
 # ## The task set

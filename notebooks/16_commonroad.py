@@ -221,11 +221,11 @@ STATE_COLS = ["seed", "t", "x", "y", "phi", "v", "a0", "a1"]
 NOTES = {}
 if all((f, "NN sampler") in LOADED for f in ZAM):  # quick mode runs one scene only
     zam_nn = [LOADED[(f, "NN sampler")][1][STATE_COLS].reset_index(drop=True) for f in ZAM]
-    SAME_NN = zam_nn[0].equals(zam_nn[1])
     same_seed = {int(k): g.reset_index(drop=True).equals(
         zam_nn[1][zam_nn[1]["seed"] == k].reset_index(drop=True)) for k, g in zam_nn[0].groupby("seed")}
     N_SAME = sum(same_seed.values())
-    print(f"NN sampler, {ZAM[0]} vs {ZAM[1]}: identical states and controls in every seed: {SAME_NN}; "
+    print(f"NN sampler, {ZAM[0]} vs {ZAM[1]}: identical states and controls in every seed: "
+          f"{N_SAME == len(same_seed)}; "
           f"in {N_SAME} of {len(same_seed)} seeds (differ: {[k for k, s in same_seed.items() if not s]})")
     for f in ZAM:
         sc = SCENES[f]

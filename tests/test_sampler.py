@@ -11,6 +11,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 import nnsample as ns
+from nnsample.nn.config import STAGE6
 from nnsample.nn.rollout import REACHED, speed_sum_bound
 
 PY = sys.executable
@@ -23,7 +24,7 @@ def test_plan_taichi_equals_numpy(ti_cpu, tie):
     # exp/log against libm) reach at steps 45 and 47 respectively on one candidate and the winners
     # part; that is the float32/float64 divergence of a 4.7 s rollout, not a kernel difference
     # (the same candidates rolled out by both backends reach, tests/test_kernels.py)
-    cfg = ns.PlannerConfig(n=200, n_restarts=3, reach_tie=tie, v_virtual=1.0)
+    cfg = ns.PlannerConfig(n=200, n_restarts=3, reach_tie=tie, **STAGE6)
     sc = ns.scenarios.get("exp5-3wp")
     z = sc.mission.start
     pts = sc.perceive(z, 0.0)

@@ -30,6 +30,7 @@ from typing import Any
 
 from nnsample.common.paths import REPO
 from nnsample.experiments import registry, runner, store
+from nnsample.nn.config import STAGE6
 
 SCENES_DIR = REPO / "data" / "commonroad" / "benchmark"
 MANIFEST = SCENES_DIR / "MANIFEST.csv"
@@ -58,7 +59,7 @@ class Variant:
 
 #: what the NN variants fix beyond the default: the stage-6 default's kappa, with which every
 #: stored run of theirs was made (drop it, and rerun with --force, to benchmark today's default)
-NN_PINNED = (("v_virtual", 1.0),)
+NN_PINNED = tuple(STAGE6.items())
 VARIANTS: dict[str, Variant] = {v.label: v for v in (
     Variant("nn", "nn", NN_PINNED),
     Variant(f"nn-margin-{MARGIN_M:g}", "nn", (("safety_margin_m", MARGIN_M),) + NN_PINNED),

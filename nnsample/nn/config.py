@@ -38,6 +38,9 @@ LEGACY_FIELDS = dict(collision="samples", incumbent="compete", reach_bin=10, v_v
                      waypoint_selection="off", reach_tie="index", length_quantum=0.01,
                      primitives="off", safety_margin_m=0.0)
 SIGMA_REF_PARAMS = 18  # NN-[5,2,2]: sigma_scale="inv_sqrt_params" leaves its draws unchanged
+#: the stage-6 default of notebook 18's study: today's (stage 8b's) but for the virtual velocity
+#: constraint, kappa = 1/s; the studies whose runs were made with it keep it (docs/fidelity.md)
+STAGE6 = {"v_virtual": 1.0}
 #: networks up to this many parameters run at 8 lanes (NN-[5,10,2]: 82), larger ones at 2
 WIDE_LANES_MAX_PARAMS = 96
 

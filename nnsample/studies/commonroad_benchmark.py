@@ -246,9 +246,9 @@ def main(scenes: list[str] | None = None, planners: list[str] | None = None, see
     ``planners``: a partial run adds to the table rather than replacing it (``not_set_up.json``
     keeps the refusals of the scenes and variants not run now)."""
     out, failed = bench.run(scenes, planners, seeds, quick, out, force, scheduler)
-    chosen_scenes = bench.select(bench.load_manifest(),
-                                 scenes or (list(bench.QUICK_SCENES) if quick else None))
-    all_scenes = bench.load_manifest() if not quick else chosen_scenes
+    manifest = bench.load_manifest()
+    chosen_scenes = bench.select(manifest, scenes or (list(bench.QUICK_SCENES) if quick else None))
+    all_scenes = manifest if not quick else chosen_scenes
     path_ns = out / "not_set_up.json"
     now = {(v.label, s.name) for v in bench.variants(planners) for s in chosen_scenes}
     kept = [f for f in (json.loads(path_ns.read_text()) if path_ns.exists() else [])

@@ -32,7 +32,7 @@ import pandas as pd
 
 from nnsample.common.paths import REPO, STAGE3_RUNS
 from nnsample.experiments import store
-from nnsample.nn.config import LEGACY_FIELDS
+from nnsample.nn.config import LEGACY_FIELDS, STAGE6
 from nnsample.planning import metrics
 from nnsample.studies import fidelity
 from nnsample.studies import paper as _paper
@@ -244,9 +244,6 @@ def table(parts: list[pd.DataFrame]) -> pd.DataFrame:
     return t.reindex(columns=list(TABLE_COLUMNS))
 
 
-#: the stage-6 default of notebook 18's study: today's (stage 8b's) but for the virtual velocity
-#: constraint
-STAGE6 = dict(v_virtual=1.0)
 
 
 def _config(meta: dict[str, Any]) -> dict[str, Any]:
