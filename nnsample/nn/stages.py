@@ -657,14 +657,11 @@ def make_stages(layers: tuple[int, ...], lanes: int, hp: tuple[tuple[float, floa
         longer = ti.Vector([0 for _ in ti.static(range(L))])
         for l in ti.static(range(L)):
             longer[l] = ti.select((active[l] == 1) & (lb[l] * k.lscale >= k.lqinc), 1, 0)
-        out = ti.Vector([0 for _ in ti.static(range(L))])
-        if longer.sum() > 0:
-            me = k.bq - (h + 2)  # the steps left to reach before the incumbent's bin
-            early = ti.Vector([0 for _ in ti.static(range(L))])
-            if me > 0:
-                early = 1 - cannot_reach(k, ti.cast(me, ti.f32), dxg, dyg, dph, dv, v)
-            out = longer & (1 - early)
-        return out
+        # the steps left to reach before the incumbent's bin; the tent is evaluated for every lane,
+        # without branches: nested lane-sum branches here cost 5 s of compile (15.7 against 10 s)
+        me = k.bq - (h + 2)
+        dead = cannot_reach(k, ti.cast(ti.max(me, 0), ti.f32), dxg, dyg, dph, dv, v)
+        return longer & ti.select(me > 0, dead, 1)
 
     @ti.func
     def pack_key(k: ti.template(), sl, vl, pl, i):
