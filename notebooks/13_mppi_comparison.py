@@ -18,12 +18,14 @@
 # library's own tuner, behind the same planning contract and closed loop
 # (`nnsample.baselines.mppi`). Its NN side is today's default (stage 8b of notebook 18's study,
 # `data/<scenario>/`). MPPI was tuned while the stage-3 default was the NN side (the tuner's time
-# cap, twice the NN sampler's mean time to complete, is that default's); the equal-time budgets
-# were recalibrated against the stage-6 default's $\bar\tau_a$ (its fast-math recording,
-# 5ebae4e), which costs more per control step, and the equal-time half rerun (the equal-steps
-# budgets do not depend on the NN sampler and came out unchanged, so those runs stand). Stage 8b
-# changed only the virtual velocity constraint (κ = 2/s); the budgets were not recalibrated
-# against it:
+# cap, twice the NN sampler's mean time to complete, is that default's). Both budgets were
+# recalibrated at 38662c4 against today's $\bar\tau_a$ (the committed runs of 57c7564, after the
+# exact work reduction of issue 28) and the whole protocol rerun. On that day MPPI's step cost
+# about half what it had at the previous calibration (experiment 1, K = 4096, the first 30 steps:
+# 0.039 s against 0.072 s), on a machine of the same CPU model with torch on its AVX2 kernels
+# both times (`nnsample` pins `ATEN_CPU_CAPABILITY`); why, we have not isolated. So the
+# equal-steps work came out doubled (it is the largest that fits the protocol's time on the
+# machine; it does not depend on the NN sampler):
 #
 # * the same plant (`nnsample.world.model.step`, float64 forward Euler at T_s = 0.1 s), the same
 #   perception (`scenario.perceive`), waypoint switching (`features.reached`) and time limits;
@@ -289,16 +291,20 @@ display(WINS[["experiment", "budget", "winner", "smoother"]
 
 # %% [markdown]
 # **What the committed numbers show** (asserted below in full mode; the NN runs are today's
-# default's, experiments 1 and 2 at 56100da, 4 and 5 at 69ab3bc, IEEE float32): every run of both
-# planners completed its mission without collision (10 of 10 seeds per cell). The tuned MPPI wins
-# experiment 2 at both budgets: the same success, a shorter time to complete (2.9 s at both
-# budgets against the NN sampler's 3.4 s). The NN sampler wins experiments 1, 4 and 5 (both
-# missions) at both budgets: the same success, a shorter time to complete (experiment 1: 9.3 s
-# against 10.4 s and 11.4 s; experiment 5 with three waypoints: 8.8 s against 12.5 s and 14.7 s).
-# MPPI drove the shorter paths on experiments 1 and 4 (20 and 22 m against 26 m; 83 m against
-# 89 m); the NN sampler's controls are the smoother (Σ|Δa| per metre) everywhere except on
-# experiment 2, where today's default's speed is close to bang-bang, as the paper's is (0.23 per
-# metre against MPPI's 0.08 and 0.11).
+# default's at 57c7564, IEEE float32; MPPI's protocol reran at 38662c4 with the budgets
+# recalibrated against them): every run of both planners completed its mission without collision
+# (10 of 10 seeds per cell). The tuned MPPI wins experiment 2 at both budgets: the same success,
+# a shorter time to complete (2.9 s at both budgets against the NN sampler's 3.4 s). The NN
+# sampler wins experiments 1, 4 and 5 (both missions) at both budgets: the same success, a
+# shorter time to complete (experiment 1: 9.3 s against 11.0 s at equal time and 11.1 s at equal
+# steps; experiment 5 with three waypoints: 8.8 s against 14.9 s and 11.0 s). MPPI drove the
+# shorter paths on experiments 1 and 4 (21 and 22 m against 26 m; 83 and 84 m against 89 m). The
+# NN sampler's controls are the smoother (Σ|Δa| per metre) everywhere except on experiment 2,
+# where today's default's speed is close to bang-bang, as the paper's is (0.23 per metre against
+# MPPI's 0.07 and 0.10), and on experiment 5 with three waypoints at equal steps, where MPPI's
+# 19 040 samples per step (its largest budget here) drove 1.93 per metre against the NN sampler's
+# 2.03. Before this recalibration (the budgets of the stage-6 default, K = 9536 at equal steps)
+# MPPI had been the rougher there too (2.19).
 #
 # With the stage-6 default as the NN side (κ = 1/s, its runs at d814e82), MPPI had won experiment
 # 1 as well (the NN sampler's 12.8 s against 10.4 s and 11.4 s). With the stage-3 default
@@ -312,21 +318,25 @@ if not QUICK:
                     strict=True))
     assert (table["success_rate"] == 1.0).all() and (table["collisions"] == 0).all()
     assert all(w == ("MPPI" if n == "exp2-nn522" else "NN") for (n, _), w in wins.items()), wins
+    smoother_mppi = set()  # (experiment, budget) where MPPI's controls are the smoother
     for name, g in table.groupby("experiment"):
         nn, ms = g.iloc[0], g.iloc[1:]
-        if name == "exp2-nn522":
-            assert (ms["smoothness_per_m"] < nn.smoothness_per_m).all()
-        else:
-            assert (ms["smoothness_per_m"] > nn.smoothness_per_m).all()
+        smoother_mppi |= {(name, budget_of(r.planner)) for r in ms.itertuples()
+                          if r.smoothness_per_m < nn.smoothness_per_m}
         if name == "exp4":
             assert (ms["path_len_m"] < nn.path_len_m).all()
+    assert smoother_mppi == {("exp2-nn522", "equal-steps"), ("exp2-nn522", "equal-time"),
+                             ("exp5-3wp", "equal-steps")}, smoother_mppi
 
 # %% [markdown]
 # Caveats, stated: every MPPI control step runs on one CPU thread of a shared 2-core machine
 # (the NN sampler on two Taichi threads); equal-time's K rests on the calibration above (the NN's
 # τ̄_a from its committed runs, MPPI's over one whole mission at each K, on the same CPU model but
 # not at the same time: this machine's speed drifts by ±30 %; the load is stored beside each
-# row); the τ̄_a column is what each run measured while it ran, not a like-for-like timing. MPPI
+# row); the τ̄_a column is what each run measured while it ran, not a like-for-like timing (at
+# 38662c4 equal time's MPPI runs cost 0.24, 0.15, 0.14, 0.15 and 0.20 s per step on experiments
+# 1, 2, 4 and 5 against the NN sampler's 0.19, 0.13, 0.16, 0.16 and 0.24 s: over ten seeds a
+# mission costs other than the calibration's seed 0). MPPI
 # was tuned per experiment on seeds 100–101 for the earliest arrival; the NN sampler's defaults
 # were chosen by the fidelity study on experiments 1 and 2 against the paper's numbers, and it is
 # not a minimum-time planner (arrivals ranked in 2 s bins, then by path length), so a shorter
