@@ -133,13 +133,14 @@ if QUICK:  # real properties, even at n = 512
 # %% [markdown]
 # ## 100 seeds: how sure is "3-point turn in 9 of 10"?
 #
-# Ten seeds carry wide uncertainty. Full mode reads two 100-seed runs at the paper's
-# hyperparameters (`python -m nnsample run exp1 --seeds 100 --out DIR`): the stage-6 default
-# (κ = 1/s, before stage 8b of notebook 18 raised it to today's 2/s), `data/seeds100/stage6/exp1`
-# (recorded under Taichi's fast math, before the kernels went IEEE at d814e82), and the stage-3 default of
-# notebook 18 (ties to the index, σ up to 1), `data/seeds100/exp1`, whose seeds 0–9 are that
-# default's runs in `data/default-stage3/exp1` (notebook 17 reads it with the other stage-3
-# 100-seed runs). Each gives the 3-point-turn rate with its Wilson 95 % interval and the mean
+# Ten seeds carry wide uncertainty. Full mode reads the 100-seed runs at the paper's
+# hyperparameters (`python -m nnsample run exp1 --seeds 100 --out DIR`): today's default,
+# `data/seeds100/exp1`, whose seeds 0–9 are the committed runs above (where it has been run; it is
+# said below when not); the stage-6 default (κ = 1/s, before stage 8b of notebook 18 raised it to
+# today's 2/s), `data/seeds100/stage6/exp1` (recorded under Taichi's fast math, before the kernels
+# went IEEE at d814e82); and the stage-3 default of notebook 18 (ties to the index, σ up to 1),
+# `data/seeds100/stage3/exp1`, whose seeds 0–9 are that default's runs in
+# `data/default-stage3/exp1`. Each gives the 3-point-turn rate with its Wilson 95 % interval and the mean
 # path length with a bootstrap 95 % interval, beside the paper's 10-seed value. Quick mode
 # computes the same on its two quick seeds (it exercises the code, nothing more).
 
@@ -181,7 +182,14 @@ else:
               f"{m6['git_commit']} ({'fast math' if fast_math_recording(m6) else 'IEEE float32'}); "
               f"the runs above: {seedstats.which_default(meta, 'exp1')}, {meta['git_commit']} "
               "(IEEE float32): its seeds 0-9 are not these ten")
-    s3, t3, _m3 = store.load_run(ctx.repo / "data" / "seeds100" / "exp1")
-    rows100 = hundred_seeds(s6, t6, "stage 6") + \
-        hundred_seeds(s3, t3, "stage 3")
+    s3, t3, _m3 = store.load_run(ctx.repo / "data" / "seeds100" / "stage3" / "exp1")
+    rows100 = hundred_seeds(s6, t6, "stage 6") + hundred_seeds(s3, t3, "stage 3")
+    today100 = seedstats.load(ctx.repo / "data" / "seeds100" / "exp1")
+    if today100 is None:
+        print("data/seeds100/exp1: today's default not yet run at 100 seeds")
+    else:
+        s0, t0, m0 = today100
+        assert seedstats.which_default(m0, "exp1") == seedstats.which_default(meta, "exp1")
+        assert seedstats.same_first_seeds(t0, traj), "seeds 0-9 are the committed runs above"
+        rows100 = hundred_seeds(s0, t0, "today (stage 8b)") + rows100
 display(pd.DataFrame(rows100))

@@ -130,8 +130,8 @@ if not QUICK:
 #   other five drive forward 9–12 m, then reverse 19–24 m into the goal pose. The stage-6 default
 #   also had 5 of 10 (its fast-math recording 6), the stage-3 default 6. Over 100 seeds (notebook
 #   05) the stage-6 default made 62 of 100 (`data/seeds100/stage6/exp1`, fast math, Wilson 95 %
-#   interval 0.52–0.71), the stage-3 default 30 of 100 (`data/seeds100/exp1`, 0.22–0.40): the
-#   paper's 9 of 10 is outside both. Today's default has no 100-seed run.
+#   interval 0.52–0.71), the stage-3 default 30 of 100 (`data/seeds100/stage3/exp1`, 0.22–0.40):
+#   the paper's 9 of 10 is outside both. Today's default has no 100-seed run of experiment 1 yet.
 # * **Larger networks, smaller $|y|_\max$**: ours is 0.40, 0.35, 0.37 m, the paper's 0.51,
 #   0.29, 0.26 m: NN-[5,2,2] and NN-[5,10,2] agree, NN-[5,10,10,2] does not, and the ordering
 #   fails (the fast-math recording was flat: 0.30, 0.31, 0.30 m). κ does not change experiment 2:

@@ -51,16 +51,21 @@ OUT = os.environ.get("NNSAMPLE_OUT")
 # The draws come from `numpy.random.default_rng([0, k])`, k the scenario's index in
 # `nnsample.studies.statistics.SCENARIOS`, so the table is the same on every run.
 #
-# **Which default.** These 100-seed runs were made with the **stage-3 default** of notebook 18's
-# study (ties within an arrival bin to the index, σ up to 1), not today's (stage 8b: ties to the
-# shorter path, σ up to 10, κ = 2/s), at commits e4b3eb8 (experiment 1) and 0d66524 (the others); their
-# seeds 0–9 are that default's runs, kept in `data/default-stage3/`. So every number, figure and
-# verdict below is the stage-3 default's, not today's planner's: for experiment 1, for instance,
-# the stage-3 default made a 3-point turn in 30 of 100 seeds with a mean path of 35.9 m, the stage-6
-# default (κ = 1/s) 62 of 100 (`data/seeds100/stage6/exp1`, notebook 05, fast math) with 20.8 m
-# (computed below). Rerunning all of `data/seeds100/` with today's default is still to do. The table of runs below says, for each
-# scenario, which default its `run.json` holds (`nnsample.studies.statistics.which_default`:
-# its planner settings compared with those of `data/<scenario>/` and `data/default-stage3/<scenario>/`),
+# **Which default.** `data/seeds100/<scenario>/` holds the 100-seed runs of **today's default**
+# (stage 8b of notebook 18's study: ties within an arrival bin to the shorter path, σ up to 10,
+# κ = 2/s), each run from a clean clone (38662c4 or later, the same planner code; the table of runs
+# below gives each one's commit); their seeds 0–9 are state for state the committed 10-seed runs
+# `data/<scenario>/` (checked below). So far experiment 2 (NN-[5,2,2] and its 25 m mission) and
+# experiment 3 (a, b) have them. The other scenarios are still read from the **stage-3
+# default**'s 100-seed runs in `data/seeds100/stage3/` (ties to the index, σ up to 1; commits
+# e4b3eb8 and 0d66524, the Intel Xeon; their seeds 0–9 are that default's runs in
+# `data/default-stage3/`), so their numbers, figures and verdicts are that default's, not today's
+# planner's. For experiment
+# 1, for instance, the stage-3 default made a 3-point turn in 30 of 100 seeds with a mean path of
+# 35.9 m, the stage-6 default (κ = 1/s) 62 of 100 (`data/seeds100/stage6/exp1`, notebook 05, fast
+# math) with 20.8 m (computed below). The table of runs below says, for each scenario, the folder
+# read and which default its `run.json` holds (`nnsample.studies.statistics.which_default`: its
+# planner settings compared with those of `data/<scenario>/` and `data/default-stage3/<scenario>/`),
 # and each figure's title repeats it.
 
 # %%
@@ -90,28 +95,38 @@ print(f"reading {SEEDS100}; {N_BOOT} bootstrap resamples per scenario, seed {see
 # `data/default-stage3/<scenario>/`.
 
 # %%
-runs, lines = {}, []
+runs, folders, lines = {}, {}, []
 for name in seedstats.SCENARIOS:
+    folder = "data/seeds100"  # today's default
     r = seedstats.load(SEEDS100 / name)
+    if r is None:  # not yet rerun with today's default: the stage-3 default's run, so labelled
+        folder = "data/seeds100/stage3"
+        r = seedstats.load(SEEDS100 / "stage3" / name)
+        print(f"{name}: no finished 100-seed run of today's default under {SEEDS100 / name}: "
+              f"{'skipped' if r is None else 'the stage-3 default run in ' + folder + ' instead'}")
     if r is None:
-        print(f"{name}: no finished 100-seed run under {SEEDS100 / name}: skipped")
         continue
     s, t, meta = r
+    folders[name] = folder
     assert len(s) == int(meta["settings"]["seeds"]) == t["seed"].nunique()
     assert meta["settings"]["quick"] is False  # the paper's hyperparameters
     runs[name] = r
-    ref = STAGE3_RUNS / name  # the default the 100 seeds were run with
+    default = seedstats.which_default(meta, name)
+    # the committed 10-seed run of the default the 100 seeds were run with
+    ref = ctx.repo / "data" / name if default.startswith("today") else STAGE3_RUNS / name
     same = (seedstats.same_first_seeds(t, store.load_run(ref).trajectories)
             if (ref / "summary.csv").exists() else None)
     clean = int((s["success"].astype(bool) & (s["collisions"] == 0)).sum())
-    lines.append(dict(scenario=name, seeds=len(s), default=seedstats.which_default(meta, name),
+    lines.append(dict(scenario=name, seeds=len(s), default=default, folder=f"{folder}/{name}",
                       commit=meta.get("git_commit"),
                       machine=notebook.machine(meta), solved_clean=clean,
                       seeds_0_9_as_committed=same))
 assert "exp1" in runs, f"no 100-seed run of exp1 under {SEEDS100}"
 display(pd.DataFrame(lines))
-today = seedstats.load(SEEDS100 / "stage6" / "exp1")  # experiment 1 with the stage-6 default
-for label, r in (("data/seeds100/exp1", runs["exp1"]), ("data/seeds100/stage6/exp1", today)):
+exp1_runs = {f"{folders['exp1']}/exp1": runs["exp1"]}  # experiment 1, also with older defaults
+for sub in ("stage6", "stage3"):
+    exp1_runs.setdefault(f"data/seeds100/{sub}/exp1", seedstats.load(SEEDS100 / sub / "exp1"))
+for label, r in exp1_runs.items():
     if r is not None:
         st = fidelity.stats(r[0], r[1])
         print(f"{label}: {seedstats.which_default(r[2], 'exp1')}, {len(r[0])} seeds: "
@@ -161,7 +176,7 @@ with pd.option_context("display.max_columns", 30, "display.width", 250):
 for name, ps in per_seed.items():
     rows = table[(table["scenario"] == name) & table["rate"].isna()]
     columns = {q: seedstats.QUANTITIES[q].column for q in rows["quantity"]}
-    made = seedstats.provenance(runs[name][2], name)
+    made = seedstats.provenance(runs[name][2], name, folders[name])
     fig = plotting.seed_statistics_figure(
         rows, ps, columns, title=f"{name}: our {len(ps)} seeds beside the paper's 10; ours: {made}")
     plotting.savefig(fig, f"statistics_{name}", FIG_DIR)
@@ -172,16 +187,17 @@ for name, ps in per_seed.items():
 #
 # `figures/statistics_rates.png`: the share of seeds that solved the mission (every scenario)
 # and of 3-point turns (experiment 1), ours over 100 seeds (blue) and the paper's over 10 (grey),
-# each with its Wilson 95 % interval; its title names the default and commits of our runs (the
-# stage-3 default: the stage-6 default made 62 of 100 3-point turns in experiment 1, not 30;
-# today's has no 100-seed run).
+# each with its Wilson 95 % interval; its title names the defaults, folders and commits of our
+# runs (experiment 1's is still the stage-3 default's: the stage-6 default made 62 of 100 3-point
+# turns, not 30; today's has no 100-seed run of experiment 1 yet).
 
 # %%
 rates = table[table["rate"].notna()].reset_index(drop=True)
 defaults = sorted({seedstats.which_default(runs[n][2], n) for n in runs})
 commits = sorted({str(runs[n][2].get("git_commit")) for n in runs})
 fig = plotting.rates_figure(rates, title=f"seed counts, ours: {' / '.join(defaults)} "
-                                         f"(data/seeds100, commits {', '.join(commits)})")
+                                         f"({', '.join(sorted(set(folders.values())))}, "
+                                         f"commits {', '.join(commits)})")
 plotting.savefig(fig, "statistics_rates", FIG_DIR)
 display(fig)
 

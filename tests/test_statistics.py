@@ -123,9 +123,9 @@ def test_which_default_names_the_committed_runs_default():
         other = json.loads(json.dumps(today))
         other["settings"]["config"]["n"] = 7
         assert seedstats.which_default(other, name) == "another configuration"
-    meta = json.loads((REPO / "data" / "seeds100" / "exp1" / "run.json").read_text())
-    assert seedstats.provenance(meta, "exp1") == (
-        f"stage-3 default (data/seeds100/exp1, commit {meta['git_commit']})")
+    meta = json.loads((REPO / "data" / "seeds100" / "stage3" / "exp1" / "run.json").read_text())
+    assert seedstats.provenance(meta, "exp1", "data/seeds100/stage3") == (
+        f"stage-3 default (data/seeds100/stage3/exp1, commit {meta['git_commit']})")
 
 
 def test_statistics_figures_are_byte_stable(tmp_path, exp1):
