@@ -129,9 +129,10 @@ if not QUICK:
 #   the paper's seed 0 does (our seed 0: +9.2, −7.3, +4.6 m; the paper's +10.3, −7.9, +3.7); the
 #   other five drive forward 9–12 m, then reverse 19–24 m into the goal pose. The stage-6 default
 #   also had 5 of 10 (its fast-math recording 6), the stage-3 default 6. Over 100 seeds (notebook
-#   05) the stage-6 default made 62 of 100 (`data/seeds100/stage6/exp1`, fast math, Wilson 95 %
-#   interval 0.52–0.71), the stage-3 default 30 of 100 (`data/seeds100/stage3/exp1`, 0.22–0.40):
-#   the paper's 9 of 10 is outside both. Today's default has no 100-seed run of experiment 1 yet.
+#   05) today's default made 46 of 100 (`data/seeds100/exp1`, Wilson 95 % interval 0.37–0.56;
+#   its seeds 0–9 are the ten above), the stage-6 default 62 of 100 (`data/seeds100/stage6/exp1`,
+#   fast math, 0.52–0.71), the stage-3 default 30 of 100 (`data/seeds100/stage3/exp1`,
+#   0.22–0.40): the paper's 9 of 10 is outside all three.
 # * **Larger networks, smaller $|y|_\max$**: ours is 0.40, 0.35, 0.37 m, the paper's 0.51,
 #   0.29, 0.26 m: NN-[5,2,2] and NN-[5,10,2] agree, NN-[5,10,10,2] does not, and the ordering
 #   fails (the fast-math recording was flat: 0.30, 0.31, 0.30 m). κ does not change experiment 2:

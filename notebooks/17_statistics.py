@@ -53,19 +53,20 @@ OUT = os.environ.get("NNSAMPLE_OUT")
 #
 # **Which default.** `data/seeds100/<scenario>/` holds the 100-seed runs of **today's default**
 # (stage 8b of notebook 18's study: ties within an arrival bin to the shorter path, σ up to 10,
-# κ = 2/s), each run from a clean clone (38662c4 or later, the same planner code; the table of runs
-# below gives each one's commit); their seeds 0–9 are state for state the committed 10-seed runs
-# `data/<scenario>/` (checked below). So far experiment 2 (NN-[5,2,2] and its 25 m mission) and
-# experiment 3 (a, b) have them. The other scenarios are still read from the **stage-3
-# default**'s 100-seed runs in `data/seeds100/stage3/` (ties to the index, σ up to 1; commits
-# e4b3eb8 and 0d66524, the Intel Xeon; their seeds 0–9 are that default's runs in
-# `data/default-stage3/`), so their numbers, figures and verdicts are that default's, not today's
-# planner's. For experiment
-# 1, for instance, the stage-3 default made a 3-point turn in 30 of 100 seeds with a mean path of
-# 35.9 m, the stage-6 default (κ = 1/s) 62 of 100 (`data/seeds100/stage6/exp1`, notebook 05, fast
-# math) with 20.8 m (computed below). The table of runs below says, for each scenario, the folder
-# read and which default its `run.json` holds (`nnsample.studies.statistics.which_default`: its
-# planner settings compared with those of `data/<scenario>/` and `data/default-stage3/<scenario>/`),
+# κ = 2/s) for seven of the eight scenarios, each run from a clean clone (38662c4 or 222a4a0, the
+# same planner code; the table of runs below gives each one's commit); their seeds 0–9 are state
+# for state the committed 10-seed runs `data/<scenario>/` (checked below). The stage-3 default's
+# 100-seed runs, which this notebook read before (ties to the index, σ up to 1; commits e4b3eb8
+# and 0d66524, the Intel Xeon), are kept in `data/seeds100/stage3/`, and are read only where
+# today's folder has no finished run: so far NN-[5,10,10,2] alone, whose numbers below are
+# therefore the stage-3 default's (the table of runs names the folder and default). For
+# experiment 1, today's default made a 3-point turn in 46 of 100 seeds, the stage-6 default (κ =
+# 1/s) 62 of 100 (`data/seeds100/stage6/exp1`, notebook 05, fast math) and the stage-3 default 30
+# of 100 (all computed below). $\tau_a$ is the recording machine's on the day: the same seeds 0–9
+# took 0.90–1.65 times the committed runs' $\tau_a$ for the same work (`docs/performance.md`).
+# The table of runs below says, for each scenario, the folder read and which default its
+# `run.json` holds (`nnsample.studies.statistics.which_default`: its planner settings compared
+# with those of `data/<scenario>/` and `data/default-stage3/<scenario>/`),
 # and each figure's title repeats it.
 
 # %%
@@ -122,6 +123,7 @@ for name in seedstats.SCENARIOS:
                       machine=notebook.machine(meta), solved_clean=clean,
                       seeds_0_9_as_committed=same))
 assert "exp1" in runs, f"no 100-seed run of exp1 under {SEEDS100}"
+assert all(line["seeds_0_9_as_committed"] is not False for line in lines), lines  # same default
 display(pd.DataFrame(lines))
 exp1_runs = {f"{folders['exp1']}/exp1": runs["exp1"]}  # experiment 1, also with older defaults
 for sub in ("stage6", "stage3"):
@@ -188,8 +190,9 @@ for name, ps in per_seed.items():
 # `figures/statistics_rates.png`: the share of seeds that solved the mission (every scenario)
 # and of 3-point turns (experiment 1), ours over 100 seeds (blue) and the paper's over 10 (grey),
 # each with its Wilson 95 % interval; its title names the defaults, folders and commits of our
-# runs (experiment 1's is still the stage-3 default's: the stage-6 default made 62 of 100 3-point
-# turns, not 30; today's has no 100-seed run of experiment 1 yet).
+# runs (a scenario still read from `data/seeds100/stage3/` shows the stage-3 default's rate; for
+# experiment 1 today's default made 46 of 100 3-point turns, the stage-6 default 62, the stage-3
+# default 30).
 
 # %%
 rates = table[table["rate"].notna()].reset_index(drop=True)

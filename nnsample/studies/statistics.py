@@ -274,8 +274,8 @@ def which_default(meta: dict[str, Any], name: str, repo: Path | None = None) -> 
 
 def provenance(meta: dict[str, Any], name: str, folder: str = "data/seeds100",
                repo: Path | None = None) -> str:
-    """``"stage-3 default (data/seeds100/exp1, commit e4b3eb8)"``: :func:`which_default`, where
-    the run is and the commit it was made at (for a figure's title)."""
+    """``"stage-3 default (data/seeds100/stage3/exp1, commit e4b3eb8)"``: :func:`which_default`,
+    where the run is (``folder``) and the commit it was made at (for a figure's title)."""
     return (f"{which_default(meta, name, repo)} ({folder}/{name}, "
             f"commit {meta.get('git_commit', '?')})")
 
