@@ -8,6 +8,7 @@ statistic beside the paper's, :func:`rates_figure` seed counts with Wilson inter
 from __future__ import annotations
 
 import math
+import textwrap
 from collections.abc import Iterable
 from typing import Any
 
@@ -96,7 +97,7 @@ def seed_statistics_figure(rows: pd.DataFrame, per_seed: pd.DataFrame, columns: 
         fig.legend(list(legend.values()), list(legend), fontsize=7, loc="outside lower center",
                    ncol=min(len(legend), 6), frameon=False)
     if title:
-        fig.suptitle(title, fontsize=9)
+        fig.suptitle(textwrap.fill(title, 130), fontsize=9)
     return fig
 
 
@@ -121,6 +122,6 @@ def rates_figure(rates: pd.DataFrame, title: str = "") -> Figure:
     ax.set_xlabel("share of seeds (Wilson 95 % interval)")
     ax.grid(axis="x", alpha=0.3)
     ax.legend(fontsize=7, loc="lower left")
-    if title:
-        ax.set_title(title, fontsize=8)
+    if title:  # wrapped: a title naming several folders and commits must not run off the figure
+        ax.set_title(textwrap.fill(title, 95), fontsize=8)
     return fig
