@@ -193,3 +193,12 @@ else:
         assert seedstats.same_first_seeds(t0, traj), "seeds 0-9 are the committed runs above"
         rows100 = hundred_seeds(s0, t0, "today (stage 8b)") + rows100
 display(pd.DataFrame(rows100))
+
+# %% [markdown]
+# Read in full mode (`data/seeds100/exp1`, 222a4a0, AMD EPYC): today's default solves all 100
+# seeds and makes a 3-point turn in 46 (Wilson 95 % interval 0.37–0.56), so the paper's 9 of 10
+# lies outside the interval of every default we have run. Its speeds over 100 seeds span −64 to
+# 53 km/h, against the paper's −29 to 26 and our ten seeds' −32 to 26: a tail of long detours
+# (11 seeds above 30 km/h forward, 16 beyond 30 km/h in reverse; seed 57 reverses at up to
+# 64 km/h on a 75.8 m path, seed 26 reaches 53 km/h on 76.1 m), which the mean path, 28.7 m
+# against the paper's 26.7, hides.
