@@ -98,11 +98,9 @@ print(f"reading {SEEDS100}; {N_BOOT} bootstrap resamples per scenario, seed {see
 # %%
 runs, folders, lines = {}, {}, []
 for name in seedstats.SCENARIOS:
-    folder = "data/seeds100"  # today's default
-    r = seedstats.load(SEEDS100 / name)
-    if r is None:  # not yet rerun with today's default: the stage-3 default's run, so labelled
-        folder = "data/seeds100/stage3"
-        r = seedstats.load(SEEDS100 / "stage3" / name)
+    r, where = seedstats.load_hundred(name, SEEDS100)  # today's default, else the stage-3 one
+    folder = str(where.relative_to(ctx.repo))
+    if where != SEEDS100:  # not yet rerun with today's default
         print(f"{name}: no finished 100-seed run of today's default under {SEEDS100 / name}: "
               f"{'skipped' if r is None else 'the stage-3 default run in ' + folder + ' instead'}")
     if r is None:

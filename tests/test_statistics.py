@@ -140,3 +140,15 @@ def test_statistics_figures_are_byte_stable(tmp_path, exp1):
         fig = plotting.rates_figure(t[t["rate"].notna()], title="stage-3 default")
         out.append([x.read_bytes() for x in p + plotting.savefig(fig, "r", tmp_path / str(k))])
     assert out[0] == out[1]
+
+
+def test_load_hundred_prefers_todays_run_and_falls_back_to_stage3(tmp_path):
+    seeds100 = REPO / "data" / "seeds100"
+    assert seedstats.load_hundred("exp1", tmp_path) == (None, tmp_path / "stage3")
+    (tmp_path / "stage3").mkdir()
+    (tmp_path / "stage3" / "exp1").symlink_to(seeds100 / "stage3" / "exp1")
+    r, folder = seedstats.load_hundred("exp1", tmp_path)
+    assert folder == tmp_path / "stage3" and r[2]["git_commit"] == "e4b3eb8"
+    (tmp_path / "exp1").symlink_to(seeds100 / "exp1")
+    r, folder = seedstats.load_hundred("exp1", tmp_path)
+    assert folder == tmp_path and seedstats.which_default(r[2], "exp1").startswith("today")

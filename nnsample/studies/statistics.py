@@ -177,6 +177,19 @@ def load(dirpath: Path) -> tuple[pd.DataFrame, pd.DataFrame, dict[str, Any]] | N
     return summary, traj, meta
 
 
+def load_hundred(name: str, root: Path | None = None) -> tuple[
+        tuple[pd.DataFrame, pd.DataFrame, dict[str, Any]] | None, Path]:
+    """The 100-seed run of ``name`` to read, and the folder it came from: today's default's in
+    ``root`` (``data/seeds100``) when finished, else the stage-3 default's in ``root/stage3``,
+    kept until every scenario is rerun; ``(None, root/stage3)`` when neither is finished."""
+    root = Path(root) if root is not None else REPO / "data" / "seeds100"
+    for folder in (root, root / "stage3"):
+        r = load(folder / name)
+        if r is not None:
+            return r, folder
+    return None, root / "stage3"
+
+
 def scenario_table(name: str, summary: pd.DataFrame, traj: pd.DataFrame, n_boot: int,
                    seed: int = BOOT_SEED, level: float = LEVEL
                    ) -> tuple[pd.DataFrame, pd.DataFrame, dict[str, np.ndarray]]:
