@@ -53,17 +53,17 @@ OUT = os.environ.get("NNSAMPLE_OUT")
 #
 # **Which default.** `data/seeds100/<scenario>/` holds the 100-seed runs of **today's default**
 # (stage 8b of notebook 18's study: ties within an arrival bin to the shorter path, σ up to 10,
-# κ = 2/s) for seven of the eight scenarios, each run from a clean clone (38662c4 or 222a4a0, the
-# same planner code; the table of runs below gives each one's commit); their seeds 0–9 are state
-# for state the committed 10-seed runs `data/<scenario>/` (checked below). The stage-3 default's
-# 100-seed runs, which this notebook read before (ties to the index, σ up to 1; commits e4b3eb8
-# and 0d66524, the Intel Xeon), are kept in `data/seeds100/stage3/`, and are read only where
-# today's folder has no finished run: so far NN-[5,10,10,2] alone, whose numbers below are
-# therefore the stage-3 default's (the table of runs names the folder and default). For
+# κ = 2/s) for all eight scenarios, each run from a clean clone (38662c4, 222a4a0 or 013157c,
+# the same planner code; the table of runs below gives each one's commit); their seeds 0–9 are
+# state for state the committed 10-seed runs `data/<scenario>/` (checked below). The stage-3
+# default's 100-seed runs, which this notebook read before (ties to the index, σ up to 1; commits
+# e4b3eb8 and 0d66524, the Intel Xeon), are kept in `data/seeds100/stage3/`; it reads one only
+# where today's folder has no finished run (none now; the table of runs names the folder and
+# default of each). For
 # experiment 1, today's default made a 3-point turn in 46 of 100 seeds, the stage-6 default (κ =
 # 1/s) 62 of 100 (`data/seeds100/stage6/exp1`, notebook 05, fast math) and the stage-3 default 30
 # of 100 (all computed below). $\tau_a$ is the recording machine's on the day: the same seeds 0–9
-# took 0.90–1.65 times the committed runs' $\tau_a$ for the same work (`docs/performance.md`).
+# took 0.90–1.85 times the committed runs' $\tau_a$ for the same work (`docs/performance.md`).
 # The table of runs below says, for each scenario, the folder read and which default its
 # `run.json` holds (`nnsample.studies.statistics.which_default`: its planner settings compared
 # with those of `data/<scenario>/` and `data/default-stage3/<scenario>/`),
