@@ -77,7 +77,12 @@ print(f"target: {target.numbers_agree} of {target.numbers} printed numbers agree
 # %% [markdown]
 # **Before and after stage 8b.** `data/fidelity_defaults.csv` holds the score of each default on
 # its own committed runs, per set: the stage-6 default's runs (d814e82) left `data/` when stage 8b
-# of notebook 18 replaced it. Today's rows must be the score computed above.
+# of notebook 18 replaced it. Today's rows must be the score computed above, except for the two
+# claims that compare $\bar\tau_a$ (`timing_claims_hold`): `make reproduce` adopts runs whose
+# states are the committed ones bit for bit but whose $\tau_a$ is this machine's, so those two
+# may come out otherwise here; the cell says so instead of failing (the test
+# `test_defaults_table_holds_todays_score_on_the_committed_runs` checks all of it on the committed
+# runs).
 
 # %%
 DEFAULTS = pd.read_csv(fidelity.DEFAULTS_TABLE)
@@ -85,8 +90,14 @@ display(DEFAULTS)
 if not QUICK:
     today = DEFAULTS[DEFAULTS["default"].str.startswith("today")].set_index("set")
     for r in score.itertuples():
-        assert (today.loc[r.set, "numbers_agree"], today.loc[r.set, "claims_hold"]) == (
-            r.numbers_agree, r.claims_hold), (r.set, "data/fidelity_defaults.csv is stale")
+        t = today.loc[r.set]
+        assert (t["numbers_agree"], t["claims_hold"] - t["timing_claims_hold"]) == (
+            r.numbers_agree, r.claims_hold - r.timing_claims_hold), (
+            r.set, "data/fidelity_defaults.csv is stale")
+        if t["timing_claims_hold"] != r.timing_claims_hold:
+            print(f"{r.set}: {r.timing_claims_hold} of the claims on tau_a hold on these runs' "
+                  f"timings, {t['timing_claims_hold']} on the committed ones ({t['runs_at']}): "
+                  "tau_a is the recording machine's")
 
 # %% [markdown]
 # **Measured on the committed runs** (10 seeds per scenario, today's default: stage 8b of notebook

@@ -101,6 +101,25 @@ def test_score_counts_what_it_says():
         num5[num5["kind"] == "share"]["holds"].sum())
 
 
+def test_timing_claims_are_the_tau_claims_and_counted_apart():
+    s, t = _fake_run(3, np.r_[np.full(40, 50 / 3.6), 0.0])
+    st = {n: dict(fidelity.stats(s, t)) for n in fidelity.CALIBRATION + fidelity.TEST}
+    for n, tau in zip(("exp2-nn522", "exp2-nn5102", "exp2-nn510102"), (0.1, 0.3, 0.5)):
+        st[n]["tau_a_mean_s"] = tau
+    st["exp3-explicit"]["tau_a_mean_s"] = st["exp3-auxiliary"]["tau_a_mean_s"] = 0.2
+    cl = fidelity.claims(st)
+    assert set(cl.loc[cl["timing"], "claim"]) == {"larger NN, larger tau_a",
+                                                 "obstacle points raise tau_a"}
+    sc = fidelity.score(fidelity.numbers(st), cl).set_index("set")
+    assert sc.loc["test", "timing_claims_hold"] == 1 and sc.loc["all", "timing_claims_hold"] == 2
+    # a slower recording of experiment 2 flips the obstacle claim and no other
+    st["exp2-nn522"]["tau_a_mean_s"] = 0.25
+    sc2 = fidelity.score(fidelity.numbers(st), fidelity.claims(st)).set_index("set")
+    assert sc2.loc["test", "timing_claims_hold"] == 0
+    untimed = sc["claims_hold"] - sc["timing_claims_hold"]
+    pd.testing.assert_series_equal(sc2["claims_hold"] - sc2["timing_claims_hold"], untimed)
+
+
 def test_every_printed_number_is_counted_once():
     names = [n for n in paper.PRINTED]
     assert set(names) == set(fidelity.CALIBRATION) | set(fidelity.TEST)
@@ -248,6 +267,7 @@ def test_defaults_table_holds_todays_score_on_the_committed_runs():
     score, commits = fidelity.score_runs(REPO / "data")
     for r in score.itertuples():
         assert (today.loc[r.set, "numbers_agree"], today.loc[r.set, "numbers"],
-                today.loc[r.set, "claims_hold"], today.loc[r.set, "claims"]) == (
-            r.numbers_agree, r.numbers, r.claims_hold, r.claims)
+                today.loc[r.set, "claims_hold"], today.loc[r.set, "claims"],
+                today.loc[r.set, "timing_claims_hold"]) == (
+            r.numbers_agree, r.numbers, r.claims_hold, r.claims, r.timing_claims_hold)
     assert set(today["runs_at"].iloc[0].split()) == set(commits)

@@ -149,14 +149,17 @@ def three_point_claim(s: dict[str, Any]) -> bool:
 
 
 def claims(st: dict[str, dict[str, Any]]) -> pd.DataFrame:
-    """The paper's claims, each checked where all the scenarios it needs are in ``st``."""
+    """The paper's claims, each checked where all the scenarios it needs are in ``st``.  ``timing``
+    marks those that compare tau_a: they depend on the machine and hour the runs were recorded
+    on, not only on the planner (a rerun elsewhere may flip them; the states never change)."""
     rows = []
 
     def add(names, exp, claim, holds_fn, ours_fn, need=None):
         need = need or names
         if all(n in st for n in need):
             rows.append(dict(experiment=exp, claim=claim, holds=bool(holds_fn()), ours=ours_fn(),
-                             set="calibration" if all(n in CALIBRATION for n in need) else "test"))
+                             set="calibration" if all(n in CALIBRATION for n in need) else "test",
+                             timing="tau_a" in claim))
 
     g = st.get
     add(["exp1"], "exp1", "solved for all seeds, no collision", lambda: solved(g("exp1")),
@@ -213,7 +216,8 @@ def claims(st: dict[str, dict[str, Any]]) -> pd.DataFrame:
 
 def score(num: pd.DataFrame, cl: pd.DataFrame) -> pd.DataFrame:
     """Numbers agreeing and claims holding, per set, in all, and in all on the numbers of the
-    target (``"target"``: :data:`TARGET_KINDS`, the control shares left out)."""
+    target (``"target"``: :data:`TARGET_KINDS`, the control shares left out);
+    ``timing_claims_hold`` counts the holding claims that compare tau_a (:func:`claims`)."""
     rows = []
     for name in ("calibration", "test", "all", "target"):
         if name == "all":
@@ -223,8 +227,10 @@ def score(num: pd.DataFrame, cl: pd.DataFrame) -> pd.DataFrame:
         else:
             n = num[num["set"] == name]
         c = cl if name in ("all", "target") or not len(cl) else cl[cl["set"] == name]
+        held = c[c["holds"]] if len(c) else c
         rows.append(dict(set=name, numbers_agree=int(n["holds"].sum()), numbers=len(n),
-                         claims_hold=int(c["holds"].sum()) if len(c) else 0, claims=len(c)))
+                         claims_hold=len(held), claims=len(c),
+                         timing_claims_hold=int(held["timing"].sum()) if len(held) else 0))
     return pd.DataFrame(rows)
 
 
