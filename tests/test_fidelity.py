@@ -104,7 +104,7 @@ def test_score_counts_what_it_says():
 def test_timing_claims_are_the_tau_claims_and_counted_apart():
     s, t = _fake_run(3, np.r_[np.full(40, 50 / 3.6), 0.0])
     st = {n: dict(fidelity.stats(s, t)) for n in fidelity.CALIBRATION + fidelity.TEST}
-    for n, tau in zip(("exp2-nn522", "exp2-nn5102", "exp2-nn510102"), (0.1, 0.3, 0.5)):
+    for n, tau in zip(("exp2-nn522", "exp2-nn5102", "exp2-nn510102"), (0.1, 0.3, 0.5), strict=True):
         st[n]["tau_a_mean_s"] = tau
     st["exp3-explicit"]["tau_a_mean_s"] = st["exp3-auxiliary"]["tau_a_mean_s"] = 0.2
     cl = fidelity.claims(st)
