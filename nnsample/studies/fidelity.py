@@ -154,12 +154,12 @@ def claims(st: dict[str, dict[str, Any]]) -> pd.DataFrame:
     on, not only on the planner (a rerun elsewhere may flip them; the states never change)."""
     rows = []
 
-    def add(names, exp, claim, holds_fn, ours_fn, need=None):
+    def add(names, exp, claim, holds_fn, ours_fn, need=None, timing=False):
         need = need or names
         if all(n in st for n in need):
             rows.append(dict(experiment=exp, claim=claim, holds=bool(holds_fn()), ours=ours_fn(),
                              set="calibration" if all(n in CALIBRATION for n in need) else "test",
-                             timing="tau_a" in claim))
+                             timing=timing))
 
     g = st.get
     add(["exp1"], "exp1", "solved for all seeds, no collision", lambda: solved(g("exp1")),
@@ -176,7 +176,7 @@ def claims(st: dict[str, dict[str, Any]]) -> pd.DataFrame:
         lambda: f"{g('exp2-nn522-25m')['y_abs_max_m']:.2f} < {g('exp2-nn522')['y_abs_max_m']:.2f}")
     add(nets, "exp2", "larger NN, larger tau_a",
         lambda: g(nets[0])["tau_a_mean_s"] < g(nets[1])["tau_a_mean_s"] < g(nets[2])["tau_a_mean_s"],
-        lambda: " < ".join(f"{g(n)['tau_a_mean_s']:.3f}" for n in nets))
+        lambda: " < ".join(f"{g(n)['tau_a_mean_s']:.3f}" for n in nets), timing=True)
     for n in ("exp2-nn522", "exp2-nn5102", "exp2-nn510102", "exp2-nn522-25m"):
         add([n], n, "solved for all seeds, no collision", lambda n=n: solved(g(n)),
             lambda n=n: f"{g(n)['solved']}/{g(n)['seeds']}")
@@ -189,7 +189,7 @@ def claims(st: dict[str, dict[str, Any]]) -> pd.DataFrame:
         > g("exp2-nn522")["tau_a_mean_s"],
         lambda: f"{g('exp3-explicit')['tau_a_mean_s']:.3f}, {g('exp3-auxiliary')['tau_a_mean_s']:.3f}"
                 f" > {g('exp2-nn522')['tau_a_mean_s']:.3f} (exp2 NN-[5,2,2])",
-        need=["exp3-explicit", "exp3-auxiliary", "exp2-nn522"])
+        need=["exp3-explicit", "exp3-auxiliary", "exp2-nn522"], timing=True)
     for n in ("exp3-explicit", "exp3-auxiliary"):
         add([n], n, "solved for all seeds, no collision", lambda n=n: solved(g(n)),
             lambda n=n: f"{g(n)['solved']}/{g(n)['seeds']}")
@@ -227,10 +227,9 @@ def score(num: pd.DataFrame, cl: pd.DataFrame) -> pd.DataFrame:
         else:
             n = num[num["set"] == name]
         c = cl if name in ("all", "target") or not len(cl) else cl[cl["set"] == name]
-        held = c[c["holds"]] if len(c) else c
         rows.append(dict(set=name, numbers_agree=int(n["holds"].sum()), numbers=len(n),
-                         claims_hold=len(held), claims=len(c),
-                         timing_claims_hold=int(held["timing"].sum()) if len(held) else 0))
+                         claims_hold=int(c["holds"].sum()) if len(c) else 0, claims=len(c),
+                         timing_claims_hold=int((c["holds"] & c["timing"]).sum()) if len(c) else 0))
     return pd.DataFrame(rows)
 
 
