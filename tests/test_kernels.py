@@ -74,6 +74,45 @@ def test_sincos_pi_branch_free_polynomials(ti_cpu):
     assert np.abs(sn - np.sin(xd)).max() < 1e-6 and np.abs(cn - np.cos(xd)).max() < 1e-6
 
 
+def test_lane_forms_with_seeds_are_the_scalar_forms_bit_for_bit(ti_cpu):
+    """``log_lanes``, ``sincos_pi_lanes`` and ``exp_lanes`` (the draws' math, with vectoriser
+    seeds) give every lane the bits of the scalar form, and call the seed hook where stated."""
+    r = np.random.default_rng(3)
+    m, L = 512, 8
+    u = r.uniform(2.0**-24, 1.0, (m, L)).astype(np.float32)
+    a = r.uniform(-math.pi, math.pi, (m, L)).astype(np.float32)
+    e = r.uniform(-12.0, 12.0, (m, L)).astype(np.float32)
+    got, ref = np.zeros((m, L, 4), np.float32), np.zeros((m, L, 4), np.float32)
+    calls = np.zeros(1, np.int32)
+
+    @ti.func
+    def count(sink: ti.template(), v):
+        ti.atomic_add(sink[0], 1)
+
+    @ti.kernel
+    def k(u: ti.types.ndarray(), a: ti.types.ndarray(), e: ti.types.ndarray(),
+          got: ti.types.ndarray(), ref: ti.types.ndarray(), calls: ti.types.ndarray()):
+        for i in range(m):
+            lg = fastmath.log_lanes(ti.Vector([u[i, l] for l in ti.static(range(L))]), count, calls)
+            s, c = fastmath.sincos_pi_lanes(ti.Vector([a[i, l] for l in ti.static(range(L))]),
+                                            count, calls)
+            ex = fastmath.exp_lanes(ti.Vector([e[i, l] for l in ti.static(range(L))]), count, calls)
+            for l in ti.static(range(L)):
+                got[i, l, 0], got[i, l, 1], got[i, l, 2], got[i, l, 3] = lg[l], s[l], c[l], ex[l]
+                ref[i, l, 0] = fastmath.log_fast(u[i, l])
+                ref[i, l, 1], ref[i, l, 2] = fastmath.sincos_pi(a[i, l])
+                ref[i, l, 3] = fastmath.exp_fast(e[i, l])
+
+    k(u, a, e, got, ref, calls)
+    assert np.array_equal(got.view(np.uint32), ref.view(np.uint32))
+    assert np.all(np.isfinite(got))
+    # a seed every SEED_EVERY Horner steps: log's 8, sin's 6, cos's 7 and exp's 5 (by index)
+    every = fastmath.SEED_EVERY
+    per_row = sum(i % every == 0 for i in (*range(1, 9), *range(5, -1, -1), *range(6, -1, -1),
+                                           *range(1, 6)))
+    assert per_row > 0 and calls[0] == m * per_row
+
+
 def test_exp_fast_is_expf_to_float32(ti_cpu):
     """The call-free exp of the sigma draws (and its NumPy mirror), over the range it serves
     (log-uniform sigma in [1e-4, 1e4]) and beyond."""

@@ -15,6 +15,10 @@ ulps on the ranges used and contain only arithmetic, selects and one division:
   of Box-Muller, where the quadrant selects of ``sincos_fast`` mispredict;
 * ``log_fast`` and ``exp_fast``: cephes ``logf`` and ``expf``.
 
+``sincos_pi``, ``log_fast`` and ``exp_fast`` are the one-lane case of ``sincos_pi_lanes``,
+``log_lanes`` and ``exp_lanes``, which the candidate draws call on a lane vector with vectoriser
+seeds between the polynomial's steps (:data:`SEED_EVERY`): the same operations, so the same bits.
+
 The kernels use nothing else (no libm call): with Taichi's IEEE float32 arithmetic
 (``fast_math`` off, :func:`nnsample.nn.runtime.init`) every result is then fixed by the
 operations as written: the same on every x86-64 CPU (CUDA, which also rounds basic
@@ -27,6 +31,13 @@ import math
 import numpy as np
 import taichi as ti
 
+#: Horner steps between two vectoriser seeds in the ``*_lanes`` forms.  LLVM's SLP vectoriser,
+#: which turns the lanes' scalar operations into vector ones, starts from a seed (a reduction or
+#: stores to consecutive addresses) and follows operands at most 12 operations deep; a longer
+#: chain (a polynomial after a hash) is vectorised only in parts, the rest runs lane by lane.  A
+#: seed is an integer reduction of one lane vector that guards a harmless store (the caller's
+#: ``seed`` hook); every lane's operations stay the same, so do their bits.
+SEED_EVERY = 4
 TANH_CLAMP = 7.90531110763549805
 _A = (
     4.89352455891786e-03,
@@ -100,16 +111,37 @@ _CPI = (1.00000000e+00, -4.99999998e-01, 4.16666635e-02, -1.38888630e-03, 2.4800
 
 
 @ti.func
-def sincos_pi(x):
-    """(sin x, cos x) for |x| <= pi, branch-free."""
+def no_seed(sink: ti.template(), v):
+    """The seed hook of the scalar forms: nothing."""
+    pass
+
+
+@ti.func
+def sincos_pi_lanes(x, seed: ti.template(), sink: ti.template()):
+    """(sin x, cos x) of each lane of ``x`` (a ``ti.Vector``), |x| <= pi, branch-free;
+    ``seed(sink, v)`` is called every :data:`SEED_EVERY` steps of each polynomial (a vectoriser
+    seed, see :data:`SEED_EVERY`; it changes no operation)."""
     x2 = x * x
-    ps = _SPI[6]
+    ps = ti.Vector([_SPI[6] for _ in ti.static(range(x.n))])
+    pc = ti.Vector([_CPI[7] for _ in ti.static(range(x.n))])
     for i in ti.static(range(5, -1, -1)):
-        ps = ps * x2 + _SPI[i]
-    pc = _CPI[7]
+        for l in ti.static(range(x.n)):
+            ps[l] = ps[l] * x2[l] + _SPI[i]
+        if ti.static(i % SEED_EVERY == 0):
+            seed(sink, ps)
     for i in ti.static(range(6, -1, -1)):
-        pc = pc * x2 + _CPI[i]
+        for l in ti.static(range(x.n)):
+            pc[l] = pc[l] * x2[l] + _CPI[i]
+        if ti.static(i % SEED_EVERY == 0):
+            seed(sink, pc)
     return ps * x, pc
+
+
+@ti.func
+def sincos_pi(x):
+    """(sin x, cos x) for |x| <= pi, branch-free (:func:`sincos_pi_lanes` of one lane)."""
+    s, c = sincos_pi_lanes(ti.Vector([x]), no_seed, 0)
+    return s[0], c[0]
 
 
 _LOG = (7.0376836292e-2, -1.1514610310e-1, 1.1676998740e-1, -1.2420140846e-1, 1.4249322787e-1,
@@ -119,20 +151,34 @@ LN2 = 0.693147180559945309
 
 
 @ti.func
-def log_fast(x):
-    """Natural log of a positive normal float32 (cephes logf, call-free)."""
-    bits = ti.bit_cast(x, ti.i32)
-    e = ((bits >> 23) & 0xFF) - 126
-    m = ti.bit_cast((bits & 0x007FFFFF) | 0x3F000000, ti.f32)  # [0.5, 1)
-    small = m < SQRTHF
-    e = ti.select(small, e - 1, e)
-    f = ti.select(small, m + m - 1.0, m - 1.0)
+def log_lanes(x, seed: ti.template(), sink: ti.template()):
+    """Natural log of each lane of ``x`` (a ``ti.Vector`` of positive normal float32; cephes
+    logf, call-free); ``seed(sink, v)`` every :data:`SEED_EVERY` steps of the polynomial."""
+    f = ti.Vector([0.0 for _ in ti.static(range(x.n))])
+    ef = ti.Vector([0.0 for _ in ti.static(range(x.n))])
+    for l in ti.static(range(x.n)):
+        bits = ti.bit_cast(x[l], ti.i32)
+        e = ((bits >> 23) & 0xFF) - 126
+        m = ti.bit_cast((bits & 0x007FFFFF) | 0x3F000000, ti.f32)  # [0.5, 1)
+        small = m < SQRTHF
+        e = ti.select(small, e - 1, e)
+        f[l] = ti.select(small, m + m - 1.0, m - 1.0)
+        ef[l] = ti.cast(e, ti.f32)
     z = f * f
-    y = _LOG[0]
+    y = ti.Vector([_LOG[0] for _ in ti.static(range(x.n))])
     for i in ti.static(range(1, 9)):
-        y = y * f + _LOG[i]
+        for l in ti.static(range(x.n)):
+            y[l] = y[l] * f[l] + _LOG[i]
+        if ti.static(i % SEED_EVERY == 0):
+            seed(sink, y)
     y = y * f * z - 0.5 * z
-    return f + y + ti.cast(e, ti.f32) * LN2
+    return f + y + ef * LN2
+
+
+@ti.func
+def log_fast(x):
+    """Natural log of a positive normal float32 (:func:`log_lanes` of one lane)."""
+    return log_lanes(ti.Vector([x]), no_seed, 0)[0]
 
 
 _EXP = (1.9875691500e-4, 1.3981999507e-3, 8.3334519073e-3, 4.1665795894e-2, 1.6666665459e-1,
@@ -145,16 +191,29 @@ EXP_HI = 88.0
 
 
 @ti.func
-def exp_fast(x):
-    """e**x for x in [EXP_LO, EXP_HI] (clamped outside; cephes expf, call-free)."""
-    x = ti.min(ti.max(x, EXP_LO), EXP_HI)
-    k = ti.round(x * LOG2E)
-    r = (x - k * EXP_C1) - k * EXP_C2
-    p = _EXP[0]
+def exp_lanes(x, seed: ti.template(), sink: ti.template()):
+    """e**x of each lane of ``x`` (a ``ti.Vector``) in [EXP_LO, EXP_HI] (clamped outside;
+    cephes expf, call-free); ``seed(sink, v)`` every :data:`SEED_EVERY` steps of the polynomial."""
+    xc = ti.min(ti.max(x, EXP_LO), EXP_HI)
+    k = ti.round(xc * LOG2E)
+    r = (xc - k * EXP_C1) - k * EXP_C2
+    p = ti.Vector([_EXP[0] for _ in ti.static(range(x.n))])
     for i in ti.static(range(1, 6)):
-        p = p * r + _EXP[i]
+        for l in ti.static(range(x.n)):
+            p[l] = p[l] * r[l] + _EXP[i]
+        if ti.static(i % SEED_EVERY == 0):
+            seed(sink, p)
     y = (p * (r * r) + r) + 1.0
-    return y * ti.bit_cast((ti.cast(k, ti.i32) + 127) << 23, ti.f32)
+    out = ti.Vector([0.0 for _ in ti.static(range(x.n))])
+    for l in ti.static(range(x.n)):
+        out[l] = y[l] * ti.bit_cast((ti.cast(k[l], ti.i32) + 127) << 23, ti.f32)
+    return out
+
+
+@ti.func
+def exp_fast(x):
+    """e**x for x in [EXP_LO, EXP_HI] (:func:`exp_lanes` of one lane)."""
+    return exp_lanes(ti.Vector([x]), no_seed, 0)[0]
 
 
 @ti.func

@@ -45,7 +45,7 @@ from typing import Any
 
 import taichi as ti
 
-from nnsample.nn.fastmath import exp_fast, log_fast, sincos_fast, sincos_pi
+from nnsample.nn.fastmath import exp_lanes, log_fast, log_lanes, sincos_fast, sincos_pi_lanes
 from nnsample.nn.rng import C1, C2, C3, C4, C5, sigma_word
 from nnsample.nn.rollout import COLLIDED, FREE, PRUNED
 from nnsample.nn.stages import P_AP, P_SMAX, P_SMIN, P_Z0, Stages, body_frame, make_stages
@@ -77,10 +77,37 @@ def _fmix(h):
 
 
 @ti.func
+def _unit(h):
+    """The uniform in (0, 1] of the finished hash ``h`` (its top 24 bits)."""
+    return ti.cast((h >> ti.u32(8)) + ti.u32(1), ti.f32) * (2.0**-24)
+
+
+@ti.func
 def _uniform_h(hc, word):
     """The uniform of ``word`` of the candidate whose partial hash is ``hc = mix(key, i)``."""
-    h = _fmix(_mix(hc, ti.cast(word, ti.u32)))
-    return ti.cast((h >> ti.u32(8)) + ti.u32(1), ti.f32) * (2.0**-24)
+    return _unit(_fmix(_mix(hc, ti.cast(word, ti.u32))))
+
+
+@ti.func
+def _seed(cand: ti.template(), v):
+    """A vectoriser seed (:data:`nnsample.nn.fastmath.SEED_EVERY`) for a lane vector of u32: an
+    and-reduction of its lanes, guarding a store that is harmless where ``gen_group`` runs
+    (column 0 of ``cand``, the incumbent's, is written afterwards)."""
+    b = ti.u32(0xFFFFFFFF)
+    for l in ti.static(range(v.n)):
+        b &= v[l]
+    if b == ti.u32(0xFFFFFFFF):
+        cand[0, 0] = 0.0
+
+
+@ti.func
+def _seedf(cand: ti.template(), v):
+    """:func:`_seed` of a lane vector of float32, by its bits."""
+    b = ti.u32(0xFFFFFFFF)
+    for l in ti.static(range(v.n)):
+        b &= ti.bit_cast(v[l], ti.u32)
+    if b == ti.u32(0xFFFFFFFF):
+        cand[0, 0] = 0.0
 
 
 def build(layers: tuple[int, ...], lanes: int, hp: tuple[tuple[float, float, float], ...],
@@ -138,38 +165,53 @@ def build(layers: tuple[int, ...], lanes: int, hp: tuple[tuple[float, float, flo
         overwritten afterwards.
 
         Vectorisation: LLVM's SLP vectoriser starts from stores to consecutive addresses or from
-        reductions.  The stores into ``cand`` do not qualify (every ndarray store reloads the
-        array's base pointer, which the store may alias), so only the hashes were vectorised and
-        the logarithm, square root and sin/cos ran lane by lane.  The sum of the group's draws,
-        tested against a bound no float32 draw reaches, was a reduction that seeded the vectoriser
-        under fast math; with IEEE arithmetic an integer reduction of the draws' bits does it."""
+        reductions, and follows operands at most 12 operations deep.  The stores into ``cand``
+        do not qualify (every ndarray store reloads the array's base pointer, which the store may
+        alias), and one seed at the draws left most of the hash, logarithm and sin/cos chains
+        lane by lane (2.1x slower for NN-[5,10,10,2]: docs/performance.md).  So every stage's
+        lane vector is a seed (``_seed``, and inside the polynomials, ``fastmath.SEED_EVERY``):
+        the same operations on every lane, vectorised whole."""
         lo = log_fast(prm[P_SMIN])
         hi = log_fast(prm[P_SMAX])
         base = g * GL
-        sig = ti.Vector([0.0 for _ in ti.static(range(GL))])
         hc = ti.Vector([ti.u32(0) for _ in ti.static(range(GL))])
+        us = ti.Vector([0.0 for _ in ti.static(range(GL))])
         for l in ti.static(range(GL)):
             hc[l] = _mix(key, ti.cast(base + l, ti.u32))
-            sig[l] = exp_fast(lo + _uniform_h(hc[l], SIGW) * (hi - lo))
+        _seed(cand, hc)
+        for l in ti.static(range(GL)):
+            us[l] = _uniform_h(hc[l], SIGW)
+        _seedf(cand, us)
+        sig = exp_lanes(lo + us * (hi - lo), _seedf, cand)
+        _seedf(cand, sig)
         for q in range(NPAIR):
             t0 = theta_inc[2 * q]
             t1 = theta_inc[ti.min(2 * q + 1, P - 1)]
-            e0 = ti.Vector([0.0 for _ in ti.static(range(GL))])
-            e1 = ti.Vector([0.0 for _ in ti.static(range(GL))])
+            # the Box-Muller pair of every lane, stage by stage, each stage's lane vector a seed
+            h1 = ti.Vector([ti.u32(0) for _ in ti.static(range(GL))])
+            h2 = ti.Vector([ti.u32(0) for _ in ti.static(range(GL))])
             for l in ti.static(range(GL)):
-                u1 = _uniform_h(hc[l], 2 * q)
-                u2 = _uniform_h(hc[l], 2 * q + 1)
-                r = ti.sqrt(-2.0 * log_fast(u1))
-                s, c = sincos_pi(2.0 * math.pi * u2 - math.pi)
-                e0[l] = t0 + sig[l] * (r * c)
-                e1[l] = t1 + sig[l] * (r * s)
-            # the vectoriser's seed, an integer reduction (IEEE float sums cannot be reordered,
-            # so they seed nothing); harmless even if true, as column 0 is overwritten afterwards
-            allb = ti.u32(0xFFFFFFFF)
+                h1[l] = _mix(hc[l], ti.cast(2 * q, ti.u32))
+                h2[l] = _mix(hc[l], ti.cast(2 * q + 1, ti.u32))
+            _seed(cand, h1)
+            _seed(cand, h2)
+            u1 = ti.Vector([0.0 for _ in ti.static(range(GL))])
+            u2 = ti.Vector([0.0 for _ in ti.static(range(GL))])
             for l in ti.static(range(GL)):
-                allb &= ti.bit_cast(e0[l], ti.u32) & ti.bit_cast(e1[l], ti.u32)
-            if allb == ti.u32(0xFFFFFFFF):
-                cand[0, 0] = 0.0
+                u1[l] = _unit(_fmix(h1[l]))
+                u2[l] = _unit(_fmix(h2[l]))
+            _seedf(cand, u1)
+            _seedf(cand, u2)
+            lg = log_lanes(u1, _seedf, cand)
+            _seedf(cand, lg)
+            r = ti.sqrt(-2.0 * lg)
+            s, c = sincos_pi_lanes(2.0 * math.pi * u2 - math.pi, _seedf, cand)
+            _seedf(cand, s)
+            _seedf(cand, c)
+            e0 = t0 + sig * (r * c)
+            e1 = t1 + sig * (r * s)
+            _seedf(cand, e0)
+            _seedf(cand, e1)
             for l in ti.static(range(GL)):
                 cand[2 * q, base + l] = e0[l]
                 if ti.static(P % 2 == 0):
