@@ -189,7 +189,7 @@ if prof_kernel is not None:
 # The kernel's float operations per rollout-step and lane, counted stage by stage from its source
 # (`nnsample.experiments.roofline`; an FMA counts 2), against the CPU's peak: vector width × FMA
 # units × 2 × clock × cores. The FMA units cannot be read from the CPU's flags; 2 is assumed, and
-# an AMD Zen 4 (whose flags this machine's match) executes a 512-bit FMA as two 256-bit halves,
+# an AMD Zen 4 (AVX-512) executes a 512-bit FMA as two 256-bit halves,
 # which halves the peak. The bytes are those read from memory other than registers per
 # rollout-step: none for NN-[5,2,2], whose 18 weights stay in registers; the weights (from L1)
 # for the larger networks; 16 bytes per obstacle point checked.
