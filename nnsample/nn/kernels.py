@@ -103,11 +103,7 @@ def _seed(cand: ti.template(), v):
 @ti.func
 def _seedf(cand: ti.template(), v):
     """:func:`_seed` of a lane vector of float32, by its bits."""
-    b = ti.u32(0xFFFFFFFF)
-    for l in ti.static(range(v.n)):
-        b &= ti.bit_cast(v[l], ti.u32)
-    if b == ti.u32(0xFFFFFFFF):
-        cand[0, 0] = 0.0
+    _seed(cand, ti.Vector([ti.bit_cast(v[l], ti.u32) for l in ti.static(range(v.n))]))
 
 
 def build(layers: tuple[int, ...], lanes: int, hp: tuple[tuple[float, float, float], ...],
@@ -168,7 +164,7 @@ def build(layers: tuple[int, ...], lanes: int, hp: tuple[tuple[float, float, flo
         reductions, and follows operands at most 12 operations deep.  The stores into ``cand``
         do not qualify (every ndarray store reloads the array's base pointer, which the store may
         alias), and one seed at the draws left most of the hash, logarithm and sin/cos chains
-        lane by lane (2.1x slower for NN-[5,10,10,2]: docs/performance.md).  So every stage's
+        lane by lane (the draws took 1.4-2.4x their time now: docs/performance.md).  So every stage's
         lane vector is a seed (``_seed``, and inside the polynomials, ``fastmath.SEED_EVERY``):
         the same operations on every lane, vectorised whole."""
         lo = log_fast(prm[P_SMIN])
